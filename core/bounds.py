@@ -1,0 +1,106 @@
+"""Fixed-time convergence bounds: Lemma 1 (4), Lemma 2 (6), Lemma 3 (8), Theorem 2 (42), (45), (47).
+
+The printed logarithmic term of (6), (8), (42), (45) and (47) is ``ln(1 + alpha/beta) / (beta (1 - phi))``.
+Integrating the region ``|y| <= 1`` of the Lemma's own differential equation gives
+``ln(1 + alpha/beta) / (alpha (1 - phi))`` instead (substitute ``z = y^(1-phi)``). The two agree
+only for alpha = beta, which is why the paper's own numbers (all with alpha = beta) are unaffected.
+The derived form is the default; ``as_printed=True`` gives the printed one. See docs/paper-notes.md.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+
+def _check(alpha: float, beta: float, psi: float, phi: float) -> None:
+    if not (alpha > 0 and beta > 0 and psi > 1 and 0 < phi < 1):
+        raise ValueError(
+            f"bounds need alpha > 0, beta > 0, psi > 1, 0 < phi < 1; got "
+            f"alpha={alpha}, beta={beta}, psi={psi}, phi={phi}"
+        )
+
+
+def _log_term(alpha: float, beta: float, phi: float, as_printed: bool) -> float:
+    """Time for ``y' = -alpha y - beta y^phi`` to go from 1 to 0 (exact), or the printed term."""
+    scale = beta if as_printed else alpha
+    return math.log1p(alpha / beta) / (scale * (1.0 - phi))
+
+
+def lemma1_bound(alpha: float, beta: float, psi: float, phi: float) -> float:
+    """Bound (4) on the settling time of ``y' = -alpha sig(y)^psi - beta sig(y)^phi`` (3)."""
+    _check(alpha, beta, psi, phi)
+    return 1.0 / (alpha * (psi - 1.0)) + 1.0 / (beta * (1.0 - phi))
+
+
+def lemma2_bound(alpha: float, beta: float, psi: float, phi: float, *, as_printed: bool = False) -> float:
+    """Bound (6) for ``y' = -alpha sig(y)^kappa - beta sig(y)^phi`` (5)."""
+    _check(alpha, beta, psi, phi)
+    return 1.0 / (alpha * (psi - 1.0)) + _log_term(alpha, beta, phi, as_printed)
+
+
+def lemma3_bound(alpha: float, beta: float, psi: float, phi: float, *, as_printed: bool = False) -> float:
+    """Bound (8) for ``y' = -alpha sig(y)^kappa - beta sig(y)^gamma`` (7).
+
+    In the derived form this is the supremum of the settling time over all initial states: the
+    region ``|y| > 1`` takes ``1/((alpha+beta)(psi-1))`` from infinity, the region ``|y| <= 1``
+    takes the log term.
+    """
+    _check(alpha, beta, psi, phi)
+    return 1.0 / ((alpha + beta) * (psi - 1.0)) + _log_term(alpha, beta, phi, as_printed)
+
+
+# Which scalar system the surface (sliding phase) and the reaching law of each controller obey.
+_SURFACE_LEMMA = {"nfntsmc": lemma3_bound, "fntsmc": lemma2_bound, "ntsmc": lemma1_bound}
+_REACHING_LEMMA = {"nfntsmc": lemma3_bound, "fntsmc": lemma2_bound, "ntsmc": lemma1_bound}
+
+
+@dataclass(frozen=True)
+class Bounds:
+    """Theorem 2 for one channel: reaching (42), sliding (45) and total (47) time bounds, in s."""
+
+    reaching: float
+    sliding: float
+
+    @property
+    def total(self) -> float:
+        return self.reaching + self.sliding
+
+
+def _lemma(table: dict, controller: str, alpha: float, beta: float, psi: float, phi: float, as_printed: bool) -> float:
+    fn = table[controller]
+    if fn is lemma1_bound:
+        return fn(alpha, beta, psi, phi)
+    return fn(alpha, beta, psi, phi, as_printed=as_printed)
+
+
+def theorem2_bounds(
+    alpha1: float,
+    beta1: float,
+    psi1: float,
+    phi1: float,
+    alpha2: float,
+    beta2: float,
+    psi2: float,
+    phi2: float,
+    *,
+    controller: str = "nfntsmc",
+    as_printed: bool = False,
+    reaching_as_printed: bool = False,
+) -> Bounds:
+    """T_r (42), T_s (45) and T = T_r + T_s (47) for one channel.
+
+    For the comparison controllers the same reasoning applies with the scalar system each one
+    actually uses: FNTSMC (56)-(57) obeys Lemma 2 on both phases, NTSMC (58)-(59) Lemma 1.
+    ``reaching_as_printed`` follows the Van der Pol laws (53)/(55), whose reaching term is
+    ``beta2 sig(s)^phi2``: that is Lemma 2's system, so (42) no longer applies and Lemma 2's
+    bound is returned for the reaching phase.
+    """
+    if controller not in _SURFACE_LEMMA:
+        raise ValueError(f"unknown controller {controller!r}; expected one of {sorted(_SURFACE_LEMMA)}")
+    reach_table = _REACHING_LEMMA
+    if reaching_as_printed and controller == "nfntsmc":
+        reach_table = {"nfntsmc": lemma2_bound}
+    t_r = _lemma(reach_table, controller, alpha2, beta2, psi2, phi2, as_printed)
+    t_s = _lemma(_SURFACE_LEMMA, controller, alpha1, beta1, psi1, phi1, as_printed)
+    return Bounds(reaching=t_r, sliding=t_s)

@@ -1,0 +1,52 @@
+"""Sliding surfaces and reaching laws of the four controllers, one channel at a time.
+
+=========  =====================================  ==============================================
+name       surface                                reaching law
+=========  =====================================  ==============================================
+NFNTSMC    (15): alpha1 sig^kappa1 + beta1 omega  (37): alpha2 sig^kappa2 + beta2 sig^gamma2
+FNTSMC     (56): alpha1 sig^kappa1 + beta1 omega0 (57): alpha2 sig^kappa2 + beta2 sig^phi2
+NTSMC      (58): alpha1 sig^psi1 + beta1 omega0   (59): alpha2 sig^psi2 + beta2 sig^phi2
+=========  =====================================  ==============================================
+
+NFNTSMC-ADO is NFNTSMC with the observer's estimate fed forward (38). The Van der Pol laws
+(53)/(55) print ``beta2 sig(s)^phi2`` for NFNTSMC too; ``reaching_printed`` selects that form.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from .functions import gamma, kappa, omega, omega0, omega0_prime, omega_prime, sig
+from .layout import (
+    ALPHA1, ALPHA2, BETA1, BETA2, DELTA, FNTSMC, NFNTSMC, PHI1, PHI2, PSI1, PSI2, SIGMA, SIGMA0,
+    THETA, VARPI, VARPI0,
+)
+
+
+@njit(cache=True, inline="always")
+def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: int) -> tuple[float, float]:
+    """Sliding variable s and its slope N = ds/de1, so that s' = e2' + N e2 (35)."""
+    a1, b1, psi1, phi1, delta = G[ALPHA1, c], G[BETA1, c], G[PSI1, c], G[PHI1, c], G[DELTA, c]
+    if ctrl == NFNTSMC:
+        k1 = kappa(e1, psi1)
+        w = omega(e1, psi1, phi1, delta, G[THETA, c], K[VARPI, c], K[SIGMA, c])
+        dw = omega_prime(e1, psi1, phi1, delta, G[THETA, c], K[VARPI, c], K[SIGMA, c])
+    else:
+        k1 = kappa(e1, psi1) if ctrl == FNTSMC else psi1
+        w = omega0(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
+        dw = omega0_prime(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
+    s = e2 + a1 * sig(e1, k1) + b1 * w
+    slope = a1 * k1 * abs(e1) ** (k1 - 1.0) + b1 * dw
+    return s, slope
+
+
+@njit(cache=True, inline="always")
+def reaching(ctrl: int, s: float, G: np.ndarray, c: int, reaching_printed: bool) -> float:
+    """The reaching law's right-hand side with the sign flipped: s' = -reaching(s)."""
+    a2, b2, psi2, phi2 = G[ALPHA2, c], G[BETA2, c], G[PSI2, c], G[PHI2, c]
+    if ctrl == NFNTSMC:
+        low = phi2 if reaching_printed else gamma(s, psi2, phi2)
+        return a2 * sig(s, kappa(s, psi2)) + b2 * sig(s, low)
+    high = kappa(s, psi2) if ctrl == FNTSMC else psi2
+    return a2 * sig(s, high) + b2 * sig(s, phi2)

@@ -1,0 +1,274 @@
+"""The sampled-data closed loop: one jitted, allocation-free step loop for both plants.
+
+At each step k (t = k dt) the loop measures the state (optionally with noise on x2), evaluates the
+control law once, evaluates the observer (18) and adaptive law (22)-(24) once, records the signals,
+advances the observer states one Euler step and the plant one RK4 step with u held over the step.
+Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`core.simulate`.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .controllers import reaching, surface
+from .layout import (
+    ARM, EXPLODED, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED, F_GRAVITY_PRINTED,
+    F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED, NONFINITE, OK,
+    S_CHI, S_D, S_D_DOT, S_D_EXT, S_D_HAT, S_E1, S_E2, S_EPS, S_LAMBDA, S_S, S_U, S_V, S_V1, S_X1,
+    S_X2, S_XD1, S_XD2, STATE_LIMIT, TERM_CONST, TERM_COS, TERM_EXP, TERM_SIN,
+)
+from .observer import adaptive_rates, e_loop, estimate_rate
+from .plants import arm_accel, arm_bias, arm_mass, vdp_drift
+
+
+@njit(cache=True, inline="always")
+def signal(terms: np.ndarray, c: int, t: float) -> tuple[float, float, float]:
+    """Value and first two time derivatives of a sum of sin/cos/exp/const terms."""
+    y = 0.0
+    dy = 0.0
+    ddy = 0.0
+    for k in range(terms.shape[1]):
+        kind = terms[c, k, 0]
+        amp = terms[c, k, 1]
+        w = terms[c, k, 2]
+        ph = terms[c, k, 3]
+        if kind == TERM_SIN:
+            sn = math.sin(w * t + ph)
+            cs = math.cos(w * t + ph)
+            y += amp * sn
+            dy += amp * w * cs
+            ddy -= amp * w * w * sn
+        elif kind == TERM_COS:
+            sn = math.sin(w * t + ph)
+            cs = math.cos(w * t + ph)
+            y += amp * cs
+            dy -= amp * w * sn
+            ddy -= amp * w * w * cs
+        elif kind == TERM_EXP:
+            ex = amp * math.exp(-w * t)
+            y += ex
+            dy -= w * ex
+            ddy += w * w * ex
+        elif kind == TERM_CONST:
+            y += amp
+    return y, dy, ddy
+
+
+@njit(cache=True, inline="always")
+def true_accel(
+    plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float, t: float,
+    dist: np.ndarray, p: np.ndarray, p_load: np.ndarray, t_load: float, flags: np.ndarray,
+) -> tuple[float, float]:
+    """Acceleration of the simulated (true) plant under held input u and disturbance d(t)."""
+    d1 = signal(dist, 0, t)[0]
+    if plant == ARM:
+        d2 = signal(dist, 1, t)[0]
+        pp = p_load if t >= t_load else p
+        cor, grav = flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0
+        if flags[F_DIST_ACCEL] != 0:
+            a1, a2 = arm_accel(q1, q2, dq1, dq2, u1, u2, pp, cor, grav)
+            return a1 + d1, a2 + d2
+        return arm_accel(q1, q2, dq1, dq2, u1 + d1, u2 + d2, pp, cor, grav)
+    return vdp_drift(q1, dq1, p) + u1 + d1, 0.0
+
+
+@njit(cache=True, inline="always")
+def nominal_accel(
+    plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float,
+    p_nom: np.ndarray, flags: np.ndarray,
+) -> tuple[float, float]:
+    """f(x) + b(x) u of the nominal model (the observer's and controller's view)."""
+    if plant == ARM:
+        return arm_accel(q1, q2, dq1, dq2, u1, u2, p_nom, flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0)
+    return vdp_drift(q1, dq1, p_nom) + u1, 0.0
+
+
+@njit(cache=True, nogil=True)
+def run_kernel(
+    plant: int,
+    ctrl: int,
+    flags: np.ndarray,
+    G: np.ndarray,
+    K: np.ndarray,
+    p_true: np.ndarray,
+    p_load: np.ndarray,
+    t_load: float,
+    p_nom: np.ndarray,
+    dist: np.ndarray,
+    des: np.ndarray,
+    x0: np.ndarray,
+    init: np.ndarray,
+    dt: float,
+    n_steps: int,
+    stride: int,
+    noise: np.ndarray,
+    out: np.ndarray,
+    tout: np.ndarray,
+) -> tuple[int, int, int]:
+    """Simulate ``n_steps`` steps; fill ``out[row, signal, channel]`` every ``stride`` steps.
+
+    Returns (status, last step reached, rows written); status is OK, NONFINITE or EXPLODED
+    (|state| > STATE_LIMIT).
+    """
+    nc = G.shape[1]
+    use_obs = flags[F_OBSERVER] != 0
+    lam_diff = flags[F_LAMBDA_DIFF] != 0
+    reach_pr = flags[F_REACHING_PRINTED] != 0
+    omdot_pr = flags[F_OMEGA_DOT_PRINTED] != 0
+    ff_pr = flags[F_FEEDFORWARD_PRINTED] != 0
+    has_noise = flags[F_NOISE] != 0
+    cor, grav = flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0
+
+    # Plant state (positions, velocities); channel 2 stays zero for the circuit.
+    q = np.zeros(2)
+    dq = np.zeros(2)
+    for c in range(nc):
+        q[c] = x0[c]
+        dq[c] = x0[nc + c]
+    # Observer and adaptive-law states, initialised from ``init`` rows (D_hat, v, v1, chi).
+    phi = np.zeros(2)
+    d_hat = np.zeros(2)
+    v = np.zeros(2)
+    v1 = np.zeros(2)
+    chi = np.zeros(2)
+    e_prev = np.zeros(2)
+    d_prev = np.zeros(2)
+    for c in range(nc):
+        phi[c] = dq[c]  # e(0) = 0: the observer starts on the measured velocity
+        d_hat[c] = init[0, c] if use_obs else 0.0
+        v[c] = init[1, c]
+        v1[c] = init[2, c]
+        chi[c] = init[3, c]
+    y1 = np.zeros(2)
+    y2 = np.zeros(2)
+    a_cmd = np.zeros(2)
+    u = np.zeros(2)
+    rates = np.zeros((5, 2))  # phi', D_hat', v', v1', chi'
+    row = 0
+    status = OK
+    k = 0
+    for k in range(n_steps + 1):
+        t = k * dt
+        for c in range(nc):
+            y1[c] = q[c]
+            y2[c] = dq[c] + (noise[k, c] if has_noise else 0.0)
+
+        # Control law, evaluated once per step on the measurement.
+        for c in range(nc):
+            xd, dxd, ddxd = signal(des, c, t)
+            e1 = y1[c] - xd
+            e2 = y2[c] - dxd
+            s, slope = surface(ctrl, e1, e2, G, K, c)
+            r = reaching(ctrl, s, G, c, reach_pr)
+            shaped = slope * e2 * (e2 if omdot_pr else 1.0)
+            a_cmd[c] = (dxd if ff_pr else ddxd) - d_hat[c] - shaped - r
+            if row < out.shape[0] and k % stride == 0:
+                out[row, S_XD1, c] = xd
+                out[row, S_XD2, c] = dxd
+                out[row, S_E1, c] = e1
+                out[row, S_E2, c] = e2
+                out[row, S_S, c] = s
+        if plant == ARM:
+            h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], p_nom, cor, grav)
+            m11, m12, m22 = arm_mass(y1[1], p_nom)
+            u[0] = h1 + m11 * a_cmd[0] + m12 * a_cmd[1]
+            u[1] = h2 + m12 * a_cmd[0] + m22 * a_cmd[1]
+        else:
+            u[0] = a_cmd[0] - vdp_drift(y1[0], y2[0], p_nom)
+
+        # True acceleration (also RK4's first stage) and the lumped disturbance D it implies.
+        a1, a2 = true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], t, dist, p_true, p_load, t_load, flags)
+        n1, n2 = nominal_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], p_nom, flags)
+        if has_noise:
+            m1, m2 = nominal_accel(plant, y1[0], y1[1], y2[0], y2[1], u[0], u[1], p_nom, flags)
+        else:
+            m1, m2 = n1, n2
+        lumped = (a1 - n1, a2 - n2)
+        measured_model = (m1, m2)
+        true_acc = (a1, a2)
+
+        for c in range(nc):
+            lam = 0.0
+            eps = 0.0
+            if use_obs:
+                e = phi[c] - y2[c]
+                loop = e_loop(e, G, c)
+                dphi = measured_model[c] + d_hat[c] - loop
+                if lam_diff:
+                    e_dot = (e - e_prev[c]) / dt if k > 0 else 0.0
+                else:
+                    e_dot = dphi - true_acc[c]
+                e_prev[c] = e
+                lam = e_dot + loop
+                dv, dv1, dchi, eps = adaptive_rates(lam, v[c], v1[c], chi[c], G, c)
+                rates[0, c] = dphi
+                rates[1, c] = estimate_rate(lam, v[c], G, c)
+                rates[2, c] = dv
+                rates[3, c] = dv1
+                rates[4, c] = dchi
+            if row < out.shape[0] and k % stride == 0:
+                out[row, S_X1, c] = q[c]
+                out[row, S_X2, c] = dq[c]
+                out[row, S_U, c] = u[c]
+                out[row, S_D_EXT, c] = signal(dist, c, t)[0]
+                out[row, S_D, c] = lumped[c]
+                out[row, S_D_DOT, c] = (lumped[c] - d_prev[c]) / dt if k > 0 else 0.0
+                out[row, S_D_HAT, c] = d_hat[c]
+                out[row, S_LAMBDA, c] = lam
+                out[row, S_V, c] = v[c]
+                out[row, S_V1, c] = v1[c]
+                out[row, S_CHI, c] = chi[c]
+                out[row, S_EPS, c] = eps
+            d_prev[c] = lumped[c]
+        if row < out.shape[0] and k % stride == 0:
+            tout[row] = t
+            row += 1
+        if k == n_steps:
+            break
+
+        # Observer: one Euler step.
+        if use_obs:
+            for c in range(nc):
+                phi[c] += dt * rates[0, c]
+                d_hat[c] += dt * rates[1, c]
+                v[c] += dt * rates[2, c]
+                v1[c] += dt * rates[3, c]
+                chi[c] += dt * rates[4, c]
+
+        # Plant: one RK4 step with u held; stage one is the acceleration computed above.
+        h = 0.5 * dt
+        k1q0, k1q1, k1v0, k1v1 = dq[0], dq[1], a1, a2
+        k2q0, k2q1 = dq[0] + h * k1v0, dq[1] + h * k1v1
+        k2v0, k2v1 = true_accel(plant, q[0] + h * k1q0, q[1] + h * k1q1, k2q0, k2q1, u[0], u[1], t + h,
+                                dist, p_true, p_load, t_load, flags)
+        k3q0, k3q1 = dq[0] + h * k2v0, dq[1] + h * k2v1
+        k3v0, k3v1 = true_accel(plant, q[0] + h * k2q0, q[1] + h * k2q1, k3q0, k3q1, u[0], u[1], t + h,
+                                dist, p_true, p_load, t_load, flags)
+        k4q0, k4q1 = dq[0] + dt * k3v0, dq[1] + dt * k3v1
+        k4v0, k4v1 = true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1], t + dt,
+                                dist, p_true, p_load, t_load, flags)
+        w = dt / 6.0
+        q[0] += w * (k1q0 + 2.0 * k2q0 + 2.0 * k3q0 + k4q0)
+        dq[0] += w * (k1v0 + 2.0 * k2v0 + 2.0 * k3v0 + k4v0)
+        if plant == ARM:
+            q[1] += w * (k1q1 + 2.0 * k2q1 + 2.0 * k3q1 + k4q1)
+            dq[1] += w * (k1v1 + 2.0 * k2v1 + 2.0 * k3v1 + k4v1)
+
+        worst = 0.0
+        finite = True
+        for c in range(nc):
+            for z in (q[c], dq[c], u[c], d_hat[c], v[c]):
+                if not math.isfinite(z):
+                    finite = False
+            worst = max(worst, abs(q[c]), abs(dq[c]))
+        if not finite:
+            status = NONFINITE
+            break
+        if worst > STATE_LIMIT:
+            status = EXPLODED
+            break
+    return status, k, row
+

@@ -1,0 +1,51 @@
+"""Index layout shared by the Python configuration and the jitted kernel.
+
+Numba treats module-level integers as compile-time constants, so the kernel reads gains as
+``G[ALPHA1, c]`` at no cost. The gain rows follow :data:`core.scenario.GAIN_NAMES`; the order is
+checked at import so the two can never drift apart.
+"""
+
+from __future__ import annotations
+
+from .scenario import GAIN_NAMES
+
+(ALPHA1, ALPHA2, ALPHA3, ALPHA4,
+ BETA1, BETA2, BETA3, BETA4,
+ PSI1, PSI2, PSI3, PSI4,
+ PHI1, PHI2, PHI3, PHI4,
+ THETA, DELTA, DELTA0, V0, VD, EPS0, ETA0, ETA1, LAM, MU) = range(26)
+N_GAINS = 26
+assert len(GAIN_NAMES) == N_GAINS and GAIN_NAMES.index("theta") == THETA and GAIN_NAMES.index("mu") == MU
+
+# Derived per-channel coefficients of the patched functions, computed once per run.
+VARPI, SIGMA, VARPI0, SIGMA0 = range(4)
+N_COEFFS = 4
+
+# Controllers and plants.
+NFNTSMC, FNTSMC, NTSMC = 0, 1, 2
+CONTROLLER_IDS = {"nfntsmc": NFNTSMC, "fntsmc": FNTSMC, "ntsmc": NTSMC}
+VDP, ARM = 0, 1
+PLANT_IDS = {"vdp": VDP, "arm": ARM}
+
+# Signal terms, packed as (kind, amp, rate_or_angular_frequency, phase).
+TERM_NONE, TERM_SIN, TERM_COS, TERM_EXP, TERM_CONST = range(5)
+TERM_IDS = {"sin": TERM_SIN, "cos": TERM_COS, "exp": TERM_EXP, "const": TERM_CONST}
+
+# Option flags.
+(F_OBSERVER, F_LAMBDA_DIFF, F_REACHING_PRINTED, F_OMEGA_DOT_PRINTED, F_FEEDFORWARD_PRINTED,
+ F_CORIOLIS_PRINTED, F_GRAVITY_PRINTED, F_DIST_ACCEL, F_NOISE) = range(9)
+N_FLAGS = 9
+
+# Recorded signals, per channel. Order matters only here and in core.trace.
+SIGNALS = (
+    "x1", "x2", "xd1", "xd2", "e1", "e2", "s", "u", "d", "D", "D_dot",
+    "D_hat", "Lambda", "v", "v1", "chi", "eps",
+)
+(S_X1, S_X2, S_XD1, S_XD2, S_E1, S_E2, S_S, S_U, S_D_EXT, S_D, S_D_DOT,
+ S_D_HAT, S_LAMBDA, S_V, S_V1, S_CHI, S_EPS) = range(len(SIGNALS))
+N_SIGNALS = len(SIGNALS)
+
+# Kernel exit status.
+OK, NONFINITE, EXPLODED = 0, 1, 2
+#: |state| above this counts as divergence (rad, rad/s or circuit units).
+STATE_LIMIT = 1e6

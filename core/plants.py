@@ -1,0 +1,107 @@
+"""The two plants of Section IV as jitted functions on packed parameter arrays.
+
+Van der Pol circuit (50): ``x2' = -a x1 + b x2 (1 - x1^2) + u + d``.
+
+Two-link manipulator (60): ``M(q) q'' + C(q, q') q' + G(q) = u + d``. The printed ``C`` and ``G``
+are not the Lagrange equations of the printed ``M`` (energy is not conserved with u = d = 0, see
+docs/paper-notes.md); the default here is the energy-consistent form
+
+    h1 = -m2 l1 l2 sin(q2) (2 q1' q2' + q2'^2) + (m1 + m2) g l1 cos(q1) + m2 g l2 cos(q1 + q2)
+    h2 =  m2 l1 l2 sin(q2) q1'^2                + m2 g l2 cos(q1 + q2)
+
+with the potential ``V = (m1 + m2) g l1 sin(q1) + m2 g l2 sin(q1 + q2)`` (angles from the
+horizontal). Flags select the printed C (velocity indices swapped) and the printed G1 (cos(q2)).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from .scenario import ArmParams, VdpParams
+
+# Index layout of a packed parameter vector.
+M1, M2, L1, L2, J1, J2, GRAV = range(7)
+VDP_A, VDP_B = 0, 1
+N_PLANT_PARAMS = 7
+
+
+def pack_params(p: VdpParams | ArmParams, m2: float | None = None) -> np.ndarray:
+    """Parameter vector for the kernel; ``m2`` overrides the arm's second mass (load change)."""
+    out = np.zeros(N_PLANT_PARAMS)
+    if isinstance(p, VdpParams):
+        out[VDP_A], out[VDP_B] = p.a, p.b
+    else:
+        out[:] = (p.m1, p.m2 if m2 is None else m2, p.l1, p.l2, p.J1, p.J2, p.g)
+    return out
+
+
+@njit(cache=True, inline="always")
+def vdp_drift(x1: float, x2: float, p: np.ndarray) -> float:
+    """F(x) of (50); B(x) = 1."""
+    return -p[VDP_A] * x1 + p[VDP_B] * x2 * (1.0 - x1 * x1)
+
+
+@njit(cache=True, inline="always")
+def arm_mass(q2: float, p: np.ndarray) -> tuple[float, float, float]:
+    """Entries (M11, M12, M22) of the symmetric inertia matrix M(q) of (60)."""
+    m1, m2, l1, l2 = p[M1], p[M2], p[L1], p[L2]
+    c2 = math.cos(q2)
+    m22 = m2 * l2 * l2
+    m11 = (m1 + m2) * l1 * l1 + m22 + 2.0 * m2 * l1 * l2 * c2 + p[J1]
+    m12 = m22 + m2 * l1 * l2 * c2
+    return m11, m12, m22 + p[J2]
+
+
+@njit(cache=True, inline="always")
+def arm_bias(
+    q1: float, q2: float, dq1: float, dq2: float, p: np.ndarray, coriolis_printed: bool, gravity_printed: bool
+) -> tuple[float, float]:
+    """h = C(q, q') q' + G(q) of (60)."""
+    m1, m2, l1, l2, g = p[M1], p[M2], p[L1], p[L2], p[GRAV]
+    h = m2 * l1 * l2 * math.sin(q2)
+    if coriolis_printed:
+        c1 = -h * dq1 * dq1 - 2.0 * h * dq1 * dq2
+        c2 = h * dq2 * dq2
+    else:
+        c1 = -h * (2.0 * dq1 * dq2 + dq2 * dq2)
+        c2 = h * dq1 * dq1
+    g12 = m2 * g * l2 * math.cos(q1 + q2)
+    g1 = (m1 + m2) * g * l1 * math.cos(q2 if gravity_printed else q1) + g12
+    return c1 + g1, c2 + g12
+
+
+@njit(cache=True, inline="always")
+def solve2(m11: float, m12: float, m22: float, b1: float, b2: float) -> tuple[float, float]:
+    """Solve the symmetric 2x2 system M a = b."""
+    det = m11 * m22 - m12 * m12
+    return (m22 * b1 - m12 * b2) / det, (m11 * b2 - m12 * b1) / det
+
+
+@njit(cache=True, inline="always")
+def arm_accel(
+    q1: float, q2: float, dq1: float, dq2: float, tau1: float, tau2: float,
+    p: np.ndarray, coriolis_printed: bool, gravity_printed: bool,
+) -> tuple[float, float]:
+    """q'' = M^-1 (tau - C q' - G) of (60)."""
+    m11, m12, m22 = arm_mass(q2, p)
+    h1, h2 = arm_bias(q1, q2, dq1, dq2, p, coriolis_printed, gravity_printed)
+    return solve2(m11, m12, m22, tau1 - h1, tau2 - h2)
+
+
+@njit(cache=True)
+def arm_energy(q1: float, q2: float, dq1: float, dq2: float, p: np.ndarray) -> float:
+    """Kinetic plus potential energy of the arm, in J; constant along free motion of the default model."""
+    m11, m12, m22 = arm_mass(q2, p)
+    kinetic = 0.5 * (m11 * dq1 * dq1 + 2.0 * m12 * dq1 * dq2 + m22 * dq2 * dq2)
+    potential = (p[M1] + p[M2]) * p[GRAV] * p[L1] * math.sin(q1) + p[M2] * p[GRAV] * p[L2] * math.sin(q1 + q2)
+    return kinetic + potential
+
+
+def arm_points(q1: np.ndarray, q2: np.ndarray, p: ArmParams) -> tuple[np.ndarray, np.ndarray]:
+    """Elbow and end-effector positions (x right, y up, metres) for joint angles from the horizontal."""
+    elbow = np.stack([p.l1 * np.cos(q1), p.l1 * np.sin(q1)], axis=-1)
+    tip = elbow + np.stack([p.l2 * np.cos(q1 + q2), p.l2 * np.sin(q1 + q2)], axis=-1)
+    return elbow, tip

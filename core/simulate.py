@@ -1,0 +1,166 @@
+"""Run scenarios: pack a :class:`~core.scenario.Scenario` for the kernel and wrap the result.
+
+``simulate(scenario, run)`` returns one :class:`~core.trace.Trace`; ``simulate_all`` runs every
+run of a scenario, in parallel threads (the kernel releases the GIL).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+
+import numpy as np
+
+from .functions import omega0_coeffs, omega_coeffs
+from .kernel import run_kernel
+from .layout import (
+    CONTROLLER_IDS, DELTA, EXPLODED, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED,
+    F_GRAVITY_PRINTED, F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED,
+    N_COEFFS, N_FLAGS, N_GAINS, N_SIGNALS, NONFINITE, OK, PHI1, PLANT_IDS, S_D_DOT, SIGMA, SIGMA0,
+    SIGNALS, STATE_LIMIT, TERM_IDS, THETA, VARPI, VARPI0, ETA1,
+)
+from .plants import pack_params
+from .scenario import GAIN_NAMES, Run, Scenario, Signal
+from .trace import Trace
+
+
+def pack_gains(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Gain matrix G[gain, channel] and the derived patch coefficients K[coeff, channel]."""
+    nc = sc.channels
+    G = np.array([sc.gains[name] for name in GAIN_NAMES], dtype=np.float64).reshape(N_GAINS, nc)
+    K = np.zeros((N_COEFFS, nc))
+    for c in range(nc):
+        K[VARPI, c], K[SIGMA, c] = omega_coeffs(G[PHI1, c], G[DELTA, c], G[THETA, c])
+        K[VARPI0, c], K[SIGMA0, c] = omega0_coeffs(G[PHI1, c], G[DELTA, c])
+    return G, K
+
+
+def pack_signal(sig: Signal, nc: int) -> np.ndarray:
+    """Terms as rows (kind, amp, rate or 2 pi f, phase), padded to the longest channel."""
+    width = max([len(ch) for ch in sig] + [1])
+    out = np.zeros((nc, width, 4))
+    for c, ch in enumerate(sig):
+        for k, term in enumerate(ch):
+            rate = term.rate if term.kind == "exp" else 2.0 * math.pi * term.freq_hz
+            out[c, k] = (TERM_IDS[term.kind], term.amp, rate, term.phase)
+    return out
+
+
+def pack_flags(sc: Scenario, run: Run) -> np.ndarray:
+    o = sc.options
+    flags = np.zeros(N_FLAGS, dtype=np.int64)
+    flags[F_OBSERVER] = run.observer
+    flags[F_LAMBDA_DIFF] = o.lambda_form == "difference"
+    flags[F_REACHING_PRINTED] = o.reaching_as_printed
+    flags[F_OMEGA_DOT_PRINTED] = o.omega_dot_as_printed
+    flags[F_FEEDFORWARD_PRINTED] = o.feedforward_as_printed
+    flags[F_CORIOLIS_PRINTED] = o.coriolis_as_printed
+    flags[F_GRAVITY_PRINTED] = o.gravity_as_printed
+    flags[F_DIST_ACCEL] = o.disturbance_input == "acceleration"
+    flags[F_NOISE] = o.noise_std > 0.0
+    return flags
+
+
+def measurement_noise(sc: Scenario) -> np.ndarray:
+    """White noise on the measured x2, one row per step; the same seed gives the same noise."""
+    if sc.options.noise_std <= 0.0:
+        return np.zeros((1, sc.channels))
+    rng = np.random.default_rng(sc.options.seed)
+    return rng.normal(0.0, sc.options.noise_std, size=(sc.n_steps + 1, sc.channels))
+
+
+def stride_for(sc: Scenario) -> int:
+    """Record every stride-th step so that a run keeps at most ``options.max_samples`` samples."""
+    return max(1, math.ceil((sc.n_steps + 1) / sc.options.max_samples))
+
+
+@dataclass(frozen=True)
+class Packed:
+    """Everything the kernel needs that does not depend on the run."""
+
+    plant: int
+    G: np.ndarray
+    K: np.ndarray
+    p_true: np.ndarray
+    p_load: np.ndarray
+    t_load: float
+    p_nom: np.ndarray
+    dist: np.ndarray
+    des: np.ndarray
+    init: np.ndarray
+    noise: np.ndarray
+    stride: int
+
+
+def pack(sc: Scenario) -> Packed:
+    G, K = pack_gains(sc)
+    nc = sc.channels
+    load = sc.plant.load_change
+    p_true = pack_params(sc.plant.params)
+    v_init = G[ETA1] if sc.init.v is None else np.full(nc, sc.init.v)
+    init = np.vstack([np.full(nc, sc.init.D_hat), v_init, np.full(nc, sc.init.v1), np.full(nc, sc.init.chi)])
+    return Packed(
+        plant=PLANT_IDS[sc.plant.kind],
+        G=G,
+        K=K,
+        p_true=p_true,
+        p_load=pack_params(sc.plant.params, m2=load.m2) if load else p_true,
+        t_load=load.t if load else math.inf,
+        p_nom=pack_params(sc.plant.nominal),
+        dist=pack_signal(sc.disturbance, nc),
+        des=pack_signal(sc.desired, nc),
+        init=init,
+        noise=measurement_noise(sc),
+        stride=stride_for(sc),
+    )
+
+
+def simulate(sc: Scenario, run: Run, packed: Packed | None = None) -> Trace:
+    """Simulate one run of a scenario."""
+    pk = packed or pack(sc)
+    nc = sc.channels
+    n_steps = sc.n_steps
+    n_rows = n_steps // pk.stride + 1
+    out = np.zeros((n_rows, N_SIGNALS, nc))
+    tout = np.zeros(n_rows)
+    status, k_end, rows = run_kernel(
+        pk.plant, CONTROLLER_IDS[run.controller], pack_flags(sc, run), pk.G, pk.K, pk.p_true,
+        pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, np.asarray(run.x0, dtype=np.float64),
+        pk.init, sc.dt, n_steps, pk.stride, pk.noise, out, tout,
+    )
+    out = out[:rows]
+    if rows > 1:
+        out[0, S_D_DOT] = out[1, S_D_DOT]  # no backward difference exists at t = 0
+    signals = {name: np.ascontiguousarray(out[:, i, :]) for i, name in enumerate(SIGNALS)}
+    message = ""
+    if status != OK:
+        t_fail = k_end * sc.dt
+        why = "a value became non-finite" if status == NONFINITE else f"|state| exceeded {STATE_LIMIT:g}"
+        message = f"{run.label} diverged at t = {t_fail:.6g} s: {why}"
+    return Trace(
+        label=run.label,
+        controller=run.controller,
+        observer=run.observer,
+        x0=run.x0,
+        t=tout[:rows],
+        signals=signals,
+        gains=dict(sc.gains),
+        dt=sc.dt,
+        status="ok" if status == OK else "diverged",
+        message=message,
+        meta={"plant": sc.plant.kind, "stride": pk.stride, "steps": int(k_end),
+              "t_fail": None if status == OK else k_end * sc.dt, "status_code": int(status)},
+    )
+
+
+def simulate_all(sc: Scenario, runs: tuple[Run, ...] | None = None, *, workers: int | None = None) -> list[Trace]:
+    """Simulate several runs (default: all of the scenario's) in parallel threads, in order."""
+    runs = sc.runs if runs is None else runs
+    pk = pack(sc)
+    workers = workers or min(len(runs), os.cpu_count() or 1)
+    if workers <= 1 or len(runs) <= 1:
+        return [simulate(sc, r, pk) for r in runs]
+    with ThreadPoolExecutor(max_workers=workers) as pool:
+        return list(pool.map(lambda r: simulate(sc, r, pk), runs))

@@ -1,0 +1,74 @@
+"""Simulation results: one :class:`Trace` per run, every signal as an array (samples, channels)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Mapping
+
+import numpy as np
+
+from .layout import SIGNALS
+
+#: What each recorded signal is, for plot labels and exported column headers.
+SIGNAL_DOC: Mapping[str, str] = {
+    "x1": "position x1 (q for the arm)",
+    "x2": "velocity x2 (dq for the arm)",
+    "xd1": "desired position",
+    "xd2": "desired velocity",
+    "e1": "tracking error xi1 = x1 - xd1",
+    "e2": "tracking error xi2 = x2 - xd2 (measured)",
+    "s": "sliding variable s",
+    "u": "control input u",
+    "d": "external disturbance d(t)",
+    "D": "true lumped disturbance D of (1)/(61)",
+    "D_dot": "dD/dt (backward difference over one step)",
+    "D_hat": "observer estimate D_hat (18)",
+    "Lambda": "observer sliding variable Lambda (18)",
+    "v": "adaptive gain v(t) (22)",
+    "v1": "second adaptation layer v1(t) (22)",
+    "chi": "fal filter state chi (24)",
+    "eps": "adaptation error epsilon (23)",
+}
+assert tuple(SIGNAL_DOC) == SIGNALS
+
+
+@dataclass(frozen=True, eq=False)
+class Trace:
+    """One simulated run.
+
+    ``signals[name]`` has shape (n_samples, n_channels); ``t`` has shape (n_samples,). ``status``
+    is ``"ok"`` or ``"diverged"``; ``message`` says when and why a run stopped early.
+    """
+
+    label: str
+    controller: str
+    observer: bool
+    x0: tuple[float, ...]
+    t: np.ndarray
+    signals: Mapping[str, np.ndarray]
+    gains: Mapping[str, tuple[float, ...]]
+    dt: float
+    status: str = "ok"
+    message: str = ""
+    meta: Mapping[str, object] = field(default_factory=dict)
+
+    def __getitem__(self, name: str) -> np.ndarray:
+        return self.signals[name]
+
+    def __getattr__(self, name: str) -> np.ndarray:
+        # Only reached for names that are not dataclass fields: expose signals as attributes.
+        signals = object.__getattribute__(self, "signals")
+        if name in signals:
+            return signals[name]
+        raise AttributeError(name)
+
+    @property
+    def channels(self) -> int:
+        return self.signals["x1"].shape[1]
+
+    @property
+    def ok(self) -> bool:
+        return self.status == "ok"
+
+    def gain(self, name: str, channel: int) -> float:
+        return self.gains[name][channel]
