@@ -1,0 +1,101 @@
+"""The paper's piecewise functions: values, C1 continuity at delta, exact derivatives."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from core.functions import (
+    fal, gamma, kappa, omega, omega0, omega0_coeffs, omega0_prime, omega1, omega1_prime,
+    omega_coeffs, omega_prime, sig,
+)
+
+phi_s = st.floats(0.05, 0.95)
+delta_s = st.floats(0.005, 0.9)
+theta_s = st.floats(1.05, 1.95)
+psi_s = st.floats(1.1, 4.0)
+
+
+def test_sig_is_odd_and_never_fractional_powers_a_negative() -> None:
+    for x in (-2.5, -1e-9, 0.0, 1e-9, 2.5):
+        for a in (0.3, 0.6, 1.0, 2.0):
+            assert sig(x, a) == -sig(-x, a)
+            assert math.isfinite(sig(x, a))
+    assert sig(-8.0, 1.0 / 3.0) == -(8.0 ** (1.0 / 3.0))
+    assert sig(0.0, 0.5) == 0.0
+
+
+def test_switched_exponents_of_lemma3() -> None:
+    close = math.isclose
+    assert close(kappa(2.0, 3.0), 3.0) and close(kappa(0.5, 3.0), 1.0) and close(kappa(-2.0, 3.0), 3.0)
+    assert close(gamma(2.0, 3.0, 0.6), 3.0) and close(gamma(-0.5, 3.0, 0.6), 0.6)
+
+
+def _one_sided(f, x0: float, h: float = 1e-7):
+    """Values and slopes of f just left and right of x0."""
+    left = (f(x0 - h), (f(x0 - h) - f(x0 - 2 * h)) / h)
+    right = (f(x0 + h), (f(x0 + 2 * h) - f(x0 + h)) / h)
+    return left, right
+
+
+@settings(max_examples=60, deadline=None)
+@given(phi1=phi_s, delta=delta_s, theta=theta_s, psi1=psi_s)
+def test_patches_are_c1_at_delta(phi1: float, delta: float, theta: float, psi1: float) -> None:
+    w0, s0 = omega0_coeffs(phi1, delta)
+    w1, s1 = omega_coeffs(phi1, delta, theta)
+    fns = {
+        "omega0": (lambda x: omega0(x, phi1, delta, w0, s0), lambda x: omega0_prime(x, phi1, delta, w0, s0)),
+        "omega1": (lambda x: omega1(x, phi1, delta, theta, w1, s1), lambda x: omega1_prime(x, phi1, delta, theta, w1, s1)),
+        "omega": (lambda x: omega(x, psi1, phi1, delta, theta, w1, s1), lambda x: omega_prime(x, psi1, phi1, delta, theta, w1, s1)),
+    }
+    for name, (f, df) in fns.items():
+        for x0 in (delta, -delta):
+            inner = x0 - math.copysign(1e-12, x0)
+            outer = x0 + math.copysign(1e-12, x0)
+            # value and exact derivative agree across the border
+            assert math.isclose(f(inner), f(outer), rel_tol=1e-8, abs_tol=1e-10), name
+            assert math.isclose(df(inner), df(outer), rel_tol=1e-6, abs_tol=1e-8), name
+            assert math.isclose(f(outer), math.copysign(delta**phi1, x0), rel_tol=1e-9), name
+
+
+@settings(max_examples=60, deadline=None)
+@given(phi1=phi_s, delta=delta_s, theta=theta_s, psi1=psi_s, u=st.floats(-3.0, 3.0))
+def test_derivatives_match_central_differences(phi1, delta, theta, psi1, u) -> None:
+    x = u
+    if min(abs(abs(x) - delta), abs(abs(x) - 1.0), abs(x)) < 1e-3:
+        return  # a breakpoint: one-sided derivatives are checked above
+    w0, s0 = omega0_coeffs(phi1, delta)
+    w1, s1 = omega_coeffs(phi1, delta, theta)
+    h = 1e-6 * max(1.0, abs(x))
+    pairs = [
+        (lambda y: omega0(y, phi1, delta, w0, s0), omega0_prime(x, phi1, delta, w0, s0)),
+        (lambda y: omega1(y, phi1, delta, theta, w1, s1), omega1_prime(x, phi1, delta, theta, w1, s1)),
+        (lambda y: omega(y, psi1, phi1, delta, theta, w1, s1), omega_prime(x, psi1, phi1, delta, theta, w1, s1)),
+    ]
+    for f, exact in pairs:
+        numeric = (f(x + h) - f(x - h)) / (2 * h)
+        assert math.isclose(numeric, exact, rel_tol=1e-4, abs_tol=1e-5)
+
+
+def test_fig1_omega1_is_steeper_than_omega0_near_zero() -> None:
+    """Fig. 1 (delta = 0.1, phi1 = 0.6, theta = 1.2): omega1 lies above omega0 on (0, delta)."""
+    phi1, delta, theta = 0.6, 0.1, 1.2
+    w0, s0 = omega0_coeffs(phi1, delta)
+    w1, s1 = omega_coeffs(phi1, delta, theta)
+    xs = np.linspace(1e-6, delta, 400)[:-1]
+    o0 = np.array([omega0(x, phi1, delta, w0, s0) for x in xs])
+    o1 = np.array([omega1(x, phi1, delta, theta, w1, s1) for x in xs])
+    assert np.all(o1 > o0)
+    # the slope at the origin is what "faster" means for x1' = -beta1 omega(x1)
+    assert omega1_prime(0.0, phi1, delta, theta, w1, s1) > 2.0 * omega0_prime(0.0, phi1, delta, w0, s0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(mu=st.floats(0.05, 0.95), delta0=st.floats(1e-3, 0.9))
+def test_fal_is_continuous_at_delta0(mu: float, delta0: float) -> None:
+    for d in (delta0, -delta0):
+        assert math.isclose(fal(d * (1 - 1e-12), mu, delta0), fal(d * (1 + 1e-12), mu, delta0), rel_tol=1e-9)
+    assert fal(0.0, mu, delta0) == 0.0
