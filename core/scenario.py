@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any, Mapping
 
@@ -33,7 +33,7 @@ class ScenarioError(ValueError):
 
 @dataclass(frozen=True)
 class GainSpec:
-    """Valid range and meaning of one gain; ``lo``/``hi`` are open bounds unless ``closed``."""
+    """Valid range and meaning of one gain; ``lo`` and ``hi`` are open bounds."""
 
     name: str
     symbol: str
@@ -203,9 +203,6 @@ class Scenario:
 
     def to_dict(self) -> dict[str, Any]:
         return scenario_to_dict(self)
-
-    def with_changes(self, **changes: Any) -> "Scenario":
-        return replace(self, **changes)
 
 
 # ---------------------------------------------------------------------------------------------
