@@ -227,7 +227,10 @@ def _jsonable(v: Any) -> bool:
 def _number(key: str, v: Any) -> float:
     if isinstance(v, bool) or not isinstance(v, (int, float)):
         raise _fail(key, v, "a number")
-    x = float(v)
+    try:
+        x = float(v)
+    except OverflowError:
+        raise _fail(key, v, "a finite number") from None
     if not math.isfinite(x):
         raise _fail(key, v, "a finite number")
     return x
@@ -266,7 +269,8 @@ def _mapping(key: str, v: Any, allowed: tuple[str, ...], required: tuple[str, ..
         raise _fail(key, v, "an object")
     for k in v:
         if k not in allowed:
-            raise ScenarioError(f"{key}.{k}: unknown key; allowed keys: {', '.join(allowed)}")
+            shown = json.dumps(str(k))[1:-1][:40]  # escaped, so a key cannot break the one-line message
+            raise ScenarioError(f"{key}.{shown}: unknown key; allowed keys: {', '.join(allowed)}")
     for k in required:
         if k not in v:
             raise ScenarioError(f"{key}.{k}: missing")
@@ -352,6 +356,12 @@ def _signal(key: str, v: Any, nc: int) -> Signal:
     )
 
 
+def _figure(key: str, v: Any) -> int:
+    if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 99:
+        raise _fail(key, v, "a figure number from 1 to 99")
+    return v
+
+
 def _run(key: str, v: Any, nc: int) -> Run:
     m = _mapping(key, v, ("label", "controller", "observer", "x0"), ("controller", "x0"))
     controller = _string(f"{key}.controller", m["controller"], CONTROLLERS)
@@ -425,11 +435,11 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
     runs = _list("runs", m["runs"], 16)
     if not runs:
         raise _fail("runs", m["runs"], "at least one run")
-    figures = tuple(
-        int(_positive(f"figures[{i}]", f)) for i, f in enumerate(_list("figures", m.get("figures", []), 32))
-    )
-    notes_raw = _mapping("notes", m.get("notes", {}), tuple(m.get("notes", {}) or ()))
-    notes = {str(k): _string(f"notes.{k}", v) for k, v in notes_raw.items()}
+    figures = tuple(_figure(f"figures[{i}]", f) for i, f in enumerate(_list("figures", m.get("figures", []), 32)))
+    notes_raw = m.get("notes", {})
+    if not isinstance(notes_raw, Mapping):
+        raise _fail("notes", notes_raw, "an object of strings")
+    notes = {str(k): _string(f"notes.{json.dumps(str(k))[1:-1][:40]}", v) for k, v in notes_raw.items()}
     return Scenario(
         name=_string("name", m.get("name", "custom"), max_len=80),
         title=_string("title", m.get("title", ""), max_len=200),
@@ -506,6 +516,8 @@ def parse_scenario_json(text: str | bytes, *, max_steps: int = MAX_STEPS) -> Sce
         raise ScenarioError(f"file: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
     except RecursionError:
         raise ScenarioError("file: JSON nested too deeply") from None
+    except ValueError as exc:  # e.g. an integer literal with more digits than Python converts
+        raise ScenarioError(f"file: not a usable JSON value ({exc})".split("\n")[0]) from None
     return scenario_from_dict(data, max_steps=max_steps)
 
 

@@ -3,10 +3,18 @@
 from __future__ import annotations
 
 import functools
+import os
 
 import pytest
+from hypothesis import settings
 
 from core import load_preset, simulate_all
+
+# CI runs property tests with a fixed seed so that a landing never depends on luck; locally
+# hypothesis explores new examples on every run.
+settings.register_profile("ci", derandomize=True, print_blob=True)
+if os.environ.get("CI"):
+    settings.load_profile("ci")
 
 
 @functools.lru_cache(maxsize=None)
