@@ -18,7 +18,8 @@ from .layout import (
     ARM, EXPLODED, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED, F_GRAVITY_PRINTED,
     F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED, NONFINITE, OK,
     S_CHI, S_D, S_D_DOT, S_D_EXT, S_D_HAT, S_E1, S_E2, S_EPS, S_LAMBDA, S_S, S_U, S_V, S_V1, S_X1,
-    S_X2, S_XD1, S_XD2, STATE_LIMIT, TERM_CONST, TERM_COS, TERM_EXP, TERM_SIN,
+    S_X2, S_XD1, S_XD2, STATE_LIMIT, TERM_CONST, TERM_COS, TERM_EXP, TERM_SIN, X_CHI, X_D_HAT,
+    X_D_PREV, X_DQ, X_E_PREV, X_PHI, X_Q, X_V, X_V1,
 )
 from .observer import adaptive_rates, e_loop, estimate_rate
 from .plants import arm_accel, arm_bias, arm_mass, vdp_drift
@@ -99,18 +100,25 @@ def run_kernel(
     p_nom: np.ndarray,
     dist: np.ndarray,
     des: np.ndarray,
-    x0: np.ndarray,
-    init: np.ndarray,
+    X: np.ndarray,
+    k0: int,
     dt: float,
-    n_steps: int,
+    n_eval: int,
+    advance_last: bool,
     stride: int,
     noise: np.ndarray,
     out: np.ndarray,
     tout: np.ndarray,
 ) -> tuple[int, int, int]:
-    """Simulate ``n_steps`` steps; fill ``out[row, signal, channel]`` every ``stride`` steps.
+    """Evaluate the loop at steps k0 ... k0 + n_eval - 1, advancing the state ``X`` in place.
 
-    Returns (status, last step reached, rows written); status is OK, NONFINITE or EXPLODED
+    ``X[row, channel]`` (rows in core.layout: X_Q ... X_D_PREV) is the resumable state, so a run
+    can be continued chunk by chunk with new gains or flags in between (live mode). The state is
+    advanced after every evaluation except the last one when ``advance_last`` is false (a whole
+    run then ends with a recorded sample at t_final). ``out[row, signal, channel]`` is filled every
+    ``stride`` evaluations; ``noise`` has one row per evaluation when noise is on.
+
+    Returns (status, evaluations done, rows written); status is OK, NONFINITE or EXPLODED
     (|state| > STATE_LIMIT).
     """
     nc = G.shape[1]
@@ -122,26 +130,16 @@ def run_kernel(
     has_noise = flags[F_NOISE] != 0
     cor, grav = flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0
 
-    # Plant state (positions, velocities); channel 2 stays zero for the circuit.
-    q = np.zeros(2)
-    dq = np.zeros(2)
-    for c in range(nc):
-        q[c] = x0[c]
-        dq[c] = x0[nc + c]
-    # Observer and adaptive-law states, initialised from ``init`` rows (D_hat, v, v1, chi).
-    phi = np.zeros(2)
-    d_hat = np.zeros(2)
-    v = np.zeros(2)
-    v1 = np.zeros(2)
-    chi = np.zeros(2)
-    e_prev = np.zeros(2)
-    d_prev = np.zeros(2)
-    for c in range(nc):
-        phi[c] = dq[c]  # e(0) = 0: the observer starts on the measured velocity
-        d_hat[c] = init[0, c] if use_obs else 0.0
-        v[c] = init[1, c]
-        v1[c] = init[2, c]
-        chi[c] = init[3, c]
+    # Views into the resumable state; channel 2 stays zero for the circuit.
+    q = X[X_Q]
+    dq = X[X_DQ]
+    phi = X[X_PHI]
+    d_hat = X[X_D_HAT]
+    v = X[X_V]
+    v1 = X[X_V1]
+    chi = X[X_CHI]
+    e_prev = X[X_E_PREV]
+    d_prev = X[X_D_PREV]
     y1 = np.zeros(2)
     y2 = np.zeros(2)
     a_cmd = np.zeros(2)
@@ -150,8 +148,9 @@ def run_kernel(
     row = 0
     status = OK
     k = 0
-    for k in range(n_steps + 1):
-        t = k * dt
+    for k in range(n_eval):
+        t = (k0 + k) * dt
+        first = k0 + k == 0
         for c in range(nc):
             y1[c] = q[c]
             y2[c] = dq[c] + (noise[k, c] if has_noise else 0.0)
@@ -198,7 +197,7 @@ def run_kernel(
                 loop = e_loop(e, G, c)
                 dphi = measured_model[c] + d_hat[c] - loop
                 if lam_diff:
-                    e_dot = (e - e_prev[c]) / dt if k > 0 else 0.0
+                    e_dot = 0.0 if first else (e - e_prev[c]) / dt
                 else:
                     e_dot = dphi - true_acc[c]
                 e_prev[c] = e
@@ -215,7 +214,7 @@ def run_kernel(
                 out[row, S_U, c] = u[c]
                 out[row, S_D_EXT, c] = signal(dist, c, t)[0]
                 out[row, S_D, c] = lumped[c]
-                out[row, S_D_DOT, c] = (lumped[c] - d_prev[c]) / dt if k > 0 else 0.0
+                out[row, S_D_DOT, c] = 0.0 if first else (lumped[c] - d_prev[c]) / dt
                 out[row, S_D_HAT, c] = d_hat[c]
                 out[row, S_LAMBDA, c] = lam
                 out[row, S_V, c] = v[c]
@@ -226,7 +225,8 @@ def run_kernel(
         if row < out.shape[0] and k % stride == 0:
             tout[row] = t
             row += 1
-        if k == n_steps:
+        if k == n_eval - 1 and not advance_last:
+            k += 1
             break
 
         # Observer: one Euler step.
@@ -270,5 +270,7 @@ def run_kernel(
         if worst > STATE_LIMIT:
             status = EXPLODED
             break
+    else:
+        k = n_eval
     return status, k, row
 

@@ -45,6 +45,10 @@ SIGNALS = (
  S_D_HAT, S_LAMBDA, S_V, S_V1, S_CHI, S_EPS) = range(len(SIGNALS))
 N_SIGNALS = len(SIGNALS)
 
+# Rows of the resumable state X[row, channel] the kernel reads and updates in place.
+(X_Q, X_DQ, X_PHI, X_D_HAT, X_V, X_V1, X_CHI, X_E_PREV, X_D_PREV) = range(9)
+N_STATE = 9
+
 # Kernel exit status.
 OK, NONFINITE, EXPLODED = 0, 1, 2
 #: |state| above this counts as divergence (rad, rad/s or circuit units).

@@ -18,8 +18,9 @@ from .kernel import run_kernel
 from .layout import (
     CONTROLLER_IDS, DELTA, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED,
     F_GRAVITY_PRINTED, F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED,
-    N_COEFFS, N_FLAGS, N_GAINS, N_SIGNALS, NONFINITE, OK, PHI1, PLANT_IDS, S_D_DOT, SIGMA, SIGMA0,
-    SIGNALS, STATE_LIMIT, TERM_IDS, THETA, VARPI, VARPI0, ETA1,
+    N_COEFFS, N_FLAGS, N_GAINS, N_SIGNALS, N_STATE, NONFINITE, OK, PHI1, PLANT_IDS, S_D_DOT, SIGMA,
+    SIGMA0, SIGNALS, STATE_LIMIT, TERM_IDS, THETA, VARPI, VARPI0, ETA1, X_CHI, X_D_HAT, X_DQ, X_PHI,
+    X_Q, X_V, X_V1,
 )
 from .plants import pack_params
 from .scenario import GAIN_NAMES, Run, Scenario, Signal
@@ -117,6 +118,25 @@ def pack(sc: Scenario) -> Packed:
     )
 
 
+def initial_state(run: Run, pk: Packed) -> np.ndarray:
+    """The kernel's resumable state X[row, channel] at t = 0 (rows X_Q ... X_D_PREV of core.layout)."""
+    nc = pk.G.shape[1]
+    X = np.zeros((N_STATE, 2))
+    X[X_Q, :nc] = run.x0[:nc]
+    X[X_DQ, :nc] = run.x0[nc:]
+    X[X_PHI, :nc] = run.x0[nc:]  # e(0) = 0: the observer starts on the measured velocity
+    X[X_D_HAT, :nc] = pk.init[0] if run.observer else 0.0
+    X[X_V, :nc] = pk.init[1]
+    X[X_V1, :nc] = pk.init[2]
+    X[X_CHI, :nc] = pk.init[3]
+    return X
+
+
+def divergence_message(label: str, status: int, t_fail: float) -> str:
+    why = "a value became non-finite" if status == NONFINITE else f"|state| exceeded {STATE_LIMIT:g}"
+    return f"{label} diverged at t = {t_fail:.6g} s: {why}"
+
+
 def simulate(sc: Scenario, run: Run, packed: Packed | None = None) -> Trace:
     """Simulate one run of a scenario."""
     pk = packed or pack(sc)
@@ -127,18 +147,14 @@ def simulate(sc: Scenario, run: Run, packed: Packed | None = None) -> Trace:
     tout = np.zeros(n_rows)
     status, k_end, rows = run_kernel(
         pk.plant, CONTROLLER_IDS[run.controller], pack_flags(sc, run), pk.G, pk.K, pk.p_true,
-        pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, np.asarray(run.x0, dtype=np.float64),
-        pk.init, sc.dt, n_steps, pk.stride, pk.noise, out, tout,
+        pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, initial_state(run, pk), 0, sc.dt,
+        n_steps + 1, False, pk.stride, pk.noise, out, tout,
     )
     out = out[:rows]
     if rows > 1:
         out[0, S_D_DOT] = out[1, S_D_DOT]  # no backward difference exists at t = 0
     signals = {name: np.ascontiguousarray(out[:, i, :]) for i, name in enumerate(SIGNALS)}
-    message = ""
-    if status != OK:
-        t_fail = k_end * sc.dt
-        why = "a value became non-finite" if status == NONFINITE else f"|state| exceeded {STATE_LIMIT:g}"
-        message = f"{run.label} diverged at t = {t_fail:.6g} s: {why}"
+    t_fail = None if status == OK else (k_end + 1) * sc.dt
     return Trace(
         label=run.label,
         controller=run.controller,
@@ -149,9 +165,9 @@ def simulate(sc: Scenario, run: Run, packed: Packed | None = None) -> Trace:
         gains=dict(sc.gains),
         dt=sc.dt,
         status="ok" if status == OK else "diverged",
-        message=message,
-        meta={"plant": sc.plant.kind, "stride": pk.stride, "steps": int(k_end),
-              "t_fail": None if status == OK else k_end * sc.dt, "status_code": int(status)},
+        message="" if t_fail is None else divergence_message(run.label, status, t_fail),
+        meta={"plant": sc.plant.kind, "stride": pk.stride, "steps": int(k_end), "t_fail": t_fail,
+              "status_code": int(status)},
     )
 
 
