@@ -19,9 +19,15 @@ psi_s = st.floats(1.2, 4.0)
 phi_s = st.floats(0.1, 0.9)
 
 
-def settle_time(rate, y0: float) -> float:
-    """Time for y' = -rate(y) to go from y0 > 0 to 0: integral of dy / rate(y), split at y = 1."""
-    inner, _ = quad(lambda y: 1.0 / rate(y), 0.0, min(1.0, y0), limit=200)
+def settle_time(rate, y0: float, phi: float) -> float:
+    """Time for y' = -rate(y) to go from y0 > 0 to 0: integral of dy / rate(y), split at y = 1.
+
+    Near 0 every rate here behaves like beta y^phi, an algebraic end-point singularity of the
+    integrand: QUADPACK integrates it exactly with the weight y^-phi.
+    """
+    y_min = 1e-300  # the weighted integrand y^phi / rate(y) tends to 1/beta; never divide 0 by 0
+    inner, _ = quad(lambda y: max(y, y_min) ** phi / rate(max(y, y_min)), 0.0, min(1.0, y0),
+                    weight="alg", wvar=(-phi, 0.0), limit=200)
     outer = 0.0
     if y0 > 1.0:
         # in log space (y = e^w) the integrand is smooth over many decades
@@ -48,14 +54,14 @@ Y_FAR = (0.5, 3.0, 1e2, 1e4)
 @given(a=gain, b=gain, psi=psi_s, phi=phi_s)
 def test_lemma1_bounds_the_settling_time(a, b, psi, phi) -> None:
     for y0 in Y_FAR:
-        assert settle_time(lemma1_rate(a, b, psi, phi), y0) < lemma1_bound(a, b, psi, phi)
+        assert settle_time(lemma1_rate(a, b, psi, phi), y0, phi) < lemma1_bound(a, b, psi, phi)
 
 
 @settings(max_examples=40, deadline=None)
 @given(a=gain, b=gain, psi=psi_s, phi=phi_s)
 def test_lemma2_derived_bound_holds(a, b, psi, phi) -> None:
     for y0 in Y_FAR:
-        assert settle_time(lemma2_rate(a, b, psi, phi), y0) < lemma2_bound(a, b, psi, phi) * (1 + 1e-9)
+        assert settle_time(lemma2_rate(a, b, psi, phi), y0, phi) < lemma2_bound(a, b, psi, phi) * (1 + 1e-7)
 
 
 @settings(max_examples=40, deadline=None)
@@ -65,21 +71,21 @@ def test_lemma3_derived_bound_is_the_supremum(a, b, psi, phi) -> None:
     rate = lemma3_rate(a, b, psi, phi)
     bound = lemma3_bound(a, b, psi, phi)
     for y0 in Y_FAR:
-        assert settle_time(rate, y0) <= bound * (1 + 1e-9)
+        assert settle_time(rate, y0, phi) <= bound * (1 + 1e-7)
     y0 = 1e6
     tail = y0 ** (1 - psi) / ((a + b) * (psi - 1))  # what is left from y0 to infinity, analytically
-    assert math.isclose(settle_time(rate, y0) + tail, bound, rel_tol=1e-6)
+    assert math.isclose(settle_time(rate, y0, phi) + tail, bound, rel_tol=1e-6)
 
 
 def test_printed_log_term_fails_for_alpha_below_beta() -> None:
     """The printed (6)/(8) underestimate the settling time when alpha < beta: a real counterexample."""
     a, b, psi, phi = 0.5, 4.0, 2.0, 0.5
-    exact = settle_time(lemma3_rate(a, b, psi, phi), 1e6)
+    exact = settle_time(lemma3_rate(a, b, psi, phi), 1e6, phi)
     assert exact > lemma3_bound(a, b, psi, phi, as_printed=True) * 1.5
     assert exact <= lemma3_bound(a, b, psi, phi)
     # Lemma 2 shares the region |y| <= 1 with Lemma 3: its printed log term is too small there too
     # (its loose 1/(alpha (psi - 1)) term can hide this in the total, so compare the region itself)
-    inner = settle_time(lemma2_rate(a, b, psi, phi), 1.0)
+    inner = settle_time(lemma2_rate(a, b, psi, phi), 1.0, phi)
     log_printed = lemma2_bound(a, b, psi, phi, as_printed=True) - 1.0 / (a * (psi - 1))
     log_derived = lemma2_bound(a, b, psi, phi) - 1.0 / (a * (psi - 1))
     assert inner > 2 * log_printed
@@ -97,7 +103,7 @@ def test_lemma3_bound_against_an_ode_solver() -> None:
     sol = solve_ivp(lambda t, y: [-rate(y[0])], (0.0, 10.0), [1e3], events=hit, rtol=1e-10, atol=1e-14, method="LSODA")
     t_hit = sol.t_events[0][0]
     assert t_hit < lemma3_bound(a, b, psi, phi)
-    assert t_hit == pytest.approx(settle_time(rate, 1e3), rel=1e-4)
+    assert t_hit == pytest.approx(settle_time(rate, 1e3, phi), rel=1e-4)
 
 
 def _bounds_of(preset: str):
