@@ -25,8 +25,12 @@ from .layout import (
 
 
 @njit(cache=True, inline="always")
-def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: int) -> tuple[float, float]:
-    """Sliding variable s and its slope N = ds/de1, so that s' = e2' + N e2 (35)."""
+def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: int) -> tuple[float, float, float]:
+    """Sliding variable s and the two parts of its slope ds/de1, so that s' = e2' + (n_a + n_b) e2 (35).
+
+    n_a is the alpha1 term's slope, n_b the beta1 term's (beta1 times omega'): (35)/(36) as printed
+    put an extra x2 on the beta1 term only, so the kernel needs them apart.
+    """
     a1, b1, psi1, phi1, delta = G[ALPHA1, c], G[BETA1, c], G[PSI1, c], G[PHI1, c], G[DELTA, c]
     if ctrl == NFNTSMC:
         k1 = kappa(e1, psi1)
@@ -37,8 +41,7 @@ def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: in
         w = omega0(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
         dw = omega0_prime(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
     s = e2 + a1 * sig(e1, k1) + b1 * w
-    slope = a1 * k1 * abs(e1) ** (k1 - 1.0) + b1 * dw
-    return s, slope
+    return s, a1 * k1 * abs(e1) ** (k1 - 1.0), b1 * dw
 
 
 @njit(cache=True, inline="always")

@@ -160,9 +160,9 @@ def run_kernel(
             xd, dxd, ddxd = signal(des, c, t)
             e1 = y1[c] - xd
             e2 = y2[c] - dxd
-            s, slope = surface(ctrl, e1, e2, G, K, c)
+            s, n_a, n_b = surface(ctrl, e1, e2, G, K, c)
             r = reaching(ctrl, s, G, c, reach_pr)
-            shaped = slope * e2 * (e2 if omdot_pr else 1.0)
+            shaped = (n_a + n_b * (e2 if omdot_pr else 1.0)) * e2
             a_cmd[c] = (dxd if ff_pr else ddxd) - d_hat[c] - shaped - r
             if row < out.shape[0] and k % stride == 0:
                 out[row, S_XD1, c] = xd

@@ -89,15 +89,7 @@ def test_load_change_variant_really_changes_the_plant() -> None:
 
 OPTIONS = [
     {"reaching_as_printed": True},
-    pytest.param(
-        {"omega_dot_as_printed": True},
-        marks=pytest.mark.xfail(
-            strict=True,
-            reason="kernel bug: core/kernel.py multiplies the whole slope (alpha1 and beta1 terms) by e2 twice; "
-                   "the printed (35)/(36)/(38) doubles x2 only in beta1 omega_dot(x1) x2",
-        ),
-        id="omega_dot_as_printed",
-    ),
+    {"omega_dot_as_printed": True},
     {"feedforward_as_printed": True},
     {"coriolis_as_printed": True},
     {"gravity_as_printed": True},
