@@ -52,7 +52,11 @@ def write_bytes_atomic(path: str | Path, data: bytes) -> None:
     A reader never sees a half-written file, and a failed write leaves any old file in place.
     """
     p = Path(path)
-    fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
+    except OSError as exc:
+        # Name the file the caller asked for, not the temporary one.
+        raise OSError(exc.errno, exc.strerror, str(p)) from None
     try:
         with os.fdopen(fd, "wb") as fh:
             fh.write(data)
@@ -178,7 +182,8 @@ def traces_to_json(traces: Sequence[Trace]) -> str:
     return json.dumps({"format": FORMAT, "version": VERSION, "runs": runs}, allow_nan=False)
 
 
-def _extension(path: str | Path) -> str:
+def trace_format(path: str | Path) -> str:
+    """The trace format ``path`` asks for: ``.csv``, ``.npz`` or ``.json``; :class:`ExportError` otherwise."""
     ext = Path(path).suffix.lower()
     if ext not in EXTENSIONS:
         raise ExportError(f"{path}: unknown trace file extension {ext or '(none)'!r}; expected one of {', '.join(EXTENSIONS)}")
@@ -187,7 +192,7 @@ def _extension(path: str | Path) -> str:
 
 def write_traces(path: str | Path, traces: Sequence[Trace]) -> None:
     """Write traces to ``path`` atomically, in the format its extension names (.csv, .npz, .json)."""
-    ext = _extension(path)
+    ext = trace_format(path)
     if ext == ".csv":
         write_text_atomic(path, traces_to_csv(traces))
     elif ext == ".npz":
@@ -263,7 +268,7 @@ def _load_json(path: Path) -> dict[str, dict[str, np.ndarray]]:
 def load_traces(path: str | Path) -> dict[str, dict[str, np.ndarray]]:
     """Read a file written by :func:`write_traces`: run label -> {"t": (n,), signal: (n, channels)}."""
     p = Path(path)
-    ext = _extension(p)
+    ext = trace_format(p)
     try:
         if ext == ".csv":
             return _load_csv(p)

@@ -1,0 +1,409 @@
+"""The ``ftsmc`` command line: presets, run, bounds, figures, sweep, serve.
+
+Exit codes: 0 success; 2 bad input (one line on stderr, never a traceback); 1 a run that
+diverged or a renderer that failed (the message says at what time and why). ``main(argv)``
+returns the code, so tests call it in-process.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any, Sequence, TextIO
+
+from core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
+from core.overrides import OVERRIDE_HELP, apply_overrides
+from core.presets import load_preset, preset_names
+from core.scenario import Scenario, ScenarioError, load_scenario
+from core.simulate import simulate_all
+
+from .progress import Progress
+from .summary import bounds_report, channel_bounds, run_summary
+
+
+#: Largest sweep: runs, and steps summed over the runs (about 10 minutes on two cores).
+SWEEP_MAX_RUNS = 100_000
+SWEEP_STEP_BUDGET = 2_000_000_000
+
+
+class UsageError(Exception):
+    """A command-line argument that argparse or a check here rejected."""
+
+
+class _Parser(argparse.ArgumentParser):
+    # argparse prints the whole usage block and exits; the brief is one line and our exit code.
+    def error(self, message: str) -> None:  # type: ignore[override]
+        raise UsageError(f"{self.prog}: {message}")
+
+
+class _Help(argparse.RawDescriptionHelpFormatter):
+    pass
+
+
+# ---------------------------------------------------------------------------------------------
+# Shared argument handling
+
+
+def _add_scenario_args(p: argparse.ArgumentParser, *, timing: bool = True) -> None:
+    p.add_argument("scenario", metavar="PRESET|FILE.json", help="a preset name (see 'ftsmc presets') or a preset file")
+    if timing:
+        p.add_argument("--dt", type=float, help="step size in s (same as --set dt=...)")
+        p.add_argument("--t-final", type=float, help="simulated time in s (same as --set t_final=...)")
+    p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
+                   help="override a gain or scenario field; repeatable (see below)")
+
+
+def resolve_scenario(spec: str) -> Scenario:
+    """A preset by name, else a preset file by path."""
+    if spec in preset_names():
+        return load_preset(spec)
+    path = Path(spec)
+    if path.suffix.lower() == ".json" or path.exists():
+        return load_scenario(path)
+    raise ScenarioError(
+        f"scenario: {spec!r} is neither a preset nor a .json file; presets: {', '.join(preset_names())}"
+    )
+
+
+def _scenario(args: argparse.Namespace) -> Scenario:
+    sc = resolve_scenario(args.scenario)
+    timing = []
+    for flag, key in (("dt", "dt"), ("t_final", "t_final")):
+        value = getattr(args, flag, None)
+        if value is not None:
+            timing.append(f"{key}={value!r}")
+    return apply_overrides(sc, timing + list(args.set))
+
+
+def _output_path(path: str, what: str) -> Path:
+    """Fail before the work, not after it, when an output file cannot be created."""
+    p = Path(path)
+    parent = p.parent
+    if not parent.is_dir():
+        raise UsageError(f"{what}: {path}: the directory {parent} does not exist")
+    if p.is_dir():
+        raise UsageError(f"{what}: {path} is a directory; expected a file name")
+    return p
+
+
+def _dump(obj: Any, out: TextIO) -> None:
+    out.write(json.dumps(obj, indent=2, allow_nan=False) + "\n")
+
+
+def _fmt(x: Any, digits: int = 4, none: str = "-") -> str:
+    if x is None:
+        return none
+    if isinstance(x, (list, tuple)):
+        return " / ".join(_fmt(v, digits, none) for v in x)
+    if isinstance(x, float) and not math.isfinite(x):
+        return "nan"
+    return f"{x:.{digits}g}" if isinstance(x, float) else str(x)
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
+    line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
+    return "\n".join([line(header), line(["-" * w for w in widths])] + [line(r) for r in rows])
+
+
+# ---------------------------------------------------------------------------------------------
+# Commands
+
+
+def cmd_presets(args: argparse.Namespace, out: TextIO) -> int:
+    items = [{"name": n, "figures": list(sc.figures), "title": sc.title}
+             for n, sc in ((n, load_preset(n)) for n in preset_names())]
+    if args.json:
+        _dump(items, out)
+    else:
+        out.write(_table(["preset", "figures", "title"],
+                         [[i["name"], ",".join(map(str, i["figures"])) or "-", i["title"]] for i in items]) + "\n")
+    return 0
+
+
+def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    if args.out:
+        trace_format(_output_path(args.out, "--out"))
+    if args.save_preset:
+        _output_path(args.save_preset, "--save-preset")
+    sc = _scenario(args)
+    if args.save_preset:
+        write_text_atomic(args.save_preset, scenario_to_json(sc))
+    traces = simulate_all(sc)
+    if args.out:
+        write_traces(args.out, traces)
+    runs = [run_summary(sc, tr) for tr in traces]
+    if args.json:
+        _dump({"preset": sc.name, "runs": runs}, out)
+    else:
+        out.write(f"{sc.name}: {sc.title}\n  dt = {sc.dt:g} s, t_final = {sc.t_final:g} s, "
+                  f"{sc.channels} channel(s); per-channel values are joined by ' / '\n\n")
+        header = ["run", "controller", "ADO", "T_reach", "T_settle", "T_r bound", "T bound", "IAE", "chattering",
+                  "max|u|", "D_hat RMSE"]
+        rows = []
+        for r in runs:
+            m = r["metrics"]
+            rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no", _fmt(m["reaching_time"], none="never"),
+                         _fmt(m["settling_time"], none="never"), _fmt(m["bound_reaching"]), _fmt(m["bound_total"]), _fmt(m["iae"]),
+                         _fmt(m["chattering"]), _fmt(m["max_abs_u"]), _fmt(m["observer_rmse"])])
+        out.write(_table(header, rows) + "\n")
+        out.write("\nT_reach: |s| <= 1e-3 from then on; T_settle: inside R of Theorem 2 from then on (s); "
+                  "never: not by t_final.\n")
+    failed = [tr.message for tr in traces if not tr.ok]
+    for msg in failed:
+        err.write(f"ftsmc: {msg}\n")
+    return 1 if failed else 0
+
+
+def cmd_bounds(args: argparse.Namespace, out: TextIO) -> int:
+    sc = _scenario(args)
+    report = bounds_report(sc)
+    if args.json:
+        _dump(report, out)
+        return 0
+    other_key = next((k for k in ("as_printed", "derived") if k in report), None)
+    form = "printed" if sc.options.bounds_as_printed else "derived"
+    header = ["bound", f"{form} (s)"] + ([f"{other_key.replace('_', ' ')} (s)"] if other_key else [])
+    rows = []
+    for key, name in (("bound_reaching", "T_r (42) reaching"), ("bound_sliding", "T_s (45) sliding"),
+                      ("bound_total", "T (47) total")):
+        rows.append([name, f"{report[key]:.3f}"] + ([f"{report[other_key][key]:.3f}"] if other_key else []))
+    reach = "beta2 sig(s)^phi2, Lemma 2" if sc.options.reaching_as_printed else "(37)"
+    out.write(f"{sc.name}: Theorem 2 bounds for NFNTSMC (reaching law {reach})\n")
+    out.write(_table(header, rows) + "\n")
+    per = channel_bounds(sc)
+    if sc.channels > 1 and len(set(per)) > 1:
+        for c, (tr, ts, tt) in enumerate(per):
+            out.write(f"  joint {c + 1}: T_r {tr:.3f}  T_s {ts:.3f}  T {tt:.3f}\n")
+        out.write("  (the table shows the largest value over the joints)\n")
+    if other_key:
+        out.write("alpha != beta: the printed log term ln(1 + alpha/beta)/(beta (1 - phi)) differs from the "
+                  "derived ln(1 + alpha/beta)/(alpha (1 - phi)).\n")
+    return 0
+
+
+def _figure_numbers(only: str | None) -> list[int]:
+    from .figures import FIGURE_NUMBERS
+
+    if only is None:
+        return list(FIGURE_NUMBERS)
+    try:
+        nums = [int(part) for part in only.split(",")]
+    except ValueError:
+        raise UsageError(f"--only: {only!r}; expected a figure number 1-19 or a comma list such as 3,17") from None
+    bad = [n for n in nums if n not in FIGURE_NUMBERS]
+    if bad:
+        raise UsageError(f"--only: figure {bad[0]} does not exist; expected 1-19")
+    return nums
+
+
+def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from . import figures as F
+
+    nums = _figure_numbers(args.only)
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    data = F.FigureData(t_final=args.t_final)
+    backend = None if args.no_png else F.png_backend()
+    if not args.no_png and backend is None:
+        err.write("ftsmc: note: no PNG renderer (kaleido or a Chromium); writing HTML only\n")
+    built = []
+    with Progress(len(nums), "figures") as bar:
+        for n in nums:
+            try:
+                fig = F.build_figure(n, data)
+            except F.FigureError as exc:
+                err.write(f"ftsmc: figure {n}: {exc}\n")
+                return 1
+            html_path = out_dir / f"{F.file_stem(n)}.html"
+            write_text_atomic(html_path, F.figure_html(fig, F.title(n)))
+            built.append((n, fig, html_path))
+            bar.step()
+    failures = []
+    if backend is not None:
+        def png(item: tuple[int, Any, Path]) -> str | None:
+            n, fig, html_path = item
+            try:
+                F.render_png(fig, html_path, html_path.with_suffix(".png"))
+            except (RuntimeError, OSError) as exc:
+                return f"figure {n}: {exc}"
+            finally:
+                bar.step()
+            return None
+
+        # Each Chromium mostly waits on its own start-up; two at a time keep both cores busy.
+        with Progress(len(built), f"PNG ({backend})") as bar, ThreadPoolExecutor(max_workers=2) as pool:
+            failures = [f for f in pool.map(png, built) if f]
+    for f in failures:
+        err.write(f"ftsmc: PNG failed for {f}\n")
+    kinds = "HTML" + (" + PNG" if backend is not None else "")
+    out.write(f"wrote {len(built)} figure(s) ({kinds}) to {out_dir}\n")
+    return 1 if failures else 0
+
+
+def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from .sweep import run_sweep, summary_lines, sweep_csv, sweep_figure
+
+    if args.n < 1:
+        raise UsageError(f"--n: {args.n}; expected at least 1")
+    if not (args.radius > 0 and math.isfinite(args.radius)):
+        raise UsageError(f"--radius: {args.radius}; expected a finite radius > 0")
+    if args.n > SWEEP_MAX_RUNS:
+        raise UsageError(f"--n: {args.n}; expected at most {SWEEP_MAX_RUNS}")
+    sc = _scenario(args)
+    if args.n * sc.n_steps > SWEEP_STEP_BUDGET:
+        raise UsageError(f"--n: {args.n} runs of {sc.n_steps} steps is over the budget of {SWEEP_STEP_BUDGET:.0e} "
+                         "steps; lower --n or --t-final")
+    out_dir = Path(args.out)
+    out_dir.mkdir(parents=True, exist_ok=True)
+    with Progress(args.n, "sweep") as bar:
+        res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape, on_done=bar.step)
+    stem = f"sweep-{sc.name}"
+    write_text_atomic(out_dir / f"{stem}.csv", sweep_csv(res))
+    fig = sweep_figure(res)
+    from .figures import figure_html
+
+    write_text_atomic(out_dir / f"{stem}.html", figure_html(fig, f"Sweep of {sc.name}"))
+    out.write("\n".join(summary_lines(res)) + f"\nwrote {out_dir / stem}.csv and .html\n")
+    if res.diverged:
+        first = next(m for m, s in zip(res.messages, res.status) if s != "ok")
+        err.write(f"ftsmc: {res.diverged} of {args.n} runs diverged; first: {first}\n")
+        return 1
+    return 0
+
+
+def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
+    if args.preset is not None and args.preset not in preset_names():
+        raise ScenarioError(f"--preset: {args.preset!r} is not a preset; expected one of {', '.join(preset_names())}")
+    if not 0 < args.port < 65536:
+        raise UsageError(f"--port: {args.port}; expected 1-65535")
+    try:
+        from app.dashboard import serve  # lazy: viser is heavy and only this command needs it
+    except ImportError as exc:
+        err.write(f"ftsmc: the dashboard cannot be loaded ({exc})\n")
+        return 1
+    serve(args.host, args.port, args.preset)
+    return 0
+
+
+# ---------------------------------------------------------------------------------------------
+# Parser
+
+
+_RUN_HELP = f"""\
+--json prints {{"preset": NAME, "runs": [{{"label", "controller", "observer", "x0", "metrics"}}]}}.
+metrics holds per-channel lists (reaching_time, settling_time, iae, ise, control_energy,
+chattering, observer_rmse, gain_condition_time, max_abs_u; null for NaN = never settled, and
+observer_rmse / gain_condition_time are null for a run without the observer) and the numbers
+bound_reaching (42), bound_sliding (45), bound_total (47) of Theorem 2 for that run's controller
+(FNTSMC / NTSMC: the same argument with Lemma 2 / Lemma 1); where the joints' gains differ each
+bound is the largest over the joints.
+
+--out PATH writes every run's signals: .csv (one file, a run column, columns x1_1, x1_2, ...),
+.npz or .json, by extension. --save-preset FILE writes the effective scenario (after --dt,
+--t-final and --set) as a preset file that reproduces the same results.
+
+{OVERRIDE_HELP}
+
+examples:
+  ftsmc run vdp-test1 --json
+  ftsmc run arm-test2 --set alpha4=7,1 --set options.noise_std=0.01 --out arm.csv
+  ftsmc run vdp-test3 --set x0=10,-5 --t-final 3 --save-preset my.json
+"""
+
+_BOUNDS_HELP = f"""\
+T_r (42), T_s (45) and T = T_r + T_s (47) of Theorem 2 for the scenario's gains (NFNTSMC). With
+alpha != beta the printed log term of (42)/(45) differs from the derived one: both are shown
+(--json adds "as_printed" only then; "derived" when options.bounds_as_printed=true).
+options.reaching_as_printed=true uses Lemma 2 for the reaching phase (the printed (53)).
+
+{OVERRIDE_HELP}
+"""
+
+_SWEEP_HELP = f"""\
+Draws N initial errors xi(0) = x(0) - x_d(0) (positions then velocities) uniformly in the ball
+|xi(0)| <= R (a disc for the circuit, a 4-ball for the arm; --shape box: |xi_i(0)| <= R), runs
+each with the scenario's first run's controller, and plots reaching and settling time against
+|xi(0)| with the Theorem 2 bounds as horizontal lines. Writes DIR/sweep-NAME.csv and .html.
+Each run records 2000 samples; the runs share every core.
+
+{OVERRIDE_HELP}
+"""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = _Parser(prog="ftsmc", description="Fixed-time NFNTSMC with an adaptive disturbance observer: "
+                                          "the paper's scenarios, bounds and figures.")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    sub.required = True
+
+    q = sub.add_parser("presets", help="list the presets: name, figures, title")
+    q.add_argument("--json", action="store_true", help="print JSON")
+
+    q = sub.add_parser("run", help="run a scenario and print its metrics", epilog=_RUN_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--out", metavar="PATH", help="write the traces (.csv, .npz or .json)")
+    q.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    q.add_argument("--save-preset", metavar="FILE", help="write the effective scenario as a preset file")
+
+    q = sub.add_parser("bounds", help="Theorem 2 time bounds T_r (42), T_s (45), T (47)", epilog=_BOUNDS_HELP,
+                       formatter_class=_Help)
+    _add_scenario_args(q, timing=False)
+    q.add_argument("--json", action="store_true", help="print JSON")
+
+    q = sub.add_parser("figures", help="regenerate the paper's Figures 1-19 (HTML, and PNG where possible)")
+    q.add_argument("--out", default="figures", metavar="DIR", help="output directory (default: figures)")
+    q.add_argument("--only", metavar="N[,N...]", help="only these figure numbers")
+    q.add_argument("--t-final", type=float, help="shorten every preset's horizon (quick looks)")
+    q.add_argument("--no-png", action="store_true", help="HTML only")
+
+    q = sub.add_parser("sweep", help="fixed-time property: random initial states against the bound",
+                       epilog=_SWEEP_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--n", type=int, required=True, help="number of initial states")
+    q.add_argument("--radius", type=float, default=10.0, help="radius R of the initial errors (default 10)")
+    q.add_argument("--shape", choices=("ball", "box"), default="ball", help="ball (default) or box")
+    q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    q.add_argument("--out", default="sweep", metavar="DIR", help="output directory (default: sweep)")
+
+    q = sub.add_parser("serve", help="start the browser dashboard")
+    q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
+    q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    q.add_argument("--preset", help="preset to open first")
+    return p
+
+
+def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, stderr: TextIO | None = None) -> int:
+    """Run the command line; return the exit code (0 ok, 1 diverged or failed, 2 bad input)."""
+    out = stdout or sys.stdout
+    err = stderr or sys.stderr
+    parser = build_parser()
+    try:
+        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+        if args.command == "presets":
+            return cmd_presets(args, out)
+        if args.command == "run":
+            return cmd_run(args, out, err)
+        if args.command == "bounds":
+            return cmd_bounds(args, out)
+        if args.command == "figures":
+            return cmd_figures(args, out, err)
+        if args.command == "sweep":
+            return cmd_sweep(args, out, err)
+        return cmd_serve(args, err)
+    except SystemExit as exc:  # --help
+        return exc.code if isinstance(exc.code, int) else 0
+    except (ScenarioError, UsageError, ExportError) as exc:
+        err.write(f"ftsmc: error: {exc}\n")
+        return 2
+    except OSError as exc:
+        where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
+        err.write(f"ftsmc: error: cannot write or read{where}: {exc.strerror or exc}\n")
+        return 2
+    except KeyboardInterrupt:
+        err.write("ftsmc: interrupted\n")
+        return 130

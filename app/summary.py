@@ -1,0 +1,104 @@
+"""Theorem 2 bounds of a scenario and the per-run metrics summary the CLI prints.
+
+The bounds (42), (45), (47) are computed per channel from that channel's gains; where the joints'
+gains differ the summary keeps the largest value of each (``bound_total`` is the largest
+per-channel T_r + T_s, so it can be less than ``bound_reaching + bound_sliding``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+
+from core.bounds import theorem2_bounds
+from core.metrics import all_metrics
+from core.scenario import Scenario
+from core.trace import Trace
+
+#: Order of the keys of one run's ``metrics`` object in ``ftsmc run --json``.
+METRIC_KEYS = (
+    "reaching_time", "settling_time", "bound_reaching", "bound_sliding", "bound_total", "iae", "ise",
+    "control_energy", "chattering", "observer_rmse", "gain_condition_time", "max_abs_u",
+)
+
+
+def channel_bounds(
+    sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None
+) -> list[tuple[float, float, float]]:
+    """(T_r, T_s, T) of Theorem 2 for each channel, for ``controller``.
+
+    Parameters
+    ----------
+    sc : Scenario
+        Gains and options (``options.reaching_as_printed`` selects the reaching law's bound).
+    controller : str
+        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1).
+    as_printed : bool, optional
+        Use the printed log term of (42)/(45); default ``options.bounds_as_printed``.
+    """
+    printed = sc.options.bounds_as_printed if as_printed is None else as_printed
+    out = []
+    for c in range(sc.channels):
+        g = {name: sc.gain(name, c) for name in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}
+        b = theorem2_bounds(
+            **g, controller=controller, as_printed=printed, reaching_as_printed=sc.options.reaching_as_printed
+        )
+        out.append((b.reaching, b.sliding, b.total))
+    return out
+
+
+def max_bounds(sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None) -> dict[str, float]:
+    """``{"bound_reaching", "bound_sliding", "bound_total"}``, each the largest over the channels."""
+    per = np.array(channel_bounds(sc, controller, as_printed=as_printed))
+    return {
+        "bound_reaching": float(per[:, 0].max()),
+        "bound_sliding": float(per[:, 1].max()),
+        "bound_total": float(per[:, 2].max()),
+    }
+
+
+def bounds_report(sc: Scenario) -> dict[str, Any]:
+    """The Theorem 2 bounds of ``ftsmc bounds``: the scenario's form, plus the other where it differs.
+
+    The other form appears under ``"as_printed"`` (or ``"derived"`` when the scenario already asks
+    for the printed one) only when the two differ, i.e. when alpha != beta in (42) or (45).
+    """
+    main = max_bounds(sc)
+    other_printed = not sc.options.bounds_as_printed
+    other = max_bounds(sc, as_printed=other_printed)
+    report: dict[str, Any] = dict(main)
+    if any(not math.isclose(main[k], other[k], rel_tol=1e-12, abs_tol=0.0) for k in main):
+        report["as_printed" if other_printed else "derived"] = other
+    return report
+
+
+def to_jsonable(x: Any) -> Any:
+    """Arrays to lists and NaN / inf to None, recursively, so ``json.dumps(allow_nan=False)`` works."""
+    if x is None:
+        return None
+    if isinstance(x, dict):
+        return {k: to_jsonable(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple, np.ndarray)):
+        return [to_jsonable(v) for v in (x.tolist() if isinstance(x, np.ndarray) else x)]
+    if isinstance(x, (bool, np.bool_)):
+        return bool(x)
+    if isinstance(x, (int, np.integer)):
+        return int(x)
+    if isinstance(x, (float, np.floating)):
+        return float(x) if math.isfinite(x) else None
+    return x
+
+
+def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
+    """One run of ``ftsmc run --json``: label, controller, observer, x0 and the metrics object."""
+    m = all_metrics(tr)
+    metrics = {**m, **max_bounds(sc, tr.controller)}
+    return {
+        "label": tr.label,
+        "controller": tr.controller,
+        "observer": bool(tr.observer),
+        "x0": list(tr.x0),
+        "metrics": {k: to_jsonable(metrics[k]) for k in METRIC_KEYS},
+    }
