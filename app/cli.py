@@ -8,6 +8,7 @@ returns the code, so tests call it in-process.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import sys
@@ -383,7 +384,9 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
     err = stderr or sys.stderr
     parser = build_parser()
     try:
-        args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
+        # argparse prints --help to sys.stdout; send it where this call's output goes.
+        with contextlib.redirect_stdout(out):
+            args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
         if args.command == "presets":
             return cmd_presets(args, out)
         if args.command == "run":
