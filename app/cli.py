@@ -296,7 +296,8 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
 
 
 _RUN_HELP = f"""\
---json prints {{"preset": NAME, "runs": [{{"label", "controller", "observer", "x0", "metrics"}}]}}.
+--json prints {{"preset": NAME, "runs": [{{"label", "controller", "observer", "x0", "metrics"}}]}}
+(NAME: the preset's name, or the "name" field of a preset file).
 metrics holds per-channel lists (reaching_time, settling_time, iae, ise, control_energy,
 chattering, observer_rmse, gain_condition_time, max_abs_u; null for NaN = never settled, and
 observer_rmse / gain_condition_time are null for a run without the observer) and the numbers

@@ -14,7 +14,7 @@ import os
 import shutil
 import subprocess
 import tempfile
-from dataclasses import dataclass, replace
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Sequence
 
@@ -23,8 +23,9 @@ import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
 from core.export import write_bytes_atomic
-from core.functions import gamma, kappa, omega, omega0, omega0_coeffs, omega1, omega_coeffs, sig
+from core.functions import kappa, omega, omega0, omega0_coeffs, omega1, omega_coeffs, sig
 from core.metrics import gain_condition_time
+from core.overrides import apply_overrides
 from core.presets import load_preset, preset_names
 from core.scenario import Scenario
 from core.simulate import simulate_all
@@ -98,7 +99,7 @@ class FigureData:
         if name not in self._scenarios:
             sc = load_preset(name)
             if self.t_final is not None:
-                sc = replace(sc, t_final=max(self.t_final, sc.dt))
+                sc = apply_overrides(sc, [f"t_final={self.t_final!r}"])  # validated like --set
             self._scenarios[name] = sc
         return self._scenarios[name]
 
@@ -512,11 +513,14 @@ def render_png(fig: go.Figure, html_path: Path, png_path: Path, *, width: int = 
         When no backend is available or the renderer fails.
     """
     height = int(fig.layout.height or 800)
-    backend = png_backend()
-    if backend == "kaleido":
-        write_bytes_atomic(png_path, fig.to_image(format="png", width=width, height=height))
-        return
     exe = chromium_path()
+    if _kaleido_available():
+        try:
+            write_bytes_atomic(png_path, fig.to_image(format="png", width=width, height=height))
+            return
+        except Exception as exc:  # kaleido has its own browser lookup; any failure falls back
+            if exe is None:
+                raise RuntimeError(f"kaleido failed on {png_path.name}: {exc}".splitlines()[0]) from None
     if exe is None:
         raise RuntimeError("no PNG renderer: install kaleido or a Chromium")
     with tempfile.TemporaryDirectory(prefix="ftsmc-chromium-") as profile:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+import threading
 import time
 from typing import TextIO
 
@@ -28,15 +29,17 @@ class Progress:
         self.done = 0
         self._t0 = time.perf_counter()
         self._last = 0.0
+        self._lock = threading.Lock()  # sweep workers report from several threads
 
     def step(self, n: int = 1) -> None:
-        self.done += n
-        now = time.perf_counter()
-        # Redrawing on every step of a 1000-run sweep would cost more than it shows.
-        if self.enabled and (now - self._last > 0.1 or self.done >= self.total):
-            self._last = now
-            self.stream.write(f"\r{self.label} {self.done}/{self.total}  {now - self._t0:5.1f} s")
-            self.stream.flush()
+        with self._lock:
+            self.done += n
+            now = time.perf_counter()
+            # Redrawing on every step of a 1000-run sweep would cost more than it shows.
+            if self.enabled and (now - self._last > 0.1 or self.done >= self.total):
+                self._last = now
+                self.stream.write(f"\r{self.label} {self.done}/{self.total}  {now - self._t0:5.1f} s")
+                self.stream.flush()
 
     def close(self) -> None:
         if self.enabled:
