@@ -1,0 +1,353 @@
+"""One browser tab: its panels, its editable scenario, its simulation worker and its playback.
+
+Everything here is built on ``client.gui`` and ``client.scene``, so two tabs explore
+independently. GUI callbacks only edit the model and post a request to the worker; the worker
+thread simulates and calls :meth:`ClientApp._publish`, which builds every figure first and then
+hands them to viser.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+import time
+from typing import Callable, Iterator
+
+import numpy as np
+import plotly.graph_objects as go
+import viser
+
+from core.presets import load_preset, preset_names
+from core.scenario import ArmParams, Scenario, ScenarioError
+from core.trace import Trace
+
+from . import learn
+from .export_panel import ExportPanel
+from .gains_panel import GainsPanel
+from .metrics_view import bounds_html, metrics_html
+from .phase import fig1_figure, phase_figure, zoom_figure
+from .playback import Playback
+from .scenario_panel import ScenarioPanel
+from .scene3d import ArmScene, SceneView, VdpScene
+from .state import EditableScenario
+from .timeseries import TimeSeriesPanel, build_plots
+from .worker import Progress, SimResult, SimWorker
+
+_PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
+UPLOAD_PREFIX = "upload: "
+
+
+class ClientApp:
+    """The dashboard of one connected browser tab."""
+
+    def __init__(self, client: viser.ClientHandle, preset: str) -> None:
+        self.client = client
+        self.gui = client.gui
+        self._lock = threading.RLock()  # model edits, revision numbers and rebuilds
+        self._publish_lock = threading.Lock()
+        self._applying = 0
+        self._rev = 0
+        self._closed = False
+        self.model = EditableScenario.from_scenario(load_preset(preset))
+        self.preset_label = preset
+        self.uploaded: dict[str, Scenario] = {}
+        self.channel = 0
+        self.last: SimResult | None = None
+        self.requests = 0  # simulations asked of the worker (tests count these)
+        self.published = 0
+        self._fig1_key: tuple | None = None
+        self._scene: SceneView | None = None
+        self._scene_kind = ""
+        self._camera_set = False
+        self._lanes = 1
+        self._build_layout(preset)
+        self.worker = SimWorker(self._publish, self._progress, self._worker_error,
+                                name=f"ftsmc-worker-{client.client_id}")
+        self.playback = Playback(self._frame)
+        self._apply(self.model, preset)
+
+    # -- layout -----------------------------------------------------------------------------
+
+    def _build_layout(self, preset: str) -> None:
+        gui = self.gui
+        gui.main_panel.dock_left()
+        gui.main_panel.set_width(380)
+        self.status = gui.add_markdown("Starting…")
+        self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
+        with gui.add_folder("Playback (3D)"):
+            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause the 3D animation.")
+            self.time_slider = gui.add_slider("t (s)", min=0.0, max=1.0, step=0.001, initial_value=0.0,
+                                              hint="Scrub through the simulated time.")
+            self.speed = gui.add_slider("speed ×", min=0.05, max=4.0, step=0.05, initial_value=0.5,
+                                        hint="Playback speed relative to real time.")
+            self.loop = gui.add_checkbox("loop", True)
+        self.play.on_click(lambda _: self._toggle_play())
+        self.time_slider.on_update(self._scrubbed)
+        self.speed.on_update(lambda _: setattr(self.playback, "speed", float(self.speed.value)))
+        self.loop.on_update(lambda _: setattr(self.playback, "loop", bool(self.loop.value)))
+        tabs = gui.add_tab_group()
+        self.scenario_tab = tabs.add_tab("Scenario", viser.Icon.ADJUSTMENTS)
+        self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
+        self.files_tab = tabs.add_tab("Files", viser.Icon.FILES)
+        with self.scenario_tab:
+            options = preset_names()
+            self.scenario_panel = ScenarioPanel(gui, self, options, preset)
+        self.gains_panel = GainsPanel(gui, self._gain_moved)
+        with self.files_tab:
+            self.export_panel = ExportPanel(gui, self.client, self)
+
+        self.plots = gui.add_panel()
+        with self.plots.add_tab("Phase plane", viser.Icon.CHART_DOTS):
+            self.joint_phase = gui.add_dropdown("Joint", ["1", "2"], visible=False)
+            self.phase_plot = gui.add_plotly(go.Figure(), aspect=0.78, config=_PLOTLY_CONFIG)
+            self.phase_caption = gui.add_markdown("")
+            self.zoom_plot = gui.add_plotly(go.Figure(), aspect=0.62, config=_PLOTLY_CONFIG)
+            self.fig1_plot = gui.add_plotly(go.Figure(), aspect=0.5, config=_PLOTLY_CONFIG)
+        self.series_tab = self.plots.add_tab("Time series", viser.Icon.CHART_LINE)
+        with self.series_tab:
+            self.joint_series = gui.add_dropdown("Joint", ["1", "2"], visible=False)
+            gui.add_markdown(learn.timeseries_caption(self.model.base))
+            self.series = TimeSeriesPanel(gui, self.series_tab)
+        with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
+            self.bounds_html = gui.add_html("")
+            self.metrics_html = gui.add_html("<i>Simulating…</i>")
+        with self.plots.add_tab("Learn", viser.Icon.SCHOOL):
+            self.learn_md = gui.add_markdown("")
+        self.plots.dock_right()
+        self.plots.set_width(660)
+        self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
+        self.joint_series.on_update(lambda _: self._joint_chosen(self.joint_series.value))
+
+    # -- editing ----------------------------------------------------------------------------
+
+    @contextlib.contextmanager
+    def suppressed(self) -> Iterator[None]:
+        """Widget values set inside this block do not start simulations (a preset sets dozens)."""
+        with self._lock:
+            self._applying += 1
+            try:
+                yield
+            finally:
+                self._applying -= 1
+
+    @property
+    def applying(self) -> bool:
+        return self._applying > 0
+
+    def edit(self, mutate: Callable[[], None], undo: Callable[[], None],
+             revert: Callable[[], None] | None = None) -> bool:
+        """Apply a change to the model and simulate; an invalid result is undone and explained."""
+        if self.applying:
+            return False
+        with self._lock:
+            mutate()
+            try:
+                sc = self.model.to_scenario(for_ui=True)
+            except ScenarioError as exc:
+                undo()
+                self.warn(f"Not applied: {exc}")
+                if revert is not None:
+                    with self.suppressed():
+                        revert()
+                return False
+            self._request(sc)
+        self.warn("")
+        return True
+
+    def warn(self, message: str) -> None:
+        w = self.scenario_panel.warning
+        w.content = f"<span style='color:#cf222e'>⚠ {message}</span>" if message else ""
+        w.visible = bool(message)
+
+    def _gain_moved(self, name: str, channel: int, value: float) -> None:
+        old = self.model.gains[name][channel]
+        self.edit(lambda: self.model.set_gain(name, channel, value), lambda: self.model.set_gain(name, channel, old))
+
+    def _request(self, sc: Scenario) -> None:
+        with self._lock:
+            self._rev += 1
+            self.requests += 1
+            self.worker.request(self._rev, sc)
+        # The bounds need no simulation: show them for the new gains at once.
+        self.bounds_html.content = bounds_html(sc)
+
+    def select_preset(self, label: str) -> None:
+        if self.applying or label == self.preset_label:
+            return
+        sc = self.uploaded.get(label) or load_preset(label)
+        self._apply(EditableScenario.from_scenario(sc), label)
+
+    def apply_uploaded(self, sc: Scenario, filename: str) -> None:
+        label = UPLOAD_PREFIX + sc.name
+        self.uploaded[label] = sc
+        opts = list(self.scenario_panel.preset.options)
+        if label not in opts:
+            self.scenario_panel.preset.options = opts + [label]
+        self._apply(EditableScenario.from_scenario(sc), label)
+        self.notify("Preset loaded", f"{filename}: {sc.title or sc.name}")
+
+    def _apply(self, m: EditableScenario, label: str) -> None:
+        """Show a whole new scenario: every widget is set with callbacks suppressed, then one simulation."""
+        with self._lock, self.suppressed():
+            self.model = m
+            self.preset_label = label
+            with self.scenario_tab:
+                self.scenario_panel.show(m, label)
+            if self.gains_panel.channels != m.channels:
+                with self.gains_tab:
+                    self.gains_panel.build(m.gains, m.channels)
+            else:
+                self.gains_panel.set_values(m.gains)
+            arm = m.channels > 1
+            self.channel = 0
+            for d in (self.joint_phase, self.joint_series):
+                d.value = "1"
+                d.visible = arm
+            self._ensure_scene(m.base)
+            self.warn("")
+            sc = m.to_scenario(for_ui=True)
+            self._request(sc)
+
+    # -- results ----------------------------------------------------------------------------
+
+    def _ensure_scene(self, sc: Scenario) -> None:
+        kind = sc.plant.kind
+        if kind == self._scene_kind and self._scene is not None:
+            return
+        if self._scene is not None:
+            self._scene.remove()
+        if kind == "arm":
+            params = sc.plant.params if isinstance(sc.plant.params, ArmParams) else ArmParams()
+            self._scene = ArmScene(self.client.scene, params)
+        else:
+            self._scene = VdpScene(self.client.scene)
+        self._scene_kind = kind
+        self._camera_set = False
+
+    def current_scenario(self) -> Scenario:
+        with self._lock:
+            return self.model.to_scenario()
+
+    def current_traces(self) -> tuple[Scenario, list[Trace]] | None:
+        last = self.last
+        return None if last is None else (last.scenario, last.traces)
+
+    def _progress(self, p: Progress) -> None:
+        if p.slow and not p.finished:
+            self.progress.visible = True
+            self.progress.value = 100.0 * p.done / max(p.total, 1)
+            self.status.content = f"Simulating… {p.done} of {p.total} runs done"
+        elif p.finished and self.progress.visible:
+            self.progress.visible = False
+
+    def _worker_error(self, rev: int, message: str) -> None:
+        self.notify("Simulation failed", message, error=True)
+
+    def _publish(self, res: SimResult, *, rev_check: bool = True) -> None:
+        """Build every figure for a result, then send them (the worker thread calls this)."""
+        if self._closed:
+            return
+        with self._publish_lock:
+            if rev_check and self.worker.is_stale(res.rev):
+                return
+            sc, traces = res.scenario, res.traces
+            c = min(self.channel, sc.channels - 1)
+            t0 = time.perf_counter()
+            phase = phase_figure(sc, traces, c, res.rev)
+            zoom = zoom_figure(sc, traces, c, res.rev)
+            fig1_key = tuple(sc.gain(k, c) for k in ("phi1", "delta", "theta", "alpha1", "beta1"))
+            fig1 = fig1_figure(sc, c) if fig1_key != self._fig1_key else None
+            specs = build_plots(sc, traces, c)
+            table = metrics_html(sc, traces)
+            text = learn.learn_markdown(sc, c)
+            self.phase_plot.figure = phase
+            self.zoom_plot.figure = zoom
+            if fig1 is not None:
+                self.fig1_plot.figure = fig1
+                self._fig1_key = fig1_key
+            self.series.show(specs, self.client.atomic)
+            self.metrics_html.content = table
+            self.bounds_html.content = bounds_html(sc)
+            self.learn_md.content = text
+            self.phase_caption.content = learn.phase_caption(sc, c)
+            self._show_scene(sc, traces)
+            self.last = res
+            self.published += 1
+            build = time.perf_counter() - t0
+            diverged = sum(not tr.ok for tr in traces)
+            warn = f" · <span style='color:#cf222e'>{diverged} diverged</span>" if diverged else ""
+            self.status.content = (f"**{sc.name}** · {len(traces)} run{'s' * (len(traces) != 1)} · "
+                                   f"simulated in {res.seconds:.2f} s, drawn in {build:.2f} s{warn}")
+
+    def _show_scene(self, sc: Scenario, traces: list[Trace]) -> None:
+        scene = self._scene
+        if scene is None or not traces:
+            return
+        scene.set_traces(sc, traces)
+        self._lanes = len(traces)
+        self._try_camera()
+        duration = float(max(tr.t[-1] for tr in traces))
+        self.time_slider.max = duration
+        self.time_slider.step = float(max(1e-3, round(duration / 1000, 4)))
+        self.playback.set_duration(duration)
+        self.playback.refresh()
+
+    def _try_camera(self) -> None:
+        """Point the camera at the scene once the browser has reported its own camera."""
+        if self._camera_set or self._scene is None:
+            return
+        pos, look = self._scene.camera_pose(self._lanes)
+        try:
+            self.client.camera.up_direction = (0.0, 0.0, 1.0)
+            self.client.camera.position = pos
+            self.client.camera.look_at = look
+        except AssertionError:  # viser asserts until the first camera message has arrived
+            return
+        self._camera_set = True
+
+    def _joint_chosen(self, value: str) -> None:
+        if self.applying:
+            return
+        c = int(value) - 1
+        if c == self.channel:
+            return
+        self.channel = c
+        with self.suppressed():
+            self.joint_phase.value = value
+            self.joint_series.value = value
+        if self.last is not None:
+            self._fig1_key = None
+            self._publish(self.last, rev_check=False)
+
+    # -- playback ---------------------------------------------------------------------------
+
+    def _toggle_play(self) -> None:
+        on = not self.playback.playing
+        self.playback.play(on)
+        self.play.label = "Pause" if on else "Play"
+        self.play.icon = viser.Icon.PLAYER_PAUSE if on else viser.Icon.PLAYER_PLAY
+
+    def _scrubbed(self, event: viser.GuiEvent) -> None:
+        if event.client is not None:  # the playback clock moves the slider too; only a user seeks
+            self.playback.seek(float(self.time_slider.value))
+
+    def _frame(self, t: float) -> None:
+        if self._scene is not None and not self._closed:
+            self._try_camera()
+            self._scene.show(t)
+            if self.playback.playing or abs(self.time_slider.value - t) > 1e-9:
+                self.time_slider.value = float(np.round(t, 3))
+            if not self.playback.playing and self.play.label == "Pause":
+                self.play.label = "Play"
+                self.play.icon = viser.Icon.PLAYER_PLAY
+
+    # -- misc -------------------------------------------------------------------------------
+
+    def notify(self, title: str, body: str, error: bool = False) -> None:
+        self.client.add_notification(title, body, color="red" if error else "green",
+                                     auto_close_seconds=None if error else 4.0)
+
+    def close(self) -> None:
+        self._closed = True
+        self.worker.close()
+        self.playback.close()

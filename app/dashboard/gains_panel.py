@@ -1,0 +1,67 @@
+"""The Gains tab: one slider per gain (and per joint for the arm), grouped by equation."""
+
+from __future__ import annotations
+
+from typing import Callable
+
+import viser
+
+from .ranges import GAIN_GROUPS, RANGES, SPECS, hint
+
+#: on_gain(name, channel, value): a slider moved (the app ignores it while it applies a preset).
+OnGain = Callable[[str, int, float], None]
+
+
+class GainsPanel:
+    """Sliders labelled with the paper's symbols; ranges stay inside each gain's open interval."""
+
+    def __init__(self, gui: viser.GuiApi, on_gain: OnGain) -> None:
+        self._gui = gui
+        self._on_gain = on_gain
+        self.sliders: dict[tuple[str, int], viser.GuiSliderHandle] = {}
+        self._root: viser.GuiFolderHandle | None = None
+        self.channels = 0
+
+    def build(self, gains: dict[str, list[float]], channels: int) -> None:
+        """(Re)create the sliders for ``channels`` joints with the given values."""
+        if self._root is not None:
+            self._root.remove()
+        self.sliders = {}
+        self.channels = channels
+        with self._gui.add_folder(None) as root:
+            self._root = root
+            if channels == 1:
+                self._groups(gains, 0, None)
+            else:
+                tabs = self._gui.add_tab_group()
+                for c in range(channels):
+                    with tabs.add_tab(f"Joint {c + 1}"):
+                        self._groups(gains, c, c)
+
+    def _groups(self, gains: dict[str, list[float]], channel: int, joint: int | None) -> None:
+        for title, eq, names in GAIN_GROUPS:
+            with self._gui.add_folder(f"{title} {eq}"):
+                for name in names:
+                    self.sliders[(name, channel)] = self._slider(name, channel, gains[name][channel], joint)
+
+    def _slider(self, name: str, channel: int, value: float, joint: int | None) -> viser.GuiSliderHandle:
+        r = RANGES[name].widened(value)
+        handle = self._gui.add_slider(SPECS[name].symbol, min=r.lo, max=r.hi, step=r.step, initial_value=float(value),
+                                      hint=hint(SPECS[name], joint))
+
+        @handle.on_update
+        def _(_: viser.GuiEvent) -> None:
+            self._on_gain(name, channel, float(handle.value))
+
+        return handle
+
+    def set_values(self, gains: dict[str, list[float]]) -> None:
+        """Show new values (a preset); widens a slider whose range does not hold the value."""
+        for (name, c), h in self.sliders.items():
+            v = float(gains[name][c])
+            r = RANGES[name].widened(v)
+            if h.min != r.lo:
+                h.min = r.lo
+            if h.max != r.hi:
+                h.max = r.hi
+            h.value = v

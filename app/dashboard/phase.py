@@ -1,0 +1,248 @@
+"""Plotly figures: the phase plane with the three-region surface (Fig. 2), its zoom on |x1| <= delta,
+and Fig. 1's omega0 against omega1.
+
+Pure functions of a scenario and its traces; no viser here. The axes are error coordinates
+(xi1, xi2) = (x1 - xd1, x2 - xd2), which for the Van der Pol circuit (xd = 0) are the states.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import plotly.graph_objects as go
+from plotly.subplots import make_subplots
+
+from core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
+from core.scenario import Scenario
+from core.trace import Trace
+
+from .sampling import stride_indices, surface_x2
+from .style import BOUND_COLOUR, PLOT_POINTS, REGION_COLOURS, REGION_LINE_COLOURS, run_colour
+
+_MARGIN = {"l": 55, "r": 12, "t": 40, "b": 45}
+_SURFACE_NAME = {"fntsmc": "FNTSMC surface (56)", "ntsmc": "NTSMC surface (58)"}
+
+# Figures are built as plain dicts and validated once by go.Figure: building them trace by trace
+# through plotly's object API costs ten times more, and this runs on every slider move.
+
+
+def _axis_names(sc: Scenario, channel: int) -> tuple[str, str]:
+    if sc.plant.kind == "arm":
+        j = channel + 1
+        return f"ξ1 = q{j} − q{j},d (rad)", f"ξ2 = q̇{j} − q̇{j},d (rad/s)"
+    return "x1", "x2"
+
+
+def _axis(title: str, rng: tuple[float, float] | None = None, **extra) -> dict:
+    ax = {"title": {"text": title}, "showgrid": True, "gridcolor": "#eee", "zeroline": True,
+          "zerolinecolor": "#bbb", **extra}
+    if rng is not None:
+        ax["range"] = list(rng)
+    return ax
+
+
+def _layout(title: str, **extra) -> dict:
+    return {
+        "title": {"text": title, "x": 0.01, "font": {"size": 14}},
+        "margin": _MARGIN,
+        "font": {"size": 12},
+        "plot_bgcolor": "white",
+        "legend": {"orientation": "h", "yanchor": "top", "y": -0.14, "x": 0, "font": {"size": 11}},
+        "hovermode": "closest",
+        **extra,
+    }
+
+
+def _line(x: np.ndarray, y: np.ndarray, name: str, colour: str, width: float = 2.0, **extra) -> dict:
+    return {"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
+            "line": {"color": colour, "width": width, **extra.pop("line", {})}, **extra}
+
+
+def _vrect(lo: float, hi: float, colour: str) -> dict:
+    return {"type": "rect", "xref": "x", "yref": "paper", "x0": lo, "x1": hi, "y0": 0, "y1": 1,
+            "fillcolor": colour, "opacity": 0.8, "layer": "below", "line": {"width": 0}}
+
+
+def _padded(lo: float, hi: float, frac: float = 0.08) -> tuple[float, float]:
+    span = hi - lo if hi > lo else max(abs(hi), 1.0)
+    return lo - frac * span, hi + frac * span
+
+
+def region_bounds(delta: float, x_lo: float, x_hi: float) -> list[tuple[int, float, float]]:
+    """(region, from, to) pieces of [x_lo, x_hi]: 0 is |x1| > 1, 1 is delta < |x1| <= 1, 2 is |x1| <= delta."""
+    edges = [(-math.inf, -1.0, 0), (-1.0, -delta, 1), (-delta, delta, 2), (delta, 1.0, 1), (1.0, math.inf, 0)]
+    out = []
+    for a, b, k in edges:
+        lo, hi = max(a, x_lo), min(b, x_hi)
+        if hi > lo:
+            out.append((k, lo, hi))
+    return out
+
+
+#: The three regions of (17), each with its form of the surface.
+REGION_SHORT = ("|x1| > 1", "δ < |x1| ≤ 1", "|x1| ≤ δ")
+REGION_TEXT = (
+    "s = x2 + (α1 + β1) sig(x1)^ψ1",
+    "s = x2 + α1 x1 + β1 sig(x1)^φ1",
+    "s = x2 + α1 x1 + β1 (ϖ sin x1 + σ sig(x1)^θ)",
+)
+
+
+def _surface_pieces(sc: Scenario, channel: int, x_lo: float, x_hi: float, n: int = 500) -> list[dict]:
+    """The NFNTSMC surface (15), i.e. (17), drawn region by region, each in its own colour."""
+    delta = sc.gain("delta", channel)
+    out, shown = [], set()
+    for k, lo, hi in region_bounds(delta, x_lo, x_hi):
+        # The inner region is tiny at full scale: sample each piece on its own so it keeps its shape.
+        x = np.linspace(lo, hi, max(24, int(n * (hi - lo) / (x_hi - x_lo))))
+        out.append(_line(x, surface_x2(sc, "nfntsmc", x, channel), f"s = 0, {REGION_SHORT[k]}: {REGION_TEXT[k]}",
+                         REGION_LINE_COLOURS[k], 3.0, legendgroup=f"region{k}", showlegend=k not in shown,
+                         hoverinfo="skip"))
+        shown.add(k)
+    return out
+
+
+def _rival_surfaces(sc: Scenario, channel: int, x: np.ndarray) -> list[dict]:
+    return [
+        _line(x, surface_x2(sc, ctrl, x, channel), _SURFACE_NAME[ctrl], "#777", 1.5,
+              line={"dash": "dash" if ctrl == "fntsmc" else "dot"}, hoverinfo="skip")
+        for ctrl in ("fntsmc", "ntsmc") if any(r.controller == ctrl for r in sc.runs)
+    ]
+
+
+def _trajectories(traces: list[Trace], channel: int, max_points: int) -> list[dict]:
+    out = []
+    for i, tr in enumerate(traces):
+        idx = stride_indices(tr.t.size, max_points)
+        e1, e2 = tr["e1"][idx, channel], tr["e2"][idx, channel]
+        colour = run_colour(i)
+        out.append(_line(e1, e2, tr.label, colour, 2.0, legendgroup=tr.label, text=tr.t[idx],
+                         hovertemplate="t = %{text:.3f} s<br>x1 = %{x:.4g}<br>x2 = %{y:.4g}"))
+        out.append({"type": "scatter", "mode": "markers", "x": e1[:1], "y": e2[:1], "legendgroup": tr.label,
+                    "marker": {"color": colour, "size": 9}, "showlegend": False, "hoverinfo": "skip"})
+    return out
+
+
+def phase_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 0) -> go.Figure:
+    """x2 against x1 with the surface s = 0 region by region, the regions shaded and each run's path."""
+    delta = sc.gain("delta", channel)
+    e1 = np.concatenate([tr["e1"][:, channel] for tr in traces] + [np.zeros(1)])
+    e2 = np.concatenate([tr["e2"][:, channel] for tr in traces] + [np.zeros(1)])
+    e1, e2 = e1[np.isfinite(e1)], e2[np.isfinite(e2)]
+    x_lo, x_hi = _padded(min(float(e1.min()), -1.25), max(float(e1.max()), 1.25))
+    y_lo, y_hi = _padded(min(float(e2.min()), -0.5), max(float(e2.max()), 0.5), 0.12)
+    shapes = [_vrect(lo, hi, REGION_COLOURS[k]) for k, lo, hi in region_bounds(delta, x_lo, x_hi)]
+    annotations = []
+    label_x = {0: (1.0 + x_hi) / 2 if x_hi > 1.0 else None, 1: (delta + 1.0) / 2, 2: 0.0}
+    for k, x in label_x.items():
+        if x is not None and x_lo < x < x_hi:
+            annotations.append({
+                "x": x, "y": 0.99 if k != 2 else 0.90, "yref": "paper", "text": REGION_SHORT[k],
+                "showarrow": k == 2, "ax": 45, "ay": -12, "font": {"color": REGION_LINE_COLOURS[k], "size": 12},
+                "bgcolor": "rgba(255,255,255,0.75)",
+            })
+    x = np.linspace(x_lo, x_hi, 600)
+    data = _rival_surfaces(sc, channel, x) + _surface_pieces(sc, channel, x_lo, x_hi) + _trajectories(
+        traces, channel, PLOT_POINTS)
+    ax1, ax2 = _axis_names(sc, channel)
+    joint = f", joint {channel + 1}" if sc.channels > 1 else ""
+    layout = _layout(f"Phase plane{joint}: reach s = 0, then slide along it (Fig. 2)",
+                     xaxis=_axis(ax1, (x_lo, x_hi)), yaxis=_axis(ax2, (y_lo, y_hi)), shapes=shapes,
+                     annotations=annotations, datarevision=rev)
+    return go.Figure({"data": data, "layout": layout})
+
+
+def region_r(sc: Scenario, channel: int) -> float:
+    """Half-height of Theorem 2's region R: alpha1 delta + beta1 delta^phi1."""
+    delta = sc.gain("delta", channel)
+    return sc.gain("alpha1", channel) * delta + sc.gain("beta1", channel) * delta ** sc.gain("phi1", channel)
+
+
+def _inside_window(e1: np.ndarray, e2: np.ndarray, x_lim: float, y_lim: float, max_points: int):
+    """The samples inside the window, a NaN between separate visits so the line breaks there."""
+    inside = (np.abs(e1) <= x_lim) & (np.abs(e2) <= y_lim)
+    idx = np.flatnonzero(inside)
+    if idx.size == 0:
+        return np.zeros(0), np.zeros(0)
+    idx = idx[stride_indices(idx.size, max_points)]
+    breaks = np.flatnonzero(np.diff(idx) > max(1, e1.size // max_points) * 2) + 1
+    x, y = np.insert(e1[idx], breaks, np.nan), np.insert(e2[idx], breaks, np.nan)
+    return x, y
+
+
+def zoom_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 0) -> go.Figure:
+    """The patched region |x1| <= delta with Theorem 2's region R and the runs' final approach."""
+    delta = sc.gain("delta", channel)
+    r = region_r(sc, channel)
+    x_lim, y_lim = 2.0 * delta, 1.6 * r
+    shapes = [_vrect(lo, hi, REGION_COLOURS[k]) for k, lo, hi in region_bounds(delta, -x_lim, x_lim)]
+    shapes.append({"type": "rect", "x0": -delta, "x1": delta, "y0": -r, "y1": r, "xref": "x", "yref": "y",
+                   "line": {"color": BOUND_COLOUR, "width": 1.5, "dash": "dash"}})
+    annotations = [{"x": delta, "y": r, "text": "region R of Theorem 2", "showarrow": False, "xanchor": "right",
+                    "yanchor": "bottom", "font": {"size": 11, "color": BOUND_COLOUR}}]
+    data = _surface_pieces(sc, channel, -x_lim, x_lim, n=300)
+    for i, tr in enumerate(traces):
+        x, y = _inside_window(tr["e1"][:, channel], tr["e2"][:, channel], 1.2 * x_lim, 1.2 * y_lim, PLOT_POINTS)
+        data.append(_line(x, y, tr.label, run_colour(i), 1.5, connectgaps=False))
+    ax1, ax2 = _axis_names(sc, channel)
+    layout = _layout(f"Zoom on |x1| ≤ δ = {delta:g}: the sine patch (16) and region R",
+                     xaxis=_axis(ax1, (-x_lim, x_lim)), yaxis=_axis(ax2, (-y_lim, y_lim)), shapes=shapes,
+                     annotations=annotations, showlegend=False, datarevision=rev)
+    return go.Figure({"data": data, "layout": layout})
+
+
+def fig1_data(phi1: float, delta: float, theta: float, alpha1: float, beta1: float, n: int = 300):
+    """omega0 (13) and omega1 (14) on [0, 1.5 delta], and the sliding-phase response inside |x1| <= delta.
+
+    On the surface, x1' = -(alpha1 x1 + beta1 omega(x1)) inside |x1| <= delta (17); the time to
+    go from delta down to x is the integral of dx / (alpha1 x + beta1 omega(x)), computed on a
+    log-spaced grid. Both patches are linear at 0, so x1 decays exponentially there (Remark 4).
+    """
+    varpi, sigma = omega_coeffs(phi1, delta, theta)
+    varpi0, sigma0 = omega0_coeffs(phi1, delta)
+    x = np.linspace(0.0, 1.5 * delta, n)
+    w0 = np.array([omega0(v, phi1, delta, varpi0, sigma0) for v in x])
+    w1 = np.array([omega1(v, phi1, delta, theta, varpi, sigma) for v in x])
+    xs = delta * np.logspace(0.0, -4.0, n)
+    rate0 = alpha1 * xs + beta1 * np.array([omega0(v, phi1, delta, varpi0, sigma0) for v in xs])
+    rate1 = alpha1 * xs + beta1 * np.array([omega1(v, phi1, delta, theta, varpi, sigma) for v in xs])
+
+    def time_to(rate: np.ndarray) -> np.ndarray:
+        inv = 1.0 / rate
+        return np.concatenate([[0.0], np.cumsum(0.5 * (inv[1:] + inv[:-1]) * -np.diff(xs))])
+
+    return x, w0, w1, x**phi1, xs, time_to(rate0), time_to(rate1)
+
+
+def fig1_figure(sc: Scenario, channel: int = 0) -> go.Figure:
+    """Fig. 1: omega1 (14) lies above omega0 (13) on (0, delta), so x1 slides to 0 faster."""
+    g = {k: sc.gain(k, channel) for k in ("phi1", "delta", "theta", "alpha1", "beta1")}
+    x, w0, w1, ref, xs, t0, t1 = fig1_data(g["phi1"], g["delta"], g["theta"], g["alpha1"], g["beta1"])
+    c0, c1 = "#D55E00", "#0072B2"
+    data = [
+        _line(x, ref, "sig(x1)^φ1: infinite slope at 0 (singular)", "#999", 1.5, line={"dash": "dot"}),
+        _line(x, w0, "ω0 (13): FNTSMC, NTSMC", c0, 2.5),
+        _line(x, w1, "ω1 (14): NFNTSMC", c1, 2.5),
+        _line(t0, xs, "x1(t) with ω0", c0, 2.5, xaxis="x2", yaxis="y2", showlegend=False),
+        _line(t1, xs, "x1(t) with ω1", c1, 2.5, xaxis="x2", yaxis="y2", showlegend=False),
+    ]
+    shapes = [{"type": "line", "xref": "x", "yref": "y domain", "x0": g["delta"], "x1": g["delta"], "y0": 0, "y1": 1,
+               "line": {"color": BOUND_COLOUR, "dash": "dash", "width": 1}}]
+    annotations = [
+        {"text": "ω0 (13) and ω1 (14) against x1", "x": 0.0, "xref": "paper", "xanchor": "left", "y": 1.0,
+         "yref": "paper", "yanchor": "bottom", "showarrow": False},
+        {"text": "x1(t) on s = 0 from x1 = δ (α1 term included)", "x": 0.57, "xref": "paper", "xanchor": "left",
+         "y": 1.0, "yref": "paper", "yanchor": "bottom", "showarrow": False},
+        {"text": "δ", "x": g["delta"], "xref": "x", "y": 0.02, "yref": "y domain", "showarrow": False,
+         "xanchor": "left", "font": {"color": BOUND_COLOUR}},
+    ]
+    layout = _layout(
+        f"Fig. 1 (δ = {g['delta']:g}, φ1 = {g['phi1']:g}, θ = {g['theta']:g})",
+        xaxis=_axis("x1", domain=[0.0, 0.43]), yaxis=_axis("ω(x1)"),
+        xaxis2=_axis("t (s)", domain=[0.57, 1.0], anchor="y2"),
+        yaxis2=_axis("x1", anchor="x2", type="log", exponentformat="power"),
+        shapes=shapes, annotations=annotations, margin={**_MARGIN, "t": 60},
+    )
+    layout["legend"]["y"] = -0.2
+    return go.Figure({"data": data, "layout": layout})

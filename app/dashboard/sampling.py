@@ -1,0 +1,54 @@
+"""Downsampling for the browser and the surface curves of the controllers, evaluated with core's own functions."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from core.controllers import surface
+from core.layout import CONTROLLER_IDS
+from core.scenario import Scenario
+from core.simulate import pack_gains
+from core.trace import Trace
+
+
+def stride_indices(n: int, max_points: int) -> np.ndarray:
+    """Evenly strided sample indices, at most ``max_points`` of them, first and last included."""
+    if n <= max_points:
+        return np.arange(n)
+    idx = np.linspace(0, n - 1, max_points).round().astype(np.int64)
+    return np.unique(idx)
+
+
+def common_time(traces: list[Trace], max_points: int) -> tuple[np.ndarray, list[np.ndarray]]:
+    """A shared time grid for overlaid runs and, per trace, the sample index at each grid time.
+
+    Runs of one scenario share dt and stride, so their samples coincide; a run that diverged is
+    shorter and gets index -1 past its end (plotted as a gap).
+    """
+    longest = max(traces, key=lambda tr: tr.t.size)
+    keep = stride_indices(longest.t.size, max_points)
+    t = longest.t[keep]
+    per = []
+    for tr in traces:
+        idx = keep.copy()
+        idx[idx >= tr.t.size] = -1
+        per.append(idx)
+    return t, per
+
+
+def take(y: np.ndarray, idx: np.ndarray) -> np.ndarray:
+    """``y[idx]`` with NaN where idx is -1."""
+    out = y[np.clip(idx, 0, None)].astype(np.float64)
+    out[idx < 0] = np.nan
+    return out
+
+
+def surface_x2(sc: Scenario, controller: str, x1: np.ndarray, channel: int = 0) -> np.ndarray:
+    """x2 on the controller's surface s(x1, x2) = 0: s is x2 plus a function of x1, so x2 = -s(x1, 0).
+
+    Evaluated with the kernel's own :func:`core.controllers.surface`, so the drawn curve is the
+    one the controller uses ((15), (56) or (58)).
+    """
+    G, K = pack_gains(sc)
+    ctrl = CONTROLLER_IDS[controller]
+    return np.array([-surface(ctrl, float(x), 0.0, G, K, channel)[0] for x in x1])

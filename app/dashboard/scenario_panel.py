@@ -1,0 +1,273 @@
+"""The Scenario tab: preset, runs to compare, initial states, disturbance, load change, timing, options.
+
+Every widget edits the per-tab :class:`~app.dashboard.state.EditableScenario` through
+``Editor.edit``, which validates the result and, if it is out of range, undoes the change in the
+model and shows why under the preset. Text and number boxes are not reset (they send every
+keystroke, and a half-typed number must not be fought); ticks and choices are. Widgets that
+depend on the plant are rebuilt when the plant changes.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Callable, Protocol
+
+import viser
+
+from core.scenario import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS
+
+from .state import AS_PRINTED_FLAGS, MAX_TERMS, VARIANTS, EditableScenario, format_x0, parse_x0_list
+
+#: Hover text of each "as printed" switch (what the paper prints against the corrected default).
+PRINTED_HINTS: dict[str, str] = {
+    "reaching_as_printed": "(53)/(55): reaching term beta2 sig(s)^phi2 instead of sig(s)^gamma2 of (37).",
+    "omega_dot_as_printed": "(35)/(36): omega_dot already holds x2 and is multiplied by x2 again.",
+    "feedforward_as_printed": "(63): F = f - dq_d as printed instead of f - ddq_d (arm).",
+    "coriolis_as_printed": "(60): the printed C(q, dq), not energy-consistent with M (arm).",
+    "gravity_as_printed": "(60): G1 with cos(q2) as printed instead of cos(q1) (arm).",
+    "bounds_as_printed": "(6), (8), (42), (45), (47): the printed log term ln(1+a/b)/(b(1-phi)).",
+}
+_PRINTED_LABEL = {
+    "reaching_as_printed": "reaching (53)", "omega_dot_as_printed": "ω̇ (36)", "feedforward_as_printed": "F (63)",
+    "coriolis_as_printed": "C (60)", "gravity_as_printed": "G (60)", "bounds_as_printed": "bounds log",
+}
+
+
+class Editor(Protocol):
+    model: EditableScenario
+
+    def edit(self, mutate: Callable[[], None], undo: Callable[[], None],
+             revert: Callable[[], None] | None = None) -> bool: ...
+
+    def select_preset(self, name: str) -> None: ...
+
+    def warn(self, message: str) -> None: ...
+
+
+class ScenarioPanel:
+    def __init__(self, gui: viser.GuiApi, editor: Editor, preset_options: list[str], initial: str) -> None:
+        self._gui = gui
+        self._ed = editor
+        self.preset = gui.add_dropdown("Preset", preset_options, initial_value=initial,
+                                       hint="The paper's scenarios; picking one replaces every value below.")
+        self.preset.on_update(lambda _: editor.select_preset(self.preset.value))
+        self.about = gui.add_markdown("")
+        self.warning = gui.add_markdown("", visible=False)
+        with gui.add_folder("Runs to compare"):
+            self.variants: dict[str, viser.GuiCheckboxHandle] = {}
+            for v in VARIANTS:
+                self.variants[v.label] = self._variant_box(v.label, v.equation)
+        self._plant_root: viser.GuiFolderHandle | None = None
+        self._plant_kind: tuple | None = None
+        self.widgets: dict[str, Any] = {}
+
+    # -- building ---------------------------------------------------------------------------
+
+    def _variant_box(self, label: str, equation: str) -> viser.GuiCheckboxHandle:
+        box = self._gui.add_checkbox(label, False, hint=f"{label}: {equation}. Unticked runs are not simulated.")
+
+        @box.on_update
+        def _(_: viser.GuiEvent) -> None:
+            on = box.value
+            self._ed.edit(lambda: self._ed.model.set_variant(label, on),
+                          lambda: self._ed.model.set_variant(label, not on),
+                          lambda: self._set(box, not on))
+
+        return box
+
+    def build(self, m: EditableScenario) -> None:
+        """Rebuild the plant-dependent widgets when the plant or the number of terms changed."""
+        shape = (m.plant, m.channels, tuple(len(ch) for ch in m.disturbance))
+        if shape == self._plant_kind:
+            return
+        if self._plant_root is not None:
+            self._plant_root.remove()
+        self.widgets = {}
+        self._plant_kind = shape
+        with self._gui.add_folder(None) as root:
+            self._plant_root = root
+            self._initial_state(m)
+            self._disturbance(m)
+            if m.plant == "arm":
+                self._load_change(m)
+            self._timing(m)
+            self._printed(m)
+
+    def _initial_state(self, m: EditableScenario) -> None:
+        with self._gui.add_folder("Initial state"):
+            if m.plant == "vdp":
+                w = self._gui.add_vector2("x(0)", (0.0, 0.0), step=0.01, hint="(x1(0), x2(0)) of the first run.")
+                self.widgets["x0"] = w
+                w.on_update(lambda _: self._primary_x0())
+            else:
+                q = self._gui.add_vector2("q(0) rad", (0.0, 0.0), step=0.01, hint="Joint angles from the horizontal.")
+                dq = self._gui.add_vector2("q̇(0) rad/s", (0.0, 0.0), step=0.01, hint="Joint velocities at t = 0.")
+                self.widgets["q0"], self.widgets["dq0"] = q, dq
+                q.on_update(lambda _: self._primary_x0())
+                dq.on_update(lambda _: self._primary_x0())
+            example = "5, 0.5; 10, 0" if m.plant == "arm" else "5, -2; 8, -1"
+            more = self._gui.add_text("more x(0)", "", hint=(
+                f"Further initial states, ';' between them, e.g. '{example}'. Every ticked controller runs "
+                "from each; far states show the fixed-time property."))
+            self.widgets["more"] = more
+            more.on_update(lambda _: self._extra_x0())
+
+    def _disturbance(self, m: EditableScenario) -> None:
+        unit = "N m" if m.plant == "arm" else ""
+        with self._gui.add_folder("Disturbance d(t)", expand_by_default=False):
+            for c, terms in enumerate(m.disturbance):
+                title = f"d{c + 1} (joint {c + 1}, {unit})" if m.plant == "arm" else "d"
+                with self._gui.add_folder(title):
+                    for k in range(min(len(terms), MAX_TERMS)):
+                        self._term(c, k)
+
+    def _term(self, c: int, k: int) -> None:
+        kind = self._gui.add_dropdown(f"term {k + 1}", list(TERM_KINDS), initial_value="sin",
+                                      hint="sin / cos (amp, f in Hz), exp (amp e^(-rate t)) or const.")
+        amp = self._gui.add_number("amplitude", 0.0, step=0.1, hint="0 switches the term off.")
+        freq = self._gui.add_number("f (Hz) / rate", 0.0, min=0.0, step=0.05,
+                                    hint="Frequency in Hz for sin/cos (the paper's 0.5π rad/s is 0.25 Hz); decay rate for exp.")
+        self.widgets[f"term{c}.{k}"] = (kind, amp, freq)
+
+        def changed(field: str) -> None:
+            old = self._ed.model.disturbance[c][k]
+            if field == "kind":
+                new = {"kind": kind.value}
+            elif field == "amp":
+                new = {"amp": float(amp.value)}
+            elif old.kind == "exp":
+                new = {"rate": float(freq.value)}
+            else:
+                new = {"freq_hz": float(freq.value)}
+            undo = {f: getattr(old, f) for f in new}
+            self._ed.edit(lambda: self._ed.model.set_term(c, k, **new), lambda: self._ed.model.set_term(c, k, **undo))
+
+        kind.on_update(lambda _: changed("kind"))
+        amp.on_update(lambda _: changed("amp"))
+        freq.on_update(lambda _: changed("freq"))
+
+    def _load_change(self, m: EditableScenario) -> None:
+        with self._gui.add_folder("Load change", expand_by_default=False):
+            on = self._gui.add_checkbox("m2 jumps", False, hint="The true m2 changes at t; the controller keeps the nominal m2.")
+            t = self._gui.add_number("at t (s)", 2.0, min=0.0, step=0.1)
+            m2 = self._gui.add_number("new m2 (kg)", 2.5, min=0.01, step=0.1)
+            self.widgets["load"] = (on, t, m2)
+            on.on_update(lambda _: self._number_edit(on, lambda v: self._ed.model.set_load(on=bool(v)),
+                                                     self._ed.model.load_on))
+            t.on_update(lambda _: self._number_edit(t, lambda v: self._ed.model.set_load(t=float(v)),
+                                                    self._ed.model.load.t))
+            m2.on_update(lambda _: self._number_edit(m2, lambda v: self._ed.model.set_load(m2=float(v)),
+                                                     self._ed.model.load.m2))
+
+    def _timing(self, m: EditableScenario) -> None:
+        with self._gui.add_folder("Simulation", expand_by_default=False):
+            dt = self._gui.add_number("dt (s)", 1e-4, min=1e-6, max=0.01, step=1e-5,
+                                      hint=f"Control period and integration step; at most {MAX_STEPS:,} steps per run.")
+            tf = self._gui.add_number("duration (s)", 5.0, min=0.1, max=120.0, step=0.5)
+            lam = self._gui.add_dropdown("Λ form (18)", list(LAMBDA_FORMS), initial_value="ideal",
+                                         hint="ideal: exact e_dot; difference: backward difference of the measured e.")
+            noise = self._gui.add_number("noise std", 0.0, min=0.0, step=0.001,
+                                         hint="White noise on the measured velocity x2 (std, per step).")
+            seed = self._gui.add_number("noise seed", 0, min=0, max=2**31 - 1, step=1)
+            self.widgets.update(dt=dt, tf=tf, lam=lam, noise=noise, seed=seed)
+            dt.on_update(lambda _: self._number_edit(dt, lambda v: self._ed.model.set_timing(dt=v), self._ed.model.dt))
+            tf.on_update(lambda _: self._number_edit(tf, lambda v: self._ed.model.set_timing(t_final=v),
+                                                     self._ed.model.t_final))
+            for name, key, cast in (("lambda_form", "lam", str), ("noise_std", "noise", float), ("seed", "seed", int)):
+                self._option_widget(self.widgets[key], name, cast)
+            if m.plant == "arm":
+                din = self._gui.add_dropdown("d enters as", list(DISTURBANCE_INPUTS), initial_value="torque",
+                                             hint="torque: M q'' = u + d - h (60); acceleration: d added to q''.")
+                self.widgets["din"] = din
+                self._option_widget(din, "disturbance_input", str)
+
+    def _printed(self, m: EditableScenario) -> None:
+        with self._gui.add_folder("As printed", expand_by_default=False):
+            self._gui.add_markdown("<small>Off: the corrected forms. On: the paper's formula as printed.</small>")
+            for flag in AS_PRINTED_FLAGS:
+                if m.plant == "vdp" and flag in ("feedforward_as_printed", "coriolis_as_printed", "gravity_as_printed"):
+                    continue  # arm-only formulas
+                box = self._gui.add_checkbox(_PRINTED_LABEL.get(flag, flag), False, hint=PRINTED_HINTS.get(flag))
+                self.widgets[flag] = box
+                self._option_widget(box, flag, bool)
+
+    # -- callbacks --------------------------------------------------------------------------
+
+    def _set(self, handle: Any, value: Any) -> None:
+        handle.value = value
+
+    def _number_edit(self, handle: Any, setter: Callable[[Any], None], old: Any) -> None:
+        new = handle.value
+        revert = (lambda: self._set(handle, old)) if isinstance(handle, viser.GuiCheckboxHandle) else None
+        self._ed.edit(lambda: setter(new), lambda: setter(old), revert)
+
+    def _option_widget(self, handle: Any, name: str, cast: type) -> None:
+        def changed(_: viser.GuiEvent) -> None:
+            old = getattr(self._ed.model.options, name)
+            new = cast(handle.value)
+            typed = isinstance(handle, (viser.GuiNumberHandle, viser.GuiTextHandle))
+            self._ed.edit(lambda: self._ed.model.set_option(name, new), lambda: self._ed.model.set_option(name, old),
+                          None if typed else (lambda: self._set(handle, old)))
+
+        handle.on_update(changed)
+
+    def _primary_x0(self) -> None:
+        m = self._ed.model
+        if m.plant == "vdp":
+            x0 = tuple(self.widgets["x0"].value)
+        else:
+            x0 = tuple(self.widgets["q0"].value) + tuple(self.widgets["dq0"].value)
+        old = m.x0s[0]
+        self._ed.edit(lambda: m.set_primary_x0(x0), lambda: m.set_primary_x0(old))
+
+    def _extra_x0(self) -> None:
+        m = self._ed.model
+        try:
+            extra = parse_x0_list(self.widgets["more"].value, m.channels)
+        except ValueError as exc:
+            self._ed.warn(str(exc))  # most likely half typed: say so, change nothing
+            return
+        old = m.x0s[1:]
+        self._ed.edit(lambda: m.set_extra_x0s(extra), lambda: m.set_extra_x0s(old))
+
+    # -- showing the model ------------------------------------------------------------------
+
+    def show_x0(self, m: EditableScenario) -> None:
+        x0 = m.x0s[0]
+        if m.plant == "vdp":
+            self.widgets["x0"].value = (x0[0], x0[1])
+        else:
+            self.widgets["q0"].value = (x0[0], x0[1])
+            self.widgets["dq0"].value = (x0[2], x0[3])
+        self.widgets["more"].value = "; ".join(format_x0(x)[1:-1] for x in m.x0s[1:])
+
+    def show_terms(self, m: EditableScenario) -> None:
+        for c, terms in enumerate(m.disturbance):
+            for k, term in enumerate(terms[:MAX_TERMS]):
+                kind, amp, freq = self.widgets[f"term{c}.{k}"]
+                kind.value = term.kind
+                amp.value = float(term.amp)
+                freq.value = float(term.rate if term.kind == "exp" else term.freq_hz)
+
+    def show(self, m: EditableScenario, preset_label: str) -> None:
+        """Put every value of ``m`` into the widgets (callbacks are suppressed by the caller)."""
+        self.build(m)
+        if self.preset.value != preset_label:
+            self.preset.value = preset_label
+        sc = m.base
+        figs = ", ".join(str(f) for f in sc.figures)
+        self.about.content = f"**{sc.title or sc.name}**" + (f"  \nPaper Fig. {figs}" if figs else "")
+        for label, box in self.variants.items():
+            box.value = label in m.variants
+        self.show_x0(m)
+        self.show_terms(m)
+        if "load" in self.widgets:
+            on, t, m2 = self.widgets["load"]
+            on.value, t.value, m2.value = m.load_on, float(m.load.t), float(m.load.m2)
+        w = self.widgets
+        w["dt"].value, w["tf"].value = float(m.dt), float(m.t_final)
+        w["lam"].value, w["noise"].value, w["seed"].value = m.options.lambda_form, float(m.options.noise_std), int(m.options.seed)
+        if "din" in w:
+            w["din"].value = m.options.disturbance_input
+        for flag in AS_PRINTED_FLAGS:
+            if flag in w:
+                w[flag].value = bool(getattr(m.options, flag))

@@ -1,0 +1,108 @@
+"""The viser server: warm-up, one :class:`~app.dashboard.client.ClientApp` per connected tab."""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import replace
+
+import viser
+
+from core.presets import load_preset, preset_names
+from core.scenario import ScenarioError
+from core.simulate import simulate_all
+
+from .client import ClientApp
+from .metrics_view import metrics_html
+from .phase import fig1_figure, phase_figure, zoom_figure
+from .timeseries import build_plots
+
+DEFAULT_PRESET = "arm-test2"
+
+
+def warm_up() -> float:
+    """Load numba's cached kernel and plotly's validators before the first tab connects.
+
+    Runs a short version of one preset per plant through every step a tab would take, so the
+    first page load does not pay for compilation or first-use imports. Returns the seconds spent.
+    """
+    t0 = time.perf_counter()
+    for name in ("vdp-test2", "arm-test2"):
+        sc = load_preset(name)
+        sc = replace(sc, t_final=0.2, options=replace(sc.options, max_samples=400))
+        traces = simulate_all(sc)
+        phase_figure(sc, traces).to_json()
+        zoom_figure(sc, traces).to_json()
+        fig1_figure(sc).to_json()
+        build_plots(sc, traces)
+        metrics_html(sc, traces)
+    return time.perf_counter() - t0
+
+
+class Dashboard:
+    """A running dashboard server; ``apps`` maps client ids to their per-tab state."""
+
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, preset: str | None = None) -> None:
+        preset = preset or DEFAULT_PRESET
+        if preset not in preset_names():
+            raise ScenarioError(f"preset: {preset!r} is not a preset; expected one of {', '.join(preset_names())}")
+        self.preset = preset
+        self.apps: dict[int, ClientApp] = {}
+        self._lock = threading.Lock()
+        self.server = viser.ViserServer(host=host, port=port, label="ftsmc", verbose=False)
+        self.server.gui.configure_theme(show_share_button=False, brand_color=(0, 114, 178))
+        self.server.on_client_connect(self._connected)
+        self.server.on_client_disconnect(self._disconnected)
+
+    @property
+    def port(self) -> int:
+        return self.server.get_port()
+
+    @property
+    def url(self) -> str:
+        host = self.server.get_host()
+        shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
+        return f"http://{shown}:{self.port}"
+
+    def _connected(self, client: viser.ClientHandle) -> None:
+        app = ClientApp(client, self.preset)
+        with self._lock:
+            self.apps[client.client_id] = app
+
+    def _disconnected(self, client: viser.ClientHandle) -> None:
+        with self._lock:
+            app = self.apps.pop(client.client_id, None)
+        if app is not None:
+            app.close()
+
+    def wait_for_client(self, timeout: float = 20.0) -> ClientApp:
+        """The first connected tab's app (tests)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            with self._lock:
+                if self.apps:
+                    return next(iter(self.apps.values()))
+            time.sleep(0.02)
+        raise TimeoutError("no client connected")
+
+    def stop(self) -> None:
+        with self._lock:
+            apps = list(self.apps.values())
+            self.apps.clear()
+        for app in apps:
+            app.close()
+        self.server.stop()
+
+
+def serve(host: str = "127.0.0.1", port: int = 8080, preset: str | None = None) -> None:
+    """Warm the kernel, start the dashboard, print its URL and serve until interrupted."""
+    seconds = warm_up()
+    dash = Dashboard(host, port, preset)
+    print(f"ftsmc dashboard: {dash.url}  (preset {dash.preset}; warm-up {seconds:.1f} s; Ctrl+C stops)", flush=True)
+    try:
+        while True:
+            time.sleep(3600)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        dash.stop()

@@ -1,0 +1,228 @@
+"""Per-client editable scenario: what the panels change, turned back into a validated Scenario.
+
+The dashboard edits a plain model (gains per channel, which controller variants run, the
+initial states, disturbance terms, options). :meth:`EditableScenario.to_scenario` writes it into
+the preset mapping of the scenario it started from and validates it with
+:func:`core.scenario.scenario_from_dict`, so a value the panels produce is checked by the same
+rules as a preset file, and whatever the panels do not edit (plant parameters, desired
+trajectory, observer initial state, notes) is kept.
+"""
+
+from __future__ import annotations
+
+import copy
+import threading
+from dataclasses import asdict, dataclass, field, fields, replace
+from typing import Any
+
+from core.scenario import GAIN_NAMES, LoadChange, Options, Run, Scenario, Term, scenario_from_dict
+
+from .style import UI_MAX_SAMPLES
+
+
+@dataclass(frozen=True)
+class Variant:
+    """A controller the paper compares: the proposed one with or without the observer, or a rival."""
+
+    label: str
+    controller: str
+    observer: bool
+    equation: str
+
+
+VARIANTS: tuple[Variant, ...] = (
+    Variant("NFNTSMC-ADO", "nfntsmc", True, "(15) + (18) + (38)"),
+    Variant("NFNTSMC", "nfntsmc", False, "(54)-(55)"),
+    Variant("FNTSMC", "fntsmc", False, "(56)-(57)"),
+    Variant("NTSMC", "ntsmc", False, "(58)-(59)"),
+)
+_VARIANT_BY_KEY = {(v.controller, v.observer): v for v in VARIANTS}
+
+#: The Options switches that select the printed paper over the corrected default.
+AS_PRINTED_FLAGS: tuple[str, ...] = tuple(
+    f.name for f in fields(Options) if f.type in ("bool", bool)
+)
+
+#: Most disturbance terms per channel the panel shows.
+MAX_TERMS = 4
+#: Disturbance terms per channel the panel always offers (empty ones are not simulated).
+MIN_TERMS = 2
+
+
+def variant_of(run: Run) -> Variant:
+    """The variant a run belongs to (an NTSMC or FNTSMC run with the observer counts as its own)."""
+    v = _VARIANT_BY_KEY.get((run.controller, run.observer))
+    if v is None:
+        label = run.controller.upper() + ("-ADO" if run.observer else "")
+        return Variant(label, run.controller, run.observer, "")
+    return v
+
+
+def format_x0(x0: tuple[float, ...]) -> str:
+    return "(" + ", ".join(f"{x:g}" for x in x0) + ")"
+
+
+def parse_x0_list(text: str, channels: int) -> list[tuple[float, ...]]:
+    """``"5, -2; 8, -1"`` -> [(5, -2), (8, -1)]; an arm state may give q only (then at rest).
+
+    Raises ValueError with a one-line message naming the bad entry.
+    """
+    out: list[tuple[float, ...]] = []
+    n_full = 2 * channels
+    for k, chunk in enumerate(c for c in text.replace("\n", ";").split(";")):
+        chunk = chunk.strip().strip("()[]")
+        if not chunk:
+            continue
+        try:
+            values = [float(v) for v in chunk.replace(" ", ",").split(",") if v.strip()]
+        except ValueError:
+            raise ValueError(f"initial state {k + 1}: {chunk!r} is not a list of numbers") from None
+        if channels == 2 and len(values) == 2:
+            values += [0.0, 0.0]
+        if len(values) != n_full:
+            want = "x1, x2" if channels == 1 else "q1, q2 or q1, q2, dq1, dq2"
+            raise ValueError(f"initial state {k + 1}: {chunk!r} should be {want}")
+        if not all(abs(v) < 1e6 for v in values):
+            raise ValueError(f"initial state {k + 1}: {chunk!r} has a value beyond 1e6")
+        out.append(tuple(values))
+    return out
+
+
+@dataclass
+class EditableScenario:
+    """The mutable model behind one browser tab's panels."""
+
+    base: Scenario
+    gains: dict[str, list[float]]
+    variants: list[str]
+    x0s: list[tuple[float, ...]]
+    disturbance: list[list[Term]]
+    load_on: bool
+    load: LoadChange
+    dt: float
+    t_final: float
+    options: Options
+    lock: threading.RLock = field(default_factory=threading.RLock, repr=False, compare=False)
+
+    @classmethod
+    def from_scenario(cls, sc: Scenario) -> "EditableScenario":
+        variants = []
+        for r in sc.runs:
+            label = variant_of(r).label
+            if label not in variants:
+                variants.append(label)
+        x0s: list[tuple[float, ...]] = []
+        for r in sc.runs:
+            if r.x0 not in x0s:
+                x0s.append(r.x0)
+        dist = [list(ch) for ch in sc.disturbance]
+        for ch in dist:
+            while len(ch) < MIN_TERMS:
+                ch.append(Term("sin", 0.0, 0.0))
+        return cls(
+            base=sc,
+            gains={k: list(sc.gains[k]) for k in GAIN_NAMES},
+            variants=variants,
+            x0s=x0s,
+            disturbance=dist,
+            load_on=sc.plant.load_change is not None,
+            load=sc.plant.load_change or LoadChange(),
+            dt=sc.dt,
+            t_final=sc.t_final,
+            options=sc.options,
+        )
+
+    @property
+    def channels(self) -> int:
+        return self.base.channels
+
+    @property
+    def plant(self) -> str:
+        return self.base.plant.kind
+
+    def variant_list(self) -> list[Variant]:
+        """The variants to run: the paper's four in their order, then any others of the scenario."""
+        known = [v for v in VARIANTS if v.label in self.variants]
+        extra = {variant_of(r).label: variant_of(r) for r in self.base.runs}
+        return known + [extra[k] for k in self.variants if k in extra and k not in {v.label for v in known}]
+
+    def runs(self) -> list[Run]:
+        """Every chosen variant from every initial state; a preset's own label is kept where it matches."""
+        named = {(r.controller, r.observer, r.x0): r.label for r in self.base.runs}
+        out = []
+        for v in self.variant_list():
+            for x0 in self.x0s:
+                label = named.get((v.controller, v.observer, x0))
+                if label is None:
+                    label = v.label if len(self.x0s) == 1 else f"{v.label} from {format_x0(x0)}"
+                out.append(Run(label=label, controller=v.controller, observer=v.observer, x0=x0))
+        return out
+
+    def to_dict(self, *, for_ui: bool = False) -> dict[str, Any]:
+        """The preset mapping of the current state; ``for_ui`` caps the samples per run."""
+        with self.lock:
+            d = copy.deepcopy(self.base.to_dict())
+            d["gains"] = {k: (v[0] if len(set(v)) == 1 else list(v)) for k, v in self.gains.items()}
+            d["runs"] = [
+                {"label": r.label, "controller": r.controller, "observer": r.observer, "x0": list(r.x0)}
+                for r in self.runs()
+            ]
+            d["disturbance"] = [
+                [{k: v for k, v in asdict(t).items()} for t in ch if t.amp != 0.0] for ch in self.disturbance
+            ]
+            if self.plant == "arm":
+                d["plant"]["load_change"] = asdict(self.load) if self.load_on else None
+            d["dt"] = self.dt
+            d["t_final"] = self.t_final
+            opts = asdict(self.options)
+            if for_ui:
+                opts["max_samples"] = UI_MAX_SAMPLES
+            d["options"] = opts
+            return d
+
+    def to_scenario(self, *, for_ui: bool = False) -> Scenario:
+        """Validate the current state; raises ScenarioError (one line) if something is out of range."""
+        return scenario_from_dict(self.to_dict(for_ui=for_ui))
+
+    # Small setters, each under the lock, so concurrent callbacks never interleave a half edit.
+
+    def set_gain(self, name: str, channel: int, value: float) -> None:
+        with self.lock:
+            self.gains[name][channel] = float(value)
+
+    def set_variant(self, label: str, on: bool) -> None:
+        with self.lock:
+            if on and label not in self.variants:
+                self.variants.append(label)
+            elif not on and label in self.variants:
+                self.variants.remove(label)
+
+    def set_primary_x0(self, x0: tuple[float, ...]) -> None:
+        with self.lock:
+            self.x0s = [tuple(float(v) for v in x0)] + self.x0s[1:]
+
+    def set_extra_x0s(self, extra: list[tuple[float, ...]]) -> None:
+        with self.lock:
+            self.x0s = self.x0s[:1] + [x for x in extra if x != self.x0s[0]]
+
+    def set_term(self, channel: int, k: int, **changes: Any) -> None:
+        with self.lock:
+            self.disturbance[channel][k] = replace(self.disturbance[channel][k], **changes)
+
+    def set_option(self, name: str, value: Any) -> None:
+        with self.lock:
+            self.options = replace(self.options, **{name: value})
+
+    def set_load(self, on: bool | None = None, **changes: float) -> None:
+        with self.lock:
+            if on is not None:
+                self.load_on = on
+            if changes:
+                self.load = replace(self.load, **changes)
+
+    def set_timing(self, dt: float | None = None, t_final: float | None = None) -> None:
+        with self.lock:
+            if dt is not None:
+                self.dt = float(dt)
+            if t_final is not None:
+                self.t_final = float(t_final)

@@ -1,0 +1,27 @@
+"""Colours and display limits shared by every panel (one place for each look-and-feel fact)."""
+
+from __future__ import annotations
+
+#: One colour per compared run, in run order (colour-blind-safe Okabe-Ito order, then extras).
+RUN_COLOURS: tuple[str, ...] = (
+    "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#999999",
+    "#882255", "#117733", "#332288", "#AA4499",
+)
+#: Region colours of the three-part surface (17): far, middle, patched.
+REGION_COLOURS: tuple[str, str, str] = ("#fde0dd", "#e0ecf4", "#e5f5e0")
+REGION_LINE_COLOURS: tuple[str, str, str] = ("#c51b8a", "#2b8cbe", "#31a354")
+BOUND_COLOUR = "#444444"
+
+#: Samples per run the simulator keeps for the dashboard (options.max_samples).
+UI_MAX_SAMPLES = 4000
+#: Points per line sent to the browser.
+PLOT_POINTS = 1200
+
+
+def run_colour(i: int) -> str:
+    return RUN_COLOURS[i % len(RUN_COLOURS)]
+
+
+def hex_to_rgb(colour: str) -> tuple[int, int, int]:
+    c = colour.lstrip("#")
+    return int(c[0:2], 16), int(c[2:4], 16), int(c[4:6], 16)

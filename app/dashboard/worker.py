@@ -1,0 +1,169 @@
+"""The per-client simulation worker: latest request wins, stale work is dropped.
+
+GUI callbacks only call :meth:`SimWorker.request` (cheap, never blocks on a simulation). One
+thread per client takes the newest request, simulates its runs on a shared thread pool (the
+numba kernel releases the GIL, so runs go in parallel), and checks after every finished run
+whether a newer request has arrived: if so the remaining runs are cancelled and the partial
+result is thrown away. A burst of slider events therefore collapses to the latest value; a
+single run cannot be interrupted, so at worst one run's worth of stale work finishes first.
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+import time
+import traceback
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ThreadPoolExecutor, wait
+from dataclasses import dataclass
+from typing import Callable
+
+from core.scenario import Scenario
+from core.simulate import pack, simulate
+from core.trace import Trace
+
+#: Seconds of kernel time per step and run, measured on the arm (about 1 us); used for the estimate.
+SECONDS_PER_STEP = 1.2e-6
+#: Show the progress indicator when a request is estimated to take longer than this.
+SLOW_SECONDS = 0.4
+
+_POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
+
+
+def shared_pool() -> ThreadPoolExecutor:
+    """One pool for every client: the machine has this many cores whatever the number of tabs."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(max_workers=os.cpu_count() or 2, thread_name_prefix="ftsmc-sim")
+        return _POOL
+
+
+def estimate_seconds(sc: Scenario) -> float:
+    """Rough wall time of simulating every run of ``sc`` on the shared pool."""
+    waves = -(-len(sc.runs) // (os.cpu_count() or 2))
+    return SECONDS_PER_STEP * sc.n_steps * max(1, waves)
+
+
+@dataclass(frozen=True)
+class SimResult:
+    rev: int
+    scenario: Scenario
+    traces: list[Trace]
+    seconds: float
+
+
+@dataclass(frozen=True)
+class Progress:
+    rev: int
+    done: int
+    total: int
+    slow: bool  # the request is long enough to show an indicator
+    finished: bool
+
+
+class SimWorker:
+    """Runs the newest requested scenario and hands its traces to ``on_result``."""
+
+    def __init__(
+        self,
+        on_result: Callable[[SimResult], None],
+        on_progress: Callable[[Progress], None] | None = None,
+        on_error: Callable[[int, str], None] | None = None,
+        pool: Executor | None = None,
+        name: str = "ftsmc-worker",
+    ) -> None:
+        self._on_result = on_result
+        self._on_progress = on_progress or (lambda p: None)
+        self._on_error = on_error or (lambda rev, msg: None)
+        self._pool = pool or shared_pool()
+        self._cond = threading.Condition()
+        self._pending: tuple[int, Scenario] | None = None
+        self._latest_rev = -1
+        self._closed = False
+        self._busy = False
+        #: Counters for tests and the benchmark.
+        self.simulations_started = 0
+        self.simulations_finished = 0
+        self.abandoned = 0
+        self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
+        self._thread.start()
+
+    def request(self, rev: int, sc: Scenario) -> None:
+        """Ask for ``sc``; a request older than one already asked for is ignored."""
+        with self._cond:
+            if rev <= self._latest_rev:
+                return
+            self._latest_rev = rev
+            self._pending = (rev, sc)
+            self._cond.notify()
+
+    def is_stale(self, rev: int) -> bool:
+        return rev < self._latest_rev or self._closed
+
+    def idle(self) -> bool:
+        with self._cond:
+            return self._pending is None and not self._busy
+
+    def wait_idle(self, timeout: float = 30.0) -> bool:
+        """Block until every request so far has been handled (tests and warm-up)."""
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            if self.idle():
+                return True
+            time.sleep(0.005)
+        return False
+
+    def close(self) -> None:
+        with self._cond:
+            self._closed = True
+            self._pending = None
+            self._cond.notify()
+
+    def _loop(self) -> None:
+        while True:
+            with self._cond:
+                while self._pending is None and not self._closed:
+                    self._cond.wait()
+                if self._closed:
+                    return
+                rev, sc = self._pending
+                self._pending = None
+                self._busy = True
+            try:
+                result = self._run(rev, sc)
+                if result is not None and not self.is_stale(rev):
+                    self._on_result(result)
+            except Exception as exc:  # a bug must not kill the tab's worker
+                traceback.print_exc()
+                self._on_error(rev, f"{type(exc).__name__}: {exc}")
+            finally:
+                with self._cond:
+                    self._busy = False
+
+    def _run(self, rev: int, sc: Scenario) -> SimResult | None:
+        t0 = time.perf_counter()
+        self.simulations_started += 1
+        total = len(sc.runs)
+        slow = estimate_seconds(sc) > SLOW_SECONDS
+        self._on_progress(Progress(rev, 0, total, slow, False))
+        packed = pack(sc)
+        futures: dict[Future, int] = {self._pool.submit(simulate, sc, r, packed): i for i, r in enumerate(sc.runs)}
+        traces: list[Trace | None] = [None] * total
+        remaining = set(futures)
+        while remaining:
+            done, remaining = wait(remaining, timeout=0.05, return_when=FIRST_COMPLETED)
+            for f in done:
+                traces[futures[f]] = f.result()
+            if self.is_stale(rev):
+                for f in remaining:
+                    f.cancel()
+                self.abandoned += 1
+                self._on_progress(Progress(rev, total - len(remaining), total, slow, True))
+                return None
+            if done:
+                self._on_progress(Progress(rev, total - len(remaining), total, slow, False))
+        self.simulations_finished += 1
+        self._on_progress(Progress(rev, total, total, slow, True))
+        return SimResult(rev, sc, [t for t in traces if t is not None], time.perf_counter() - t0)
