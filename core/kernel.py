@@ -151,6 +151,8 @@ def run_kernel(
     for k in range(n_eval):
         t = (k0 + k) * dt
         first = k0 + k == 0
+        # every stride-th evaluation, and always the last, so a trace ends at t_final
+        record = row < out.shape[0] and (k % stride == 0 or k == n_eval - 1)
         for c in range(nc):
             y1[c] = q[c]
             y2[c] = dq[c] + (noise[k, c] if has_noise else 0.0)
@@ -164,7 +166,7 @@ def run_kernel(
             r = reaching(ctrl, s, G, c, reach_pr)
             shaped = (n_a + n_b * (e2 if omdot_pr else 1.0)) * e2
             a_cmd[c] = (dxd if ff_pr else ddxd) - d_hat[c] - shaped - r
-            if row < out.shape[0] and k % stride == 0:
+            if record:
                 out[row, S_XD1, c] = xd
                 out[row, S_XD2, c] = dxd
                 out[row, S_E1, c] = e1
@@ -208,7 +210,7 @@ def run_kernel(
                 rates[2, c] = dv
                 rates[3, c] = dv1
                 rates[4, c] = dchi
-            if row < out.shape[0] and k % stride == 0:
+            if record:
                 out[row, S_X1, c] = q[c]
                 out[row, S_X2, c] = dq[c]
                 out[row, S_U, c] = u[c]
@@ -222,7 +224,7 @@ def run_kernel(
                 out[row, S_CHI, c] = chi[c]
                 out[row, S_EPS, c] = eps
             d_prev[c] = lumped[c]
-        if row < out.shape[0] and k % stride == 0:
+        if record:
             tout[row] = t
             row += 1
         if k == n_eval - 1 and not advance_last:

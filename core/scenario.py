@@ -218,7 +218,7 @@ def _fail(key: str, value: Any, allowed: str) -> ScenarioError:
 
 def _jsonable(v: Any) -> bool:
     try:
-        json.dumps(v, allow_nan=False)
+        json.dumps(v)
         return True
     except (TypeError, ValueError):
         return False
@@ -507,11 +507,9 @@ def parse_scenario_json(text: str | bytes, *, max_steps: int = MAX_STEPS) -> Sce
         except UnicodeDecodeError as exc:
             raise ScenarioError(f"file: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
 
-    def no_constants(name: str) -> None:
-        raise ScenarioError(f"file: {name} is not allowed in a preset; expected finite numbers")
-
     try:
-        data = json.loads(text, parse_constant=no_constants)
+        # NaN and Infinity parse to floats so that validation names the key they sit at.
+        data = json.loads(text)
     except json.JSONDecodeError as exc:
         raise ScenarioError(f"file: not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})") from None
     except RecursionError:

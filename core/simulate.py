@@ -73,8 +73,8 @@ def measurement_noise(sc: Scenario) -> np.ndarray:
 
 
 def stride_for(sc: Scenario) -> int:
-    """Record every stride-th step so that a run keeps at most ``options.max_samples`` samples."""
-    return max(1, math.ceil((sc.n_steps + 1) / sc.options.max_samples))
+    """Record every stride-th step (and the last) so that a run keeps at most ``options.max_samples`` samples."""
+    return max(1, math.ceil(sc.n_steps / max(1, sc.options.max_samples - 2)))
 
 
 @dataclass(frozen=True)
@@ -142,7 +142,7 @@ def simulate(sc: Scenario, run: Run, packed: Packed | None = None) -> Trace:
     pk = packed or pack(sc)
     nc = sc.channels
     n_steps = sc.n_steps
-    n_rows = n_steps // pk.stride + 1
+    n_rows = n_steps // pk.stride + 1 + (n_steps % pk.stride != 0)  # the final sample always
     out = np.zeros((n_rows, N_SIGNALS, nc))
     tout = np.zeros(n_rows)
     status, k_end, rows = run_kernel(

@@ -130,17 +130,15 @@ def test_unreadable_preset_file_is_exit_2(tmp_path, text, needle):
 
 def test_nan_in_a_preset_file_is_exit_2(tmp_path):
     path = tmp_path / "nan.json"
-    path.write_text(json.dumps(_base()).replace('"alpha1": 2', '"alpha1": NaN'))
+    path.write_text(json.dumps(_base()).replace('"alpha1": 2.0', '"alpha1": NaN'))
     code, _, err = cli("run", str(path))
     assert code == 2
     assert err.count("\n") == 1 and "NaN" in err
 
 
-@pytest.mark.xfail(strict=True, reason="core.scenario.parse_scenario_json rejects NaN while parsing, "
-                                       "before it knows the key (reported)")
 def test_nan_in_a_preset_file_names_the_key(tmp_path):
     path = tmp_path / "nan.json"
-    path.write_text(json.dumps(_base()).replace('"alpha1": 2', '"alpha1": NaN'))
+    path.write_text(json.dumps(_base()).replace('"alpha1": 2.0', '"alpha1": NaN'))
     _, _, err = cli("run", str(path))
     assert "alpha1" in err
 

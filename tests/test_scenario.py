@@ -56,8 +56,8 @@ def test_bad_values_name_the_key_and_the_range(mutate, message) -> None:
     "text, message",
     [
         ("{", "not valid JSON"),
-        ('{"dt": NaN}', "NaN is not allowed"),
-        ('{"dt": Infinity}', "Infinity is not allowed"),
+        (json.dumps(base()).replace('"dt": 0.0001', '"dt": NaN'), "dt: NaN is not allowed; expected a finite number"),
+        (json.dumps(base()).replace('"alpha1": 1.5', '"alpha1": -Infinity'), "gains.alpha1: -Infinity is not allowed"),
         (b"\xff\xfe{}", "not UTF-8"),
         ("[" * 100_000 + "]" * 100_000, "nested too deeply"),
         (" " * 1_000_001, "too large"),

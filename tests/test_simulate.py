@@ -154,5 +154,5 @@ def test_trace_is_capped_at_max_samples() -> None:
     sc = load_preset("vdp-test2")
     sc = replace(sc, options=replace(sc.options, max_samples=1000))
     tr = simulate(sc, sc.runs[0])
-    assert len(tr.t) <= 1000
-    assert tr.t[-1] == pytest.approx(sc.t_final, abs=sc.t_final / 500)
+    assert 900 < len(tr.t) <= 1000
+    assert tr.t[-1] == pytest.approx(sc.t_final, abs=1e-9)  # the last sample is always kept
