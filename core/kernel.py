@@ -151,8 +151,8 @@ def run_kernel(
     for k in range(n_eval):
         t = (k0 + k) * dt
         first = k0 + k == 0
-        # every stride-th evaluation, and always the last, so a trace ends at t_final
-        record = row < out.shape[0] and (k % stride == 0 or k == n_eval - 1)
+        # every stride-th evaluation, and the last of a run, so a trace ends at t_final
+        record = row < out.shape[0] and ((k0 + k) % stride == 0 or (k == n_eval - 1 and not advance_last))
         for c in range(nc):
             y1[c] = q[c]
             y2[c] = dq[c] + (noise[k, c] if has_noise else 0.0)

@@ -10,6 +10,7 @@ import math
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Callable
 
 import numpy as np
 
@@ -137,24 +138,55 @@ def divergence_message(label: str, status: int, t_fail: float) -> str:
     return f"{label} diverged at t = {t_fail:.6g} s: {why}"
 
 
-def simulate(sc: Scenario, run: Run, packed: Packed | None = None) -> Trace:
-    """Simulate one run of a scenario."""
+class Cancelled(Exception):
+    """Raised by :func:`simulate` when its ``cancel`` callback asks it to stop."""
+
+
+#: Steps per kernel call when a run can be cancelled: about 20 ms of arm simulation.
+CANCEL_CHUNK = 20_000
+
+
+def simulate(
+    sc: Scenario, run: Run, packed: Packed | None = None, *, cancel: Callable[[], bool] | None = None
+) -> Trace:
+    """Simulate one run of a scenario.
+
+    With ``cancel``, the run goes in chunks of :data:`CANCEL_CHUNK` steps (same result to the
+    bit: the kernel's state is resumable) and raises :class:`Cancelled` as soon as ``cancel()``
+    returns true between two chunks.
+    """
     pk = packed or pack(sc)
     nc = sc.channels
-    n_steps = sc.n_steps
-    n_rows = n_steps // pk.stride + 1 + (n_steps % pk.stride != 0)  # the final sample always
+    n_eval = sc.n_steps + 1
+    n_rows = sc.n_steps // pk.stride + 1 + (sc.n_steps % pk.stride != 0)  # the final sample always
     out = np.zeros((n_rows, N_SIGNALS, nc))
     tout = np.zeros(n_rows)
-    status, k_end, rows = run_kernel(
-        pk.plant, CONTROLLER_IDS[run.controller], pack_flags(sc, run), pk.G, pk.K, pk.p_true,
-        pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, initial_state(run, pk), 0, sc.dt,
-        n_steps + 1, False, pk.stride, pk.noise, out, tout,
-    )
+    X = initial_state(run, pk)
+    flags = pack_flags(sc, run)
+    chunk = n_eval if cancel is None else CANCEL_CHUNK
+    done = rows = 0
+    status = OK
+    while done < n_eval:
+        n = min(chunk, n_eval - done)
+        last = done + n == n_eval
+        noise = pk.noise[done:] if flags[F_NOISE] else pk.noise
+        status, evals, r = run_kernel(
+            pk.plant, CONTROLLER_IDS[run.controller], flags, pk.G, pk.K, pk.p_true, pk.p_load,
+            pk.t_load, pk.p_nom, pk.dist, pk.des, X, done, sc.dt, n, not last, pk.stride, noise,
+            out[rows:], tout[rows:],
+        )
+        done += evals
+        rows += r
+        if status != OK:
+            break
+        if not last and cancel is not None and cancel():
+            raise Cancelled(run.label)
+    k_end = done
     out = out[:rows]
     if rows > 1:
         out[0, S_D_DOT] = out[1, S_D_DOT]  # no backward difference exists at t = 0
     signals = {name: np.ascontiguousarray(out[:, i, :]) for i, name in enumerate(SIGNALS)}
-    t_fail = None if status == OK else (k_end + 1) * sc.dt
+    t_fail = None if status == OK else (k_end + 1) * sc.dt  # the first bad state
     return Trace(
         label=run.label,
         controller=run.controller,

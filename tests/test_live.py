@@ -56,3 +56,25 @@ def test_kick_and_load_act_on_the_true_plant() -> None:
     _, sig = live.advance(2000)
     assert np.abs(sig["D"][:, 1]).max() > 0.5
     assert live.status == "ok"
+
+
+def test_chunked_simulate_is_bit_identical_and_cancellable() -> None:
+    from core.simulate import CANCEL_CHUNK, Cancelled
+
+    sc = load_preset("arm-test2")
+    sc = replace(sc, t_final=5.0, options=replace(sc.options, noise_std=1e-4, seed=2, max_samples=777))
+    whole = simulate(sc, sc.runs[0])
+    chunked = simulate(sc, sc.runs[0], cancel=lambda: False)
+    assert sc.n_steps > 2 * CANCEL_CHUNK
+    assert np.array_equal(whole.t, chunked.t)
+    for name in whole.signals:
+        assert np.array_equal(whole[name], chunked[name]), name
+    calls = []
+
+    def stop_after_two() -> bool:
+        calls.append(1)
+        return len(calls) >= 2
+
+    with pytest.raises(Cancelled):
+        simulate(sc, sc.runs[0], cancel=stop_after_two)
+    assert len(calls) == 2
