@@ -35,6 +35,8 @@ from .worker import Progress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
+#: Seconds between sending a result's plots and its 3D scene.
+SCENE_DELAY = 0.15
 
 
 class ClientApp:
@@ -216,6 +218,8 @@ class ClientApp:
             return
         if self._scene is not None:
             self._scene.remove()
+        # Shadows cost a render pass per frame and teach nothing here.
+        self.client.scene.configure_default_lights(enabled=True, cast_shadow=False)
         if kind == "arm":
             params = sc.plant.params if isinstance(sc.plant.params, ArmParams) else ArmParams()
             self._scene = ArmScene(self.client.scene, params)
@@ -270,7 +274,10 @@ class ClientApp:
             self.bounds_html.content = bounds_html(sc)
             self.learn_md.content = text
             self.phase_caption.content = learn.phase_caption(sc, c)
-            self._show_scene(sc, traces)
+            self.client.flush()
+            # The 3D scene follows a moment later: rebuilding it is the browser's most expensive
+            # step (software WebGL above all), and the plots should not wait for it.
+            self.playback.defer(lambda: self._show_scene(sc, traces), SCENE_DELAY)
             self.last = res
             self.published += 1
             build = time.perf_counter() - t0
@@ -281,8 +288,8 @@ class ClientApp:
 
     def _show_scene(self, sc: Scenario, traces: list[Trace]) -> None:
         scene = self._scene
-        if scene is None or not traces:
-            return
+        if scene is None or not traces or sc.plant.kind != self._scene_kind or self._closed:
+            return  # a newer scenario of another plant replaced the scene meanwhile
         scene.set_traces(sc, traces)
         self._lanes = len(traces)
         self._try_camera()

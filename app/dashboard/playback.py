@@ -23,6 +23,7 @@ class Playback:
         self.playing = False
         self._closed = False
         self._dirty = True
+        self._deferred: tuple[float, Callable[[], None]] | None = None
         self._thread = threading.Thread(target=self._run, name="ftsmc-playback", daemon=True)
         self._thread.start()
 
@@ -53,6 +54,27 @@ class Playback:
             self._dirty = True
         self._wake.set()
 
+    def defer(self, fn: Callable[[], None], delay: float) -> None:
+        """Run ``fn`` on the playback thread ``delay`` seconds from now; a newer call replaces it."""
+        with self._lock:
+            self._deferred = (time.perf_counter() + delay, fn)
+        self._wake.set()
+
+    def _take_deferred(self) -> Callable[[], None] | None:
+        with self._lock:
+            if self._deferred is None or time.perf_counter() < self._deferred[0]:
+                return None
+            fn = self._deferred[1]
+            self._deferred = None
+            return fn
+
+    def _timeout(self) -> float:
+        wait = self._period if self.playing else 1.0
+        with self._lock:
+            if self._deferred is not None:
+                wait = min(wait, max(0.0, self._deferred[0] - time.perf_counter()))
+        return wait
+
     def close(self) -> None:
         self._closed = True
         self._wake.set()
@@ -76,14 +98,18 @@ class Playback:
     def _run(self) -> None:
         last = time.perf_counter()
         while not self._closed:
-            self._wake.wait(self._period if self.playing else 1.0)
+            self._wake.wait(self._timeout())
             self._wake.clear()
             now = time.perf_counter()
+            fn = self._take_deferred()
             t = self._advance(now - last)
             last = now
-            if t is not None:
+            if fn is not None or t is not None:
                 try:
-                    self._on_frame(t)
+                    if fn is not None:
+                        fn()
+                    if t is not None:
+                        self._on_frame(t)
                 except Exception:  # a closed tab can fail mid-frame; close() follows
                     if self._closed:
                         return

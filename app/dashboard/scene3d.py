@@ -39,11 +39,15 @@ def _lighter(rgb: tuple[int, int, int], f: float = 0.55) -> tuple[int, int, int]
     return tuple(int(c + (255 - c) * f) for c in rgb)  # type: ignore[return-value]
 
 
-def _segments(points: np.ndarray) -> np.ndarray:
-    """(n, 3) polyline -> (n-1, 2, 3) segments for add_line_segments."""
-    if points.shape[0] < 2:
-        points = np.vstack([points, points])
-    return np.stack([points[:-1], points[1:]], axis=1)
+def _dense(points: np.ndarray, n: int = 1500) -> np.ndarray:
+    """At most ``n`` points of a path, as float32 for a point cloud.
+
+    Paths are drawn as dense point clouds: under software WebGL (headless Chromium, a laptop
+    without a GPU driver) world-width line segments cost several times more per frame.
+    """
+    step = max(1, points.shape[0] // n)
+    out = points[::step]
+    return (out if out.shape[0] else points[:1]).astype(np.float32)
 
 
 class SceneView(Protocol):
@@ -123,29 +127,28 @@ class ArmScene:
             lane["w1"], lane["w2"] = quat_about_minus_y(q[:, 0]), quat_about_minus_y(q[:, 1])
             lane["g1"], lane["g2"] = quat_about_minus_y(qd[:, 0]), quat_about_minus_y(qd[:, 1])
             tip3 = np.column_stack([tip[:, 0], np.zeros(len(tip)), tip[:, 1]])
-            lane["tip"] = tip3
-            step = max(1, tip3.shape[0] // 600)
+            lane["tip"] = tip3.astype(np.float32)
             root = f"/arm/lane{i}"
-            self._scene.add_line_segments(f"{root}/path", _segments(tip3[::step]), _lighter(lane["rgb"]),
-                                          thickness=0.006)
+            self._scene.add_point_cloud(f"{root}/path", _dense(tip3), _lighter(lane["rgb"]), point_size=0.012,
+                                        point_shape="circle", precision="float32")
             tipd3 = np.column_stack([tip_d[:, 0], np.zeros(len(tip_d)), tip_d[:, 1]])
-            self._scene.add_line_segments(f"{root}/desired_path", _segments(tipd3[::step]), GHOST_RGB,
-                                          thickness=0.004)
-            lane["trail"] = self._scene.add_line_segments(f"{root}/trail", _segments(tip3[:2]), lane["rgb"],
-                                                          thickness=0.02)
+            self._scene.add_point_cloud(f"{root}/desired_path", _dense(tipd3), GHOST_RGB, point_size=0.008,
+                                        point_shape="circle", precision="float32")
+            lane["trail"] = self._scene.add_point_cloud(f"{root}/trail", lane["tip"][:1], lane["rgb"], point_size=0.03,
+                                                        point_shape="circle", precision="float32")
             dt = tr.t[1] - tr.t[0] if tr.t.size > 1 else 1.0
             lane["trail_n"] = max(2, int(TRAIL_SECONDS / dt))
 
     def show(self, t: float) -> None:
         for lane in self._lanes:
-            if "t" not in lane:
+            if "trail_n" not in lane:  # set_traces has not finished filling this lane
                 continue
             k = min(int(np.searchsorted(lane["t"], t)), lane["t"].size - 1)
             lane["arm"].pose(lane["w1"][k], lane["w2"][k])
             lane["ghost"].pose(lane["g1"][k], lane["g2"][k])
             a = max(0, k - lane["trail_n"])
-            stride = max(1, (k - a) // 60)
-            lane["trail"].points = _segments(lane["tip"][a:k + 1:stride])
+            stride = max(1, (k - a) // 80)
+            lane["trail"].points = lane["tip"][a:k + 1:stride]
 
     def camera_pose(self, n_lanes: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         mid = (n_lanes - 1) * self.LANE / 2
@@ -212,7 +215,8 @@ class VdpScene:
         x2s = surface_x2(sc, "nfntsmc", x1)
         keep = np.abs(x2s) <= span[1]
         pts = np.column_stack([x1 * k[0], x2s * k[1], np.zeros_like(x1)])[keep]
-        self._scene.add_line_segments("/vdp/zero_line", _segments(pts), (20, 20, 20), thickness=0.02)
+        self._scene.add_point_cloud("/vdp/zero_line", _dense(pts), (20, 20, 20), point_size=0.03,
+                                    point_shape="circle", precision="float32")
         self._scene.add_grid("/vdp/s0", width=2 * self.HALF, height=2 * self.HALF, cell_size=self.HALF / 4,
                              plane="xy", cell_color=(210, 210, 210), section_color=(170, 170, 170))
         for name, pos, text in (("x1", (self.HALF + 0.15, 0, 0), f"x1 (±{span[0]:.3g})"),
@@ -242,8 +246,8 @@ class VdpScene:
             p = np.column_stack([tr["e1"][:, 0], tr["e2"][:, 0], np.clip(tr["s"][:, 0], -span[2], span[2])]) * self._k
             n = int(np.argmin(np.all(np.isfinite(p), axis=1))) if not np.all(np.isfinite(p)) else p.shape[0]
             p = p[:max(n, 1)]
-            step = max(1, p.shape[0] // 800)
-            r["path"] = self._scene.add_line_segments(r["path"].name, _segments(p[::step]), r["rgb"], thickness=0.012)
+            r["path"] = self._scene.add_point_cloud(r["path"].name, _dense(p), r["rgb"], point_size=0.02,
+                                                    point_shape="circle", precision="float32")
             r.update(t=tr.t[: p.shape[0]], p=p)
 
     def show(self, t: float) -> None:

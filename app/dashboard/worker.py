@@ -1,11 +1,12 @@
 """The per-client simulation worker: latest request wins, stale work is dropped.
 
 GUI callbacks only call :meth:`SimWorker.request` (cheap, never blocks on a simulation). One
-thread per client takes the newest request, simulates its runs on a shared thread pool (the
-numba kernel releases the GIL, so runs go in parallel), and checks after every finished run
-whether a newer request has arrived: if so the remaining runs are cancelled and the partial
-result is thrown away. A burst of slider events therefore collapses to the latest value; a
-single run cannot be interrupted, so at worst one run's worth of stale work finishes first.
+thread per client takes the newest request and simulates its runs on a shared thread pool (the
+numba kernel releases the GIL, so runs go in parallel). Each run goes in chunks of
+:data:`core.simulate.CANCEL_CHUNK` steps and asks between chunks whether a newer request has
+arrived; if so it stops (:class:`core.simulate.Cancelled`), runs not started yet are dropped
+and the partial result is thrown away. A burst of slider events therefore collapses to the
+latest value, and stale work costs at most one chunk per run.
 """
 
 from __future__ import annotations
@@ -19,7 +20,7 @@ from dataclasses import dataclass
 from typing import Callable
 
 from core.scenario import Scenario
-from core.simulate import pack, simulate
+from core.simulate import Cancelled, pack, simulate
 from core.trace import Trace
 
 #: Seconds of kernel time per step and run, measured on the arm (about 1 us); used for the estimate.
@@ -149,21 +150,30 @@ class SimWorker:
         slow = estimate_seconds(sc) > SLOW_SECONDS
         self._on_progress(Progress(rev, 0, total, slow, False))
         packed = pack(sc)
-        futures: dict[Future, int] = {self._pool.submit(simulate, sc, r, packed): i for i, r in enumerate(sc.runs)}
+
+        def stale() -> bool:
+            return self.is_stale(rev)
+
+        futures: dict[Future, int] = {
+            self._pool.submit(simulate, sc, r, packed, cancel=stale): i for i, r in enumerate(sc.runs)
+        }
         traces: list[Trace | None] = [None] * total
         remaining = set(futures)
         while remaining:
-            done, remaining = wait(remaining, timeout=0.05, return_when=FIRST_COMPLETED)
-            for f in done:
-                traces[futures[f]] = f.result()
-            if self.is_stale(rev):
+            done, remaining = wait(remaining, return_when=FIRST_COMPLETED)
+            try:
+                for f in done:
+                    traces[futures[f]] = f.result()
+            except Cancelled:
+                pass
+            if stale():
                 for f in remaining:
-                    f.cancel()
+                    f.cancel()  # not started yet: never starts; running ones stop at their next chunk
+                wait(remaining)
                 self.abandoned += 1
                 self._on_progress(Progress(rev, total - len(remaining), total, slow, True))
                 return None
-            if done:
-                self._on_progress(Progress(rev, total - len(remaining), total, slow, False))
+            self._on_progress(Progress(rev, total - len(remaining), total, slow, False))
         self.simulations_finished += 1
         self._on_progress(Progress(rev, total, total, slow, True))
         return SimResult(rev, sc, [t for t in traces if t is not None], time.perf_counter() - t0)
