@@ -61,6 +61,7 @@ class ClientApp:
         self._scene: SceneView | None = None
         self._scene_kind = ""
         self._camera_set = False
+        self._camera_lanes = 0
         self._lanes = 1
         self._build_layout(preset)
         self.worker = SimWorker(self._publish, self._progress, self._worker_error,
@@ -300,8 +301,8 @@ class ClientApp:
         self.playback.refresh()
 
     def _try_camera(self) -> None:
-        """Point the camera at the scene once the browser has reported its own camera."""
-        if self._camera_set or self._scene is None:
+        """Frame the scene: on the first result, and again when the number of runs (lanes) changes."""
+        if self._scene is None or (self._camera_set and self._camera_lanes == self._lanes):
             return
         pos, look = self._scene.camera_pose(self._lanes)
         try:
@@ -311,6 +312,7 @@ class ClientApp:
         except AssertionError:  # viser asserts until the first camera message has arrived
             return
         self._camera_set = True
+        self._camera_lanes = self._lanes
 
     def _joint_chosen(self, value: str) -> None:
         if self.applying:
@@ -340,7 +342,6 @@ class ClientApp:
 
     def _frame(self, t: float) -> None:
         if self._scene is not None and not self._closed:
-            self._try_camera()
             self._scene.show(t)
             if self.playback.playing or abs(self.time_slider.value - t) > 1e-9:
                 self.time_slider.value = float(np.round(t, 3))

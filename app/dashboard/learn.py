@@ -154,9 +154,9 @@ def phase_caption(sc: Scenario, channel: int = 0) -> str:
     d = sc.gain("delta", channel)
     return (
         "Each run first travels to the surface s = 0 (the reaching phase, bounded by T_r), then slides "
-        "along it to the origin. Shading marks the three regions of (17): far (|x1| > 1, pink), middle "
-        f"(blue) and the patched |x1| ≤ δ = {d:g} (green, see the zoom). Dashed grey curves are the FNTSMC "
-        "and NTSMC surfaces when those controllers run."
+        "along it to the origin. Shading and the thick surface line mark the three regions of (17): far "
+        f"(|x1| > 1, purple), middle (gold) and the patched |x1| ≤ δ = {d:g} (grey, see the zoom). Dashed "
+        "grey curves are the FNTSMC and NTSMC surfaces when those controllers run."
     )
 
 

@@ -11,13 +11,14 @@ import math
 
 import numpy as np
 
-from core.metrics import all_metrics
+from core.metrics import all_metrics, chattering
 from core.scenario import Scenario
 from core.trace import Trace
 
 from .bounds_view import channel_bounds
 from .style import run_colour
 
+_PAD = "<div style='padding:0 0.6em'>{}</div>"
 _TABLE = ("<table style='border-collapse:collapse;font-size:12px;width:100%'>{}</table>")
 _TH = "<th style='text-align:left;padding:2px 4px;border-bottom:1px solid #ccc'>{}</th>"
 _TD = "<td style='padding:2px 4px;border-bottom:1px solid #eee'>{}</td>"
@@ -52,7 +53,7 @@ def bounds_html(sc: Scenario) -> str:
         "<p style='font-size:11px;color:#555;margin:4px 0'>Bounds from the gains alone, whatever the initial state"
         f"{printed}. FNTSMC uses Lemma 2, NTSMC Lemma 1 on both phases (see Learn).</p>"
     )
-    return "<b>Theorem 2 bounds</b>" + _TABLE.format("".join(rows)) + note
+    return _PAD.format("<b>Theorem 2 bounds</b>" + _TABLE.format("".join(rows)) + note)
 
 
 def _verdict(measured: float | None, bound: float) -> str:
@@ -68,6 +69,9 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
         m = all_metrics(tr)
         for c in range(tr.channels):
             b = channel_bounds(sc, c, tr.controller)
+            # Chattering after the transient: the initial swing of u would swamp the switching.
+            t_after = min(b.total, 0.5 * float(tr.t[-1]))
+            chatter = float(chattering(tr, t_start=t_after)[c])
 
             def at(name: str) -> float | None:
                 v = m[name]
@@ -77,7 +81,7 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
                 "run": i, "label": tr.label, "joint": c, "status": tr.status, "message": tr.message,
                 "reaching": at("reaching_time"), "T_r": b.reaching,
                 "settling": at("settling_time"), "T": b.total,
-                "iae": at("iae"), "chattering": at("chattering"), "observer_rmse": at("observer_rmse"),
+                "iae": at("iae"), "chattering": chatter, "chatter_from": t_after, "observer_rmse": at("observer_rmse"),
                 "gain_condition": at("gain_condition_time"), "max_u": at("max_abs_u"),
             })
     return out
@@ -85,7 +89,7 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
 
 def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     rows = [_row(["run", "joint" if sc.channels > 1 else "", "reach |s| ≤ 1e-3", "≤ T_r?", "settle in R", "≤ T?",
-                  "IAE", "chatter", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
+                  "IAE", "chatter after T", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
     for r in run_metrics(sc, traces):
         dot = f"<span style='color:{run_colour(r['run'])}'>■</span> "
         rows.append(_row([
@@ -100,9 +104,10 @@ def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     notes = (
         "<p style='font-size:11px;color:#555;margin:4px 0'>reach: last entry into |s| ≤ 1e-3 kept to the end; "
         "settle: last entry into region R = {|ξ1| ≤ δ, |ξ2| ≤ α1δ + β1δ^φ1} kept to the end; "
-        "'never' means the run ends outside. IAE = ∫|ξ1|dt; chatter = total variation of u per second; "
+        "'never' means the run ends outside. IAE = ∫|ξ1|dt; chatter = total variation of u per second "
+        "after the bound T (47), once the transient is over; "
         "D̂ RMSE and v > |Ḋ| (Theorem 1) only for runs with the observer. The reaching bound assumes the "
         "observer has converged (e_D = 0), so without the observer under a disturbance s only reaches a band "
         "around 0.</p>"
     )
-    return "<b>Measured against the bounds</b>" + _TABLE.format("".join(rows)) + warn + notes
+    return _PAD.format("<b>Measured against the bounds</b>" + _TABLE.format("".join(rows)) + warn + notes)

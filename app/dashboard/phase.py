@@ -96,9 +96,9 @@ def _surface_pieces(sc: Scenario, channel: int, x_lo: float, x_hi: float, n: int
     for k, lo, hi in region_bounds(delta, x_lo, x_hi):
         # The inner region is tiny at full scale: sample each piece on its own so it keeps its shape.
         x = np.linspace(lo, hi, max(24, int(n * (hi - lo) / (x_hi - x_lo))))
-        out.append(_line(x, surface_x2(sc, "nfntsmc", x, channel), f"s = 0, {REGION_SHORT[k]}: {REGION_TEXT[k]}",
-                         REGION_LINE_COLOURS[k], 3.0, legendgroup=f"region{k}", showlegend=k not in shown,
-                         hoverinfo="skip"))
+        out.append(_line(x, surface_x2(sc, "nfntsmc", x, channel), f"s = 0 (17), {REGION_SHORT[k]}",
+                         REGION_LINE_COLOURS[k], 4.5, legendgroup=f"region{k}", showlegend=k not in shown, opacity=0.75,
+                         hovertemplate=f"{REGION_TEXT[k]} = 0<extra>{REGION_SHORT[k]}</extra>"))
         shown.add(k)
     return out
 
@@ -138,8 +138,8 @@ def phase_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int =
     for k, x in label_x.items():
         if x is not None and x_lo < x < x_hi:
             annotations.append({
-                "x": x, "y": 0.99 if k != 2 else 0.90, "yref": "paper", "text": REGION_SHORT[k],
-                "showarrow": k == 2, "ax": 45, "ay": -12, "font": {"color": REGION_LINE_COLOURS[k], "size": 12},
+                "x": x, "y": 0.99 if k != 2 else 0.80, "yref": "paper", "text": REGION_SHORT[k],
+                "showarrow": k == 2, "ax": -55, "ay": 0, "font": {"color": REGION_LINE_COLOURS[k], "size": 12},
                 "bgcolor": "rgba(255,255,255,0.75)",
             })
     x = np.linspace(x_lo, x_hi, 600)

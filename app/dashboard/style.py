@@ -7,9 +7,10 @@ RUN_COLOURS: tuple[str, ...] = (
     "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#999999",
     "#882255", "#117733", "#332288", "#AA4499",
 )
-#: Region colours of the three-part surface (17): far, middle, patched.
-REGION_COLOURS: tuple[str, str, str] = ("#fde0dd", "#e0ecf4", "#e5f5e0")
-REGION_LINE_COLOURS: tuple[str, str, str] = ("#c51b8a", "#2b8cbe", "#31a354")
+#: Region colours of the three-part surface (17): far, middle, patched. Shading, then the surface
+#: line; chosen away from the run colours so a trajectory never looks like the surface.
+REGION_COLOURS: tuple[str, str, str] = ("#ece7f2", "#fdf3e1", "#e8e8e8")
+REGION_LINE_COLOURS: tuple[str, str, str] = ("#54278f", "#8c6d31", "#252525")
 BOUND_COLOUR = "#444444"
 
 #: Samples per run the simulator keeps for the dashboard (options.max_samples).

@@ -39,6 +39,7 @@ def minmax_decimate(t: np.ndarray, ys: list[np.ndarray], buckets: int) -> tuple[
     if n <= 2 * buckets:
         return t, ys
     k = -(-n // buckets)
+    buckets = -(-n // k)  # no bucket is all padding, so every grid time is a real one
     pad = buckets * k - n
     tb = np.concatenate([t, np.full(pad, np.nan)]).reshape(buckets, k)
     first = tb[:, 0]
@@ -172,7 +173,7 @@ class TimeSeriesPanel:
         self._container = container  # charts are created later, from the worker thread
         self._aspect = aspect
         self._handles: dict[str, viser.GuiUplotHandle] = {}
-        self._order = 0.0
+        self._order = 1000.0  # after the tab's caption and joint selector
 
     @property
     def handles(self) -> dict[str, viser.GuiUplotHandle]:

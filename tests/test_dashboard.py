@@ -1,0 +1,337 @@
+"""The dashboard server without a browser: a real viser server on a free port, tabs opened by the
+headless websocket client of tests/viser_client.py, assertions on both the server's handles and
+what the tab received.
+"""
+
+from __future__ import annotations
+
+import base64
+import contextlib
+import json
+import threading
+import time
+import urllib.request
+import uuid as uuid_mod
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from app.dashboard import Dashboard, warm_up
+from app.dashboard.phase import phase_figure, region_bounds
+from app.dashboard.ranges import GAIN_GROUPS, RANGES, SPECS
+from app.dashboard.state import VARIANTS, EditableScenario, parse_x0_list
+from app.dashboard.timeseries import build_plots, minmax_decimate
+from app.dashboard.worker import SimWorker
+from core.bounds import theorem2_bounds
+from core.export import scenario_to_json
+from core.presets import load_preset, preset_names
+from core.scenario import GAIN_NAMES, GAIN_SPECS, parse_scenario_json, scenario_from_dict
+from core.simulate import simulate_all
+from viser_client import ViserClient
+
+pytestmark = pytest.mark.timeout(120)
+
+WAIT = 20.0  # s: a first simulation plus drawing, with room for a loaded CI machine
+
+
+@pytest.fixture(scope="module")
+def dash():
+    warm_up()
+    d = Dashboard("127.0.0.1", 0, "arm-test2")
+    yield d
+    d.stop()
+
+
+def settled(app, published_at_least: int = 1, timeout: float = WAIT) -> None:
+    """Wait until the tab's worker is idle and it has drawn at least that many results."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if app.worker.idle() and app.published >= published_at_least and app.last is not None \
+                and not app.worker.is_stale(app.last.rev):
+            return
+        time.sleep(0.01)
+    raise TimeoutError(f"tab not settled: published={app.published}, idle={app.worker.idle()}")
+
+
+@contextlib.contextmanager
+def tab(dash: Dashboard):
+    """A connected headless tab and the server-side app built for it."""
+    before = set(dash.apps)
+    with ViserClient(dash.port, timeout=10.0) as client:
+        end = time.monotonic() + WAIT
+        while not (set(dash.apps) - before):
+            if time.monotonic() > end:
+                raise TimeoutError("no ClientApp was built for the new tab")
+            time.sleep(0.01)
+        app = dash.apps[next(iter(set(dash.apps) - before))]
+        settled(app)
+        yield client, app
+
+
+def _arr(v) -> np.ndarray:
+    """A plotly JSON array: a list, or the typed-array form {"dtype", "bdata" (base64)}."""
+    if isinstance(v, dict):
+        return np.frombuffer(base64.b64decode(v["bdata"]), dtype=np.dtype(v["dtype"]))
+    return np.asarray(v, dtype=float)
+
+
+def _phase_traces(app) -> dict[str, list]:
+    fig = json.loads(app.phase_plot._plotly_json_str)
+    return {t.get("name"): t for t in fig["data"]}
+
+
+def test_page_is_served_on_a_free_port(dash) -> None:
+    assert dash.port > 0
+    with urllib.request.urlopen(dash.url, timeout=10) as r:
+        assert r.status == 200
+        assert b"<html" in r.read(2000).lower()
+
+
+def test_gui_holds_every_gain_per_joint(dash) -> None:
+    with tab(dash) as (client, app):
+        keys = set(app.gains_panel.sliders)
+        assert keys == {(name, c) for name in GAIN_NAMES for c in range(2)}
+        for (name, c), handle in app.gains_panel.sliders.items():
+            spec = SPECS[name]
+            assert handle.label == spec.symbol
+            assert spec.contains(handle.min) and spec.contains(handle.max), name  # strictly inside (lo, hi)
+            assert handle.value == pytest.approx(app.model.gains[name][c])
+            assert spec.equation.split()[0] in handle.hint
+        # The tab received the sliders too: each symbol once per joint.
+        client.wait_for(lambda c: len(c.elements(type="slider")) >= 2 * len(GAIN_NAMES), timeout=WAIT)
+        for spec in GAIN_SPECS:
+            assert len(client.elements(type="slider", label=spec.symbol)) == 2, spec.symbol
+
+
+def test_slider_update_changes_the_plotted_data(dash) -> None:
+    with tab(dash) as (client, app):
+        before_phase = _phase_traces(app)["NFNTSMC-ADO"]
+        s_before = app.series.handles["s"].data
+        published = app.published
+        mark = client.mark()
+        app.gains_panel.sliders[("alpha2", 0)].value = 6.0  # as a moved slider would
+        settled(app, published + 1)
+        assert app.model.gains["alpha2"] == [6.0, 2.0]
+        assert app.last.scenario.gain("alpha2", 0) == 6.0
+        after_phase = _phase_traces(app)["NFNTSMC-ADO"]
+        y0, y1 = _arr(before_phase["y"]), _arr(after_phase["y"])
+        assert y0.size > 100 and y1.size > 100
+        assert y0.size != y1.size or not np.allclose(y0, y1)
+        s_after = app.series.handles["s"].data
+        assert not np.allclose(s_before[1], s_after[1])
+        # ... and the new figure reached the tab, tagged with the simulation's revision.
+        uuid = app.phase_plot._impl.uuid
+        rev = app.last.rev
+
+        def got_new_figure(c) -> bool:
+            el = c.element(uuid)
+            return el is not None and json.loads(el.props["_plotly_json_str"])["layout"].get("datarevision") == rev
+
+        client.wait_for(got_new_figure, timeout=WAIT)
+        assert client.messages("GuiUpdateMessage", after=mark)
+
+
+def test_value_sent_by_the_tab_is_simulated(dash) -> None:
+    with tab(dash) as (client, app):
+        handle = app.gains_panel.sliders[("beta2", 1)]
+        published = app.published
+        client.set_value(handle._impl.uuid, 3.5)
+        settled(app, published + 1)
+        assert app.last.scenario.gain("beta2", 1) == 3.5
+        assert app.last.scenario.gain("beta2", 0) == 2.0
+
+
+def test_preset_switch_applies_every_value_with_one_simulation(dash) -> None:
+    with tab(dash) as (client, app):
+        requests, started = app.requests, app.worker.simulations_started
+        client.set_value(app.scenario_panel.preset._impl.uuid, "vdp-test3")
+        settled(app, app.published + 1)
+        sc = load_preset("vdp-test3")
+        assert app.requests == requests + 1
+        assert app.worker.simulations_started == started + 1
+        assert set(app.gains_panel.sliders) == {(name, 0) for name in GAIN_NAMES}
+        for (name, c), h in app.gains_panel.sliders.items():
+            assert h.value == pytest.approx(sc.gain(name, c)), name
+        assert app.last.scenario.runs == sc.runs
+        assert app.last.scenario.gains == sc.gains
+        assert {v.label for v in VARIANTS if app.scenario_panel.variants[v.label].value} == {"NFNTSMC-ADO"}
+        assert tuple(app.scenario_panel.widgets["x0"].value) == (2.5, -0.5)
+        assert parse_x0_list(app.scenario_panel.widgets["more"].value, 1) == [(5.0, -2.0), (8.0, -1.0)]
+        client.wait_for(lambda c: c.try_find("x(0)") is not None and c.try_find("q(0) rad") is None, timeout=WAIT)
+        # And back to an arm preset: again exactly one simulation.
+        requests = app.requests
+        app.scenario_panel.preset.value = "arm-test1"
+        settled(app, app.published + 1)
+        assert app.requests == requests + 1
+        assert app.last.scenario.runs == load_preset("arm-test1").runs
+
+
+def test_out_of_range_edit_is_refused_and_explained(dash) -> None:
+    with tab(dash) as (client, app):
+        requests = app.requests
+        dt_box = app.scenario_panel.widgets["dt"]
+        dt_box.value = 1e-6  # 10 s / 1e-6 = 1e7 steps, over MAX_STEPS
+        assert app.requests == requests
+        assert app.model.dt == 1e-4
+        assert app.scenario_panel.warning.visible
+        assert "steps" in app.scenario_panel.warning.content
+        dt_box.value = 2e-4  # a valid value clears the warning and simulates
+        settled(app, app.published + 1)
+        assert app.requests == requests + 1
+        assert app.last.scenario.dt == 2e-4
+        assert not app.scenario_panel.warning.visible
+
+
+def _upload(client, button_uuid: str, filename: str, content: bytes) -> None:
+    """Upload a file the way the browser does: a start message, then the content in one part."""
+    transfer = uuid_mod.uuid4().hex
+    client.send({"type": "FileTransferStartUpload", "source_component_uuid": button_uuid, "transfer_uuid": transfer,
+                 "filename": filename, "mime_type": "application/json", "part_count": 1, "size_bytes": len(content)})
+    client.send({"type": "FileTransferPart", "source_component_uuid": button_uuid, "transfer_uuid": transfer,
+                 "part_index": 0, "content": content})
+
+
+def test_bad_upload_changes_nothing_and_good_upload_loads(dash) -> None:
+    with tab(dash) as (client, app):
+        before = app.model.to_dict()
+        requests = app.requests
+        mark = client.mark()
+        button = app.export_panel.upload._impl.uuid
+        _upload(client, button, "bad.json", b'{"plant": {"kind": "vdp"}, "gains": 3}')
+        msg = client.wait_for_message("NotificationShowMessage", after=mark, timeout=WAIT)
+        assert "bad.json" in msg.data["props"]["title"]
+        assert msg.data["props"]["body"]
+        assert app.requests == requests and app.model.to_dict() == before
+        good = json.loads(scenario_to_json(load_preset("vdp-test1")))
+        good["name"] = "my-test"
+        _upload(client, button, "mine.json", json.dumps(good).encode())
+        settled(app, app.published + 1)
+        assert "upload: my-test" in app.scenario_panel.preset.options
+        assert app.last.scenario.name == "my-test"
+        assert app.requests == requests + 1
+
+
+def _download(client, mark: int, timeout: float = WAIT) -> tuple[str, bytes]:
+    start = client.wait_for_message("FileTransferStartDownload", after=mark, timeout=timeout)
+    uuid, n = start.data["transfer_uuid"], start.data["part_count"]
+
+    def parts(c):
+        got = [m for m in c.messages("FileTransferPart", after=mark) if m.data["transfer_uuid"] == uuid]
+        return got if len(got) == n else None
+
+    got = client.wait_for(parts, timeout=timeout)
+    return start.data["filename"], b"".join(m.data["content"] for m in sorted(got, key=lambda m: m.data["part_index"]))
+
+
+def test_downloads_are_valid_files(dash) -> None:
+    with tab(dash) as (client, app):
+        mark = client.mark()
+        client.set_value(app.export_panel.preset_button._impl.uuid, True)
+        name, content = _download(client, mark)
+        assert name == "arm-test2.json"
+        assert parse_scenario_json(content) == app.model.to_scenario()
+        mark = client.mark()
+        client.set_value(app.export_panel.csv_button._impl.uuid, True)
+        name, content = _download(client, mark)
+        assert name.endswith(".csv")
+        lines = content.decode().splitlines()
+        assert lines[0].startswith("run,t,x1_1,x1_2")
+        assert len(lines) - 1 == sum(tr.t.size for tr in app.last.traces)
+
+
+def test_two_tabs_explore_independently(dash) -> None:
+    with tab(dash) as (_, first), tab(dash) as (_, second):
+        assert first is not second
+        figure = second.phase_plot._plotly_json_str
+        first.gains_panel.sliders[("alpha1", 0)].value = 4.0
+        settled(first, first.published + 1)
+        time.sleep(0.3)
+        assert first.model.gains["alpha1"][0] == 4.0
+        assert second.model.gains["alpha1"][0] == 1.5
+        assert second.phase_plot._plotly_json_str == figure
+
+
+def test_worker_collapses_a_burst_to_the_latest_request() -> None:
+    sc = load_preset("arm-test2")
+    sc = replace(sc, options=replace(sc.options, max_samples=2000))
+    results = []
+    worker = SimWorker(lambda r: results.append(r))
+    try:
+        for rev in range(1, 11):
+            worker.request(rev, scenario_from_dict({**sc.to_dict(), "gains": {**sc.to_dict()["gains"], "alpha2": 1.0 + rev}}))
+        assert worker.wait_idle(WAIT)
+        assert results and results[-1].rev == 10
+        assert results[-1].scenario.gain("alpha2") == 11.0
+        assert len(results) < 10 and worker.simulations_started < 10
+        worker.request(5, sc)  # an older revision is ignored
+        assert worker.wait_idle(WAIT) and results[-1].rev == 10
+    finally:
+        worker.close()
+
+
+@pytest.mark.parametrize("name", preset_names())
+def test_editable_scenario_round_trips_every_preset(name: str) -> None:
+    sc = load_preset(name)
+    assert EditableScenario.from_scenario(sc).to_scenario() == sc
+
+
+def test_slider_groups_cover_every_gain_once_inside_its_range() -> None:
+    names = [n for _, _, group in GAIN_GROUPS for n in group]
+    assert sorted(names) == sorted(GAIN_NAMES)
+    for name, r in RANGES.items():
+        assert SPECS[name].contains(r.lo) and SPECS[name].contains(r.hi) and r.lo < r.hi
+
+
+def test_phase_plane_draws_the_surface_region_by_region() -> None:
+    sc = load_preset("fig2-surface")
+    traces = simulate_all(replace(sc, options=replace(sc.options, max_samples=1000)))
+    fig = phase_figure(sc, traces, 0, rev=7)
+    assert fig.layout.datarevision == 7
+    pieces = [t for t in fig.data if t.name and t.name.startswith("s = 0")]
+    delta, a1, b1, phi1, psi1 = (sc.gain(k) for k in ("delta", "alpha1", "beta1", "phi1", "psi1"))
+    x_lo, x_hi = fig.layout.xaxis.range
+    assert len(pieces) == len(region_bounds(delta, x_lo, x_hi)) == 5
+    for piece in pieces:
+        x, y = np.asarray(piece.x), np.asarray(piece.y)
+        mid = len(x) // 2
+        xm, ym = x[mid], y[mid]
+        if abs(xm) > 1:  # (17), first line
+            expected = -(a1 + b1) * abs(xm) ** psi1 * np.sign(xm)
+        elif abs(xm) > delta:  # (17), second line
+            expected = -(a1 * xm + b1 * abs(xm) ** phi1 * np.sign(xm))
+        else:  # the sine patch: continuous, and below the unpatched curve's slope at 0
+            expected = ym
+            assert abs(ym) <= a1 * delta + b1 * delta**phi1
+        assert ym == pytest.approx(expected, rel=1e-9)
+    assert len(fig.layout.shapes) == 5  # the shaded regions
+    assert {t.name for t in fig.data} >= {tr.label for tr in traces}
+
+
+def test_time_series_mark_theorem2_bounds() -> None:
+    sc = load_preset("vdp-test3")
+    traces = simulate_all(replace(sc, t_final=3.0, options=replace(sc.options, max_samples=1500)))
+    specs = {s.key: s for s in build_plots(sc, traces)}
+    b = theorem2_bounds(*(sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")))
+    assert b.reaching == pytest.approx(0.744, abs=1e-3) and b.total == pytest.approx(1.86, abs=1e-2)
+    for key, t_mark in (("s", b.reaching), ("x1", b.total)):
+        spec = specs[key]
+        labels = [s["label"] for s in spec.series]
+        k = next(i for i, lab in enumerate(labels) if "(42)" in lab or "(47)" in lab)
+        x, m = spec.data[0], spec.data[k]
+        hit = np.flatnonzero(np.isfinite(m))
+        assert len(hit) == 2 and x[hit[0]] <= t_mark <= x[hit[1]]
+    assert [s["label"] for s in specs["x1"].series][1:4] == [tr.label for tr in traces]
+
+
+def test_minmax_decimation_keeps_the_extremes() -> None:
+    t = np.linspace(0.0, 1.0, 10_001)
+    y = np.sin(2 * np.pi * 400 * t)  # far faster than the buckets: chattering
+    y[5000:5100] = np.nan
+    x, (yd,) = minmax_decimate(t, [y], 200)
+    assert x.size == yd.size and 380 <= x.size <= 400
+    assert np.all(np.isfinite(x)) and np.all(np.diff(x) >= 0)  # a real, sorted time axis for uPlot
+    assert np.nanmax(yd) == pytest.approx(np.nanmax(y)) and np.nanmin(yd) == pytest.approx(np.nanmin(y))
+    k = -(-t.size // 200)  # samples per bucket
+    assert np.nanmax(yd[:40]) == np.nanmax(y[: 20 * k]) and np.nanmin(yd[:40]) == np.nanmin(y[: 20 * k])
+    assert np.all(np.isnan(yd[x >= t[5100]]) == False)  # noqa: E712 - the gap does not spread past itself
