@@ -43,12 +43,19 @@ def test_base_is_slim_python_311() -> None:
     assert froms == ["python:3.11-slim"]
 
 
+def _shipped() -> set[str]:
+    """The packages `pip install .` ships, as setuptools finds them from pyproject's include list."""
+    from setuptools import find_packages
+
+    include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
+    return set(find_packages(where=str(ROOT), include=include))
+
+
 def test_package_installed_from_the_source_tree() -> None:
     ins = instructions()
     copied = {a.split()[0] for i, a in ins if i == "COPY"}
     # Every top-level package pyproject ships must be in the build context copied in.
-    packages = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
-    assert {p.split(".")[0] for p in packages} <= copied
+    assert {p.split(".")[0] for p in _shipped()} <= copied
     assert "pyproject.toml" in " ".join(a for i, a in ins if i == "COPY")
     runs = [a for i, a in ins if i == "RUN"]
     assert any(re.search(r"\bpip install \.(\s|$)", r) for r in runs)
@@ -96,9 +103,13 @@ def test_starts_the_dashboard_on_all_interfaces() -> None:
     assert shlex.join(argv) == "ftsmc serve --host 0.0.0.0 --port 8080"
 
 
-@pytest.mark.xfail(strict=True, reason=(
-    "pyproject.toml [tool.setuptools] packages lists 'app' but not 'app.dashboard', so `pip install .` "
-    "(and the image) ships no dashboard; add 'app.dashboard' there"))
-def test_pip_install_ships_the_dashboard() -> None:
-    packages = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]
-    assert "app.dashboard" in packages
+def test_pip_install_ships_every_package() -> None:
+    """`pip install .` (and so the image) must ship app.dashboard and every other package."""
+    shipped = _shipped()
+    on_disk = {
+        ".".join(p.parent.relative_to(ROOT).parts)
+        for top in ("core", "app", "presets")
+        for p in (ROOT / top).rglob("__init__.py")
+    }
+    assert "app.dashboard" in shipped
+    assert on_disk <= shipped
