@@ -335,3 +335,92 @@ def test_minmax_decimation_keeps_the_extremes() -> None:
     k = -(-t.size // 200)  # samples per bucket
     assert np.nanmax(yd[:40]) == np.nanmax(y[: 20 * k]) and np.nanmin(yd[:40]) == np.nanmin(y[: 20 * k])
     assert np.all(np.isnan(yd[x >= t[5100]]) == False)  # noqa: E712 - the gap does not spread past itself
+
+
+def test_long_request_shows_progress_then_hides_it(dash) -> None:
+    with tab(dash) as (client, app):
+        seen = []
+        original = app._progress
+
+        def spy(p) -> None:
+            original(p)
+            seen.append((p.slow, p.finished, app.progress.visible))
+
+        app.worker._on_progress = spy
+        app.scenario_panel.widgets["dt"].value = 2e-5  # 5e5 steps per run: estimated well over SLOW_SECONDS
+        settled(app, app.published + 1, timeout=60)
+        assert any(slow and visible for slow, finished, visible in seen if not finished)
+        assert not app.progress.visible
+        assert app.last.scenario.dt == 2e-5
+
+
+def test_joint_choice_redraws_the_plots_for_that_joint(dash) -> None:
+    with tab(dash) as (client, app):
+        assert app.joint_phase.visible and app.joint_series.visible
+        published = app.published
+        client.set_value(app.joint_series._impl.uuid, "2")
+        end = time.monotonic() + WAIT
+        while app.published == published and time.monotonic() < end:
+            time.sleep(0.01)
+        fig = json.loads(app.phase_plot._plotly_json_str)
+        assert "joint 2" in fig["layout"]["title"]["text"]
+        assert app.joint_phase.value == "2"  # the two selectors stay in step
+        assert "q2 against the desired q2,d" in app.series.handles["q"].title
+
+
+def test_disturbance_and_load_widgets_edit_the_scenario(dash) -> None:
+    with tab(dash) as (client, app):
+        kind, amp, freq = app.scenario_panel.widgets["term1.0"]
+        amp.value = 4.0
+        freq.value = 1.0
+        settled(app, app.published + 1)
+        term = app.last.scenario.disturbance[1][0]
+        assert (term.kind, term.amp, term.freq_hz) == ("sin", 4.0, 1.0)
+        on, t_load, m2 = app.scenario_panel.widgets["load"]
+        on.value = True
+        settled(app, app.published + 1)
+        assert app.last.scenario.plant.load_change is not None
+        assert app.last.scenario.plant.load_change.m2 == 2.5
+        box = app.scenario_panel.variants["NTSMC"]
+        box.value = True
+        settled(app, app.published + 1)
+        assert [r.controller for r in app.last.scenario.runs] == ["nfntsmc", "nfntsmc", "ntsmc"]
+        assert len(app.last.traces) == 3
+
+
+def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
+    with tab(dash) as (client, app):
+        client.set_value(app.play._impl.uuid, True)  # a click
+        end = time.monotonic() + WAIT
+        while app.playback.t < 0.2 and time.monotonic() < end:
+            time.sleep(0.02)
+        assert app.playback.playing and app.playback.t >= 0.2
+        assert app.play.label == "Pause"
+        client.set_value(app.play._impl.uuid, True)  # a second click pauses
+        end = time.monotonic() + WAIT
+        while app.playback.playing and time.monotonic() < end:
+            time.sleep(0.01)
+        assert not app.playback.playing and app.play.label == "Play"
+        client.set_value(app.time_slider._impl.uuid, 3.0)
+        end = time.monotonic() + WAIT
+        while abs(app.playback.t - 3.0) > 1e-9 and time.monotonic() < end:
+            time.sleep(0.01)
+        assert app.playback.t == pytest.approx(3.0)
+        lane = app._scene._lanes[0]
+        k = int(np.searchsorted(lane["t"], 3.0))
+        end = time.monotonic() + WAIT
+        while not np.allclose(lane["arm"].j1.wxyz, lane["w1"][k]) and time.monotonic() < end:
+            time.sleep(0.01)
+        assert np.allclose(lane["arm"].j1.wxyz, lane["w1"][k])  # the arm shows q(3 s)
+
+
+def test_learn_text_follows_the_scenario_and_gains(dash) -> None:
+    with tab(dash) as (client, app):
+        text = app.learn_md.content
+        assert "Fig. 11" in text and "T_r (42)** = 1.12 s" in text
+        for name in ("alpha2", "beta2"):
+            app.gains_panel.sliders[(name, 0)].value = 4.0
+        settled(app, app.published + 1)
+        b = theorem2_bounds(1.5, 1.5, 3.0, 0.6, 4.0, 4.0, 2.0, 0.6)
+        assert f"T_r (42)** = {b.reaching:.3g} s" in app.learn_md.content
+        assert f"{b.reaching:.3g} s" in app.bounds_html.content

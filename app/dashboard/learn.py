@@ -43,7 +43,7 @@ def _f(x: float, d: int = 3) -> str:
 
 
 def figure_section(sc: Scenario) -> str:
-    text = f"### What this scenario shows\n**{sc.title or sc.name}**\n\n{sc.description}"
+    text = f"#### What this scenario shows\n**{sc.title or sc.name}**\n\n{sc.description}"
     if sc.figures:
         places = "\n".join(f"- **Fig. {n}**: {FIGURE_PLACES.get(n, 'see the plots')}" for n in sc.figures)
         text += "\n\nPaper figures reproduced here:\n" + places
@@ -55,7 +55,7 @@ def surface_section(sc: Scenario, channel: int = 0) -> str:
     varpi, sigma = omega_coeffs(g["phi1"], g["delta"], g["theta"])
     varpi0, sigma0 = omega0_coeffs(g["phi1"], g["delta"])
     r = g["alpha1"] * g["delta"] + g["beta1"] * g["delta"] ** g["phi1"]
-    return f"""### The sliding surface (15)-(17): three regions
+    return f"""#### The sliding surface (15)-(17): three regions
 The controller first drives the state onto **s = 0** and then keeps it there; on the surface the
 error obeys a first-order law x2 = ẋ1 = −(α1 sig(x1)^κ1 + β1 ω(x1)). Each region has its own law:
 
@@ -89,7 +89,7 @@ def bound_section(sc: Scenario, channel: int = 0) -> str:
     )
     joint = f" for joint {channel + 1}" if sc.channels > 1 else ""
     example = "5, 0.5; 10, 0" if sc.plant.kind == "arm" else "5, -2; 8, -1"
-    return f"""### Fixed time and what the bound says
+    return f"""#### Fixed time and what the bound says
 *Finite time* means the state reaches its target in a time that depends on where it starts, and that
 time can grow without limit. *Fixed time* (Definition 1) means there is one bound **T_max** for every
 initial state. Lemma 3 gives it for ẏ = −α sig(y)^κ − β sig(y)^γ: at most 1/((α+β)(ψ−1)) to fall from
@@ -114,7 +114,7 @@ zero (e_D = 0 in (41)).
 def observer_section(sc: Scenario) -> str:
     lam = "the exact ė (Λ form: ideal)" if sc.options.lambda_form == "ideal" else \
         "a backward difference of the measured e (Λ form: difference), which amplifies measurement noise"
-    return f"""### The adaptive disturbance observer (18)-(25)
+    return f"""#### The adaptive disturbance observer (18)-(25)
 **What it estimates:** the lumped disturbance D of (1): the external d(t) plus everything the model
 gets wrong (for the arm, e.g. the load change that the nominal model M0, C0, G0 does not know).
 
@@ -135,7 +135,7 @@ D itself: compare NFNTSMC-ADO with NFNTSMC on s and u (Figs. 6, 13, 14): far les
 
 
 def printed_section() -> str:
-    return """### The "as printed" switches
+    return """#### The "as printed" switches
 The defaults follow the theory; each switch restores a formula as the paper prints it:
 - **reaching as printed**: (53)/(55) use β2 sig(s)^φ2 instead of sig(s)^γ2 of (37); T_r then follows Lemma 2.
 - **omega dot as printed**: (36) already contains x2 and (35) multiplies by x2 again.

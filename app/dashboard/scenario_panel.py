@@ -238,7 +238,9 @@ class ScenarioPanel:
         else:
             self.widgets["q0"].value = (x0[0], x0[1])
             self.widgets["dq0"].value = (x0[2], x0[3])
-        self.widgets["more"].value = "; ".join(format_x0(x)[1:-1] for x in m.x0s[1:])
+        # An arm state at rest is shown as q only, the way the hint suggests typing it.
+        shown = [x[:2] if m.plant == "arm" and x[2:] == (0.0, 0.0) else x for x in m.x0s[1:]]
+        self.widgets["more"].value = "; ".join(format_x0(x)[1:-1] for x in shown)
 
     def show_terms(self, m: EditableScenario) -> None:
         for c, terms in enumerate(m.disturbance):
