@@ -35,8 +35,11 @@ from .worker import Progress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
-#: Seconds between sending a result's plots and its 3D scene.
-SCENE_DELAY = 0.15
+#: Seconds between sending a result's plots and its 3D scene. The first scene of a tab waits
+#: longer: its first render compiles the WebGL shaders, which under software rendering stalls the
+#: page for seconds if it lands together with the first plots (measured with bench/latency.py).
+SCENE_DELAY = 0.4
+FIRST_SCENE_DELAY = 1.2
 
 
 class ClientApp:
@@ -57,21 +60,36 @@ class ClientApp:
         self.last: SimResult | None = None
         self.requests = 0  # simulations asked of the worker (tests count these)
         self.published = 0
+        self.shown_rev = 0  # revision whose 3D scene and Learn text are shown
         self._fig1_key: tuple | None = None
         self._scene: SceneView | None = None
         self._scene_kind = ""
         self._camera_set = False
         self._camera_lanes = 0
         self._lanes = 1
-        self._build_layout(preset)
+        self._ready = threading.Event()  # results wait for the widgets they are drawn into
         self.worker = SimWorker(self._publish, self._progress, self._worker_error,
                                 name=f"ftsmc-worker-{client.client_id}")
+        # The first simulation runs while the GUI is being built (the kernel releases the GIL).
+        first = self.model.to_scenario(for_ui=True)
+        self._rev = 1
+        self.requests = 1
+        self.worker.request(self._rev, first)
+        self._build_layout(preset)
         self.playback = Playback(self._frame)
-        self._apply(self.model, preset)
+        self._apply(self.model, preset, simulate=False)
+        self.bounds_html.content = bounds_html(first)
+        self._ready.set()
 
     # -- layout -----------------------------------------------------------------------------
 
     def _build_layout(self, preset: str) -> None:
+        # The plot panel first: its first plotly element ships plotly.js (3 MB), which the browser
+        # then parses while the rest of the GUI is still being built.
+        self._build_plots()
+        self._build_controls(preset)
+
+    def _build_controls(self, preset: str) -> None:
         gui = self.gui
         gui.main_panel.dock_left()
         gui.main_panel.set_width(380)
@@ -99,6 +117,8 @@ class ClientApp:
         with self.files_tab:
             self.export_panel = ExportPanel(gui, self.client, self)
 
+    def _build_plots(self) -> None:
+        gui = self.gui
         self.plots = gui.add_panel()
         with self.plots.add_tab("Phase plane", viser.Icon.CHART_DOTS):
             self.joint_phase = gui.add_dropdown("Joint", ["1", "2"], visible=False)
@@ -189,7 +209,7 @@ class ClientApp:
         self._apply(EditableScenario.from_scenario(sc), label)
         self.notify("Preset loaded", f"{filename}: {sc.title or sc.name}")
 
-    def _apply(self, m: EditableScenario, label: str) -> None:
+    def _apply(self, m: EditableScenario, label: str, simulate: bool = True) -> None:
         """Show a whole new scenario: every widget is set with callbacks suppressed, then one simulation."""
         with self._lock, self.suppressed():
             self.model = m
@@ -208,8 +228,8 @@ class ClientApp:
                 d.visible = arm
             self._ensure_scene(m.base)
             self.warn("")
-            sc = m.to_scenario(for_ui=True)
-            self._request(sc)
+            if simulate:
+                self._request(m.to_scenario(for_ui=True))
 
     # -- results ----------------------------------------------------------------------------
 
@@ -226,6 +246,7 @@ class ClientApp:
             self._scene = ArmScene(self.client.scene, params)
         else:
             self._scene = VdpScene(self.client.scene)
+        self._scene.prepare(sc)
         self._scene_kind = kind
         self._camera_set = False
 
@@ -238,6 +259,8 @@ class ClientApp:
         return None if last is None else (last.scenario, last.traces)
 
     def _progress(self, p: Progress) -> None:
+        if not self._ready.is_set():
+            return  # the first simulation starts before the progress bar exists
         if p.slow and not p.finished:
             self.progress.visible = True
             self.progress.value = 100.0 * p.done / max(p.total, 1)
@@ -249,8 +272,8 @@ class ClientApp:
         self.notify("Simulation failed", message, error=True)
 
     def _publish(self, res: SimResult, *, rev_check: bool = True) -> None:
-        """Build every figure for a result, then send them (the worker thread calls this)."""
-        if self._closed:
+        """Draw a result into every plot (the worker thread calls this)."""
+        if self._closed or not self._ready.wait(30.0):
             return
         with self._publish_lock:
             if rev_check and self.worker.is_stale(res.rev):
@@ -258,27 +281,26 @@ class ClientApp:
             sc, traces = res.scenario, res.traces
             c = min(self.channel, sc.channels - 1)
             t0 = time.perf_counter()
-            phase = phase_figure(sc, traces, c, res.rev)
-            zoom = zoom_figure(sc, traces, c, res.rev)
+            # Build and send in order of what is seen: the phase plane (the default tab) in a
+            # frame of its own, then the time series, then everything else.
+            self.phase_plot.figure = phase_figure(sc, traces, c, res.rev)
+            self.client.flush()
+            self.series.show(build_plots(sc, traces, c), self.client.atomic)
+            self.zoom_plot.figure = zoom_figure(sc, traces, c, res.rev)
             fig1_key = tuple(sc.gain(k, c) for k in ("phi1", "delta", "theta", "alpha1", "beta1"))
-            fig1 = fig1_figure(sc, c) if fig1_key != self._fig1_key else None
-            specs = build_plots(sc, traces, c)
-            table = metrics_html(sc, traces)
-            text = learn.learn_markdown(sc, c)
-            self.phase_plot.figure = phase
-            self.zoom_plot.figure = zoom
-            if fig1 is not None:
-                self.fig1_plot.figure = fig1
+            if fig1_key != self._fig1_key:
+                self.fig1_plot.figure = fig1_figure(sc, c)
                 self._fig1_key = fig1_key
-            self.series.show(specs, self.client.atomic)
-            self.metrics_html.content = table
+            self.metrics_html.content = metrics_html(sc, traces)
             self.bounds_html.content = bounds_html(sc)
-            self.learn_md.content = text
             self.phase_caption.content = learn.phase_caption(sc, c)
             self.client.flush()
-            # The 3D scene follows a moment later: rebuilding it is the browser's most expensive
-            # step (software WebGL above all), and the plots should not wait for it.
-            self.playback.defer(lambda: self._show_scene(sc, traces), SCENE_DELAY)
+            text = learn.learn_markdown(sc, c)
+            # The 3D scene and the long Learn text follow a moment later: rebuilding the scene is
+            # the browser's most expensive step (software WebGL above all), and the plots should
+            # not wait for it or for a page of markdown.
+            delay = SCENE_DELAY if self.shown_rev else FIRST_SCENE_DELAY
+            self.playback.defer(lambda: self._show_later(sc, traces, text, res.rev), delay)
             self.last = res
             self.published += 1
             build = time.perf_counter() - t0
@@ -286,6 +308,12 @@ class ClientApp:
             warn = f" · <span style='color:#cf222e'>{diverged} diverged</span>" if diverged else ""
             self.status.content = (f"**{sc.name}** · {len(traces)} run{'s' * (len(traces) != 1)} · "
                                    f"simulated in {res.seconds:.2f} s, drawn in {build:.2f} s{warn}")
+
+    def _show_later(self, sc: Scenario, traces: list[Trace], text: str, rev: int) -> None:
+        if self.learn_md.content != text:
+            self.learn_md.content = text
+        self._show_scene(sc, traces)
+        self.shown_rev = rev
 
     def _show_scene(self, sc: Scenario, traces: list[Trace]) -> None:
         scene = self._scene

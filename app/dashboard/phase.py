@@ -117,8 +117,8 @@ def _trajectories(traces: list[Trace], channel: int, max_points: int) -> list[di
         idx = stride_indices(tr.t.size, max_points)
         e1, e2 = tr["e1"][idx, channel], tr["e2"][idx, channel]
         colour = run_colour(i)
-        out.append(_line(e1, e2, tr.label, colour, 2.0, legendgroup=tr.label, text=tr.t[idx],
-                         hovertemplate="t = %{text:.3f} s<br>x1 = %{x:.4g}<br>x2 = %{y:.4g}"))
+        out.append(_line(e1, e2, tr.label, colour, 2.0, legendgroup=tr.label,
+                         hovertemplate="x1 = %{x:.4g}<br>x2 = %{y:.4g}"))
         out.append({"type": "scatter", "mode": "markers", "x": e1[:1], "y": e2[:1], "legendgroup": tr.label,
                     "marker": {"color": colour, "size": 9}, "showlegend": False, "hoverinfo": "skip"})
     return out

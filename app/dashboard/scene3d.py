@@ -22,6 +22,9 @@ from .sampling import surface_x2
 from .style import REGION_LINE_COLOURS, hex_to_rgb, run_colour
 
 TRAIL_SECONDS = 0.6
+#: Mesh material: the toon shader compiles in milliseconds under software WebGL, where the
+#: standard (PBR) one blocks the page for seconds on its first frame (headless Chromium here).
+MATERIAL = "toon3"
 GHOST_RGB = (150, 150, 150)
 
 
@@ -51,6 +54,7 @@ def _dense(points: np.ndarray, n: int = 1500) -> np.ndarray:
 
 
 class SceneView(Protocol):
+    def prepare(self, sc: Scenario) -> None: ...
     def set_traces(self, sc: Scenario, traces: list[Trace]) -> None: ...
     def show(self, t: float) -> None: ...
     def remove(self) -> None: ...
@@ -62,13 +66,14 @@ class _Links:
     def __init__(self, scene: viser.SceneApi, root: str, p: ArmParams, rgb: tuple[int, int, int],
                  opacity: float | None, radius: float) -> None:
         self.j1 = scene.add_frame(f"{root}/j1", show_axes=False)
-        scene.add_cylinder(f"{root}/j1/link", radius=radius, height=p.l1, color=rgb, opacity=opacity,
+        scene.add_cylinder(f"{root}/j1/link", radius=radius, height=p.l1, color=rgb, opacity=opacity, material=MATERIAL,
                            position=(p.l1 / 2, 0.0, 0.0), wxyz=_X_FROM_Z, cast_shadow=False)
         self.j2 = scene.add_frame(f"{root}/j1/j2", show_axes=False, position=(p.l1, 0.0, 0.0))
-        scene.add_icosphere(f"{root}/j1/j2/elbow", radius=radius * 1.5, color=rgb, opacity=opacity, cast_shadow=False)
-        scene.add_cylinder(f"{root}/j1/j2/link", radius=radius * 0.8, height=p.l2, color=rgb, opacity=opacity,
+        scene.add_icosphere(f"{root}/j1/j2/elbow", radius=radius * 1.5, color=rgb, opacity=opacity,
+                            material=MATERIAL, cast_shadow=False)
+        scene.add_cylinder(f"{root}/j1/j2/link", radius=radius * 0.8, height=p.l2, color=rgb, opacity=opacity, material=MATERIAL,
                            position=(p.l2 / 2, 0.0, 0.0), wxyz=_X_FROM_Z, cast_shadow=False)
-        scene.add_icosphere(f"{root}/j1/j2/tip", radius=radius * 1.6, color=rgb, opacity=opacity,
+        scene.add_icosphere(f"{root}/j1/j2/tip", radius=radius * 1.6, color=rgb, opacity=opacity, material=MATERIAL,
                             position=(p.l2, 0.0, 0.0), cast_shadow=False)
 
     def pose(self, w1: np.ndarray, w2: np.ndarray) -> None:
@@ -93,30 +98,48 @@ class ArmScene:
     def lane_count(self) -> int:
         return len(self._lanes)
 
-    def _build(self, traces: list[Trace]) -> None:
+    def prepare(self, sc: Scenario) -> None:
+        """Build the lanes before the first result, posed at the initial states.
+
+        The first render of a scene compiles its WebGL shaders; done while the page is still
+        loading, it does not hold up the first plots (software WebGL takes seconds for it).
+        """
+        labels = tuple(r.label for r in sc.runs)
+        self._build(labels)
+        self._key = labels
+        for i, (lane, run) in enumerate(zip(self._lanes, sc.runs)):
+            w1, w2 = quat_about_minus_y(run.x0[0]), quat_about_minus_y(run.x0[1])
+            lane["arm"].pose(w1, w2)
+            lane["ghost"].pose(w1, w2)
+            for name, size in (("path", 0.012), ("desired_path", 0.008), ("trail", 0.03)):
+                self._scene.add_point_cloud(f"/arm/lane{i}/{name}", np.zeros((1, 3), np.float32), lane["rgb"],
+                                            point_size=size, point_shape="circle", precision="float32")
+
+    def _build(self, labels: tuple[str, ...]) -> None:
         for lane in self._lanes:
             lane["frame"].remove()
         self._lanes = []
         p = self._p
-        for i, tr in enumerate(traces):
+        for i, label in enumerate(labels):
             root = f"/arm/lane{i}"
             rgb = hex_to_rgb(run_colour(i))
             frame = self._scene.add_frame(root, show_axes=False, position=(i * self.LANE, 0.0, self.BASE_Z))
-            self._scene.add_box(f"{root}/base", dimensions=(0.25, 0.25, 0.1), color=rgb, position=(0.0, 0.0, -0.05))
-            self._scene.add_cylinder(f"{root}/pedestal", radius=0.05, height=self.BASE_Z - 0.1, color=(120, 120, 120),
+            self._scene.add_box(f"{root}/base", dimensions=(0.25, 0.25, 0.1), color=rgb, position=(0.0, 0.0, -0.05),
+                                material=MATERIAL)
+            self._scene.add_cylinder(f"{root}/pedestal", radius=0.05, height=self.BASE_Z - 0.1, color=(120, 120, 120), material=MATERIAL,
                                      position=(0.0, 0.0, -self.BASE_Z / 2 - 0.05))
-            self._scene.add_label(f"{root}/label", tr.label, position=(0.0, 0.0, -self.BASE_Z + 0.15),
+            self._scene.add_label(f"{root}/label", label, position=(0.0, 0.0, -self.BASE_Z + 0.15),
                                   anchor="bottom-center")
             ghost = _Links(self._scene, f"{root}/ghost", p, GHOST_RGB, 0.35, 0.03)
             arm = _Links(self._scene, f"{root}/arm", p, rgb, None, 0.04)
             self._lanes.append({"frame": frame, "arm": arm, "ghost": ghost, "rgb": rgb})
-        self._scene.add_grid("/arm/floor", width=len(traces) * self.LANE + 1.0, height=4.0, cell_size=0.5,
-                             position=((len(traces) - 1) * self.LANE / 2, 0.0, 0.0))
+        self._scene.add_grid("/arm/floor", width=len(labels) * self.LANE + 1.0, height=4.0, cell_size=0.5,
+                             position=((len(labels) - 1) * self.LANE / 2, 0.0, 0.0))
 
     def set_traces(self, sc: Scenario, traces: list[Trace]) -> None:
         key = tuple(tr.label for tr in traces)
         if key != self._key:
-            self._build(traces)
+            self._build(key)
             self._key = key
         p = sc.plant.params if isinstance(sc.plant.params, ArmParams) else self._p
         for i, (lane, tr) in enumerate(zip(self._lanes, traces)):
@@ -174,6 +197,11 @@ class VdpScene:
     def lane_count(self) -> int:
         return len(self._runs)
 
+    def prepare(self, sc: Scenario) -> None:
+        """The run markers before the first result (see ArmScene.prepare)."""
+        self._scene.add_point_cloud("/vdp/zero_line", np.zeros((1, 3), np.float32), (20, 20, 20), point_size=0.03,
+                                    point_shape="circle", precision="float32")
+
     def _scale(self, traces: list[Trace]) -> np.ndarray:
         e = np.vstack([np.column_stack([tr["e1"][:, 0], tr["e2"][:, 0], tr["s"][:, 0]]) for tr in traces])
         e = e[np.all(np.isfinite(e), axis=1)]
@@ -209,7 +237,7 @@ class VdpScene:
             if faces:
                 self._sheets[region] = self._scene.add_mesh_simple(
                     f"/vdp/sheet{region}", np.vstack(verts).astype(np.float32), np.array(faces, dtype=np.uint32),
-                    color=hex_to_rgb(REGION_LINE_COLOURS[region]), opacity=0.35, side="double",
+                    color=hex_to_rgb(REGION_LINE_COLOURS[region]), opacity=0.35, side="double", material=MATERIAL,
                     cast_shadow=False, receive_shadow=False)
         x1 = np.linspace(-span[0], span[0], 400)
         x2s = surface_x2(sc, "nfntsmc", x1)
@@ -238,7 +266,7 @@ class VdpScene:
                 rgb = hex_to_rgb(run_colour(i))
                 self._runs.append({
                     "rgb": rgb,
-                    "dot": self._scene.add_icosphere(f"/vdp/dot{i}", radius=0.07, color=rgb),
+                    "dot": self._scene.add_icosphere(f"/vdp/dot{i}", radius=0.07, color=rgb, material=MATERIAL),
                     "path": self._scene.add_frame(f"/vdp/path{i}", show_axes=False),
                 })
             self._key = key

@@ -15,8 +15,10 @@ BOUND_COLOUR = "#444444"
 
 #: Samples per run the simulator keeps for the dashboard (options.max_samples).
 UI_MAX_SAMPLES = 4000
-#: Points per line sent to the browser.
+#: Points per line sent to the browser (a plot is about 600 px wide).
 PLOT_POINTS = 1200
+#: Min/max buckets per uPlot series: two points each.
+SERIES_BUCKETS = 400
 
 
 def run_colour(i: int) -> str:

@@ -16,7 +16,7 @@ from core.scenario import Scenario
 from core.trace import Trace
 
 from .bounds_view import ChannelBounds, channel_bounds
-from .style import BOUND_COLOUR, PLOT_POINTS, run_colour
+from .style import BOUND_COLOUR, SERIES_BUCKETS, run_colour
 
 _MARK_SCALE = "mark"  # a fixed 0..1 scale: a bound marker spans the chart height whatever the data
 
@@ -141,7 +141,7 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int) -> list[tuple[str, s
     return [(key, title, lines, marks, t) for key, title, lines, marks in charts]
 
 
-def build_plots(sc: Scenario, traces: list[Trace], channel: int = 0, buckets: int = PLOT_POINTS // 2) -> list[UplotSpec]:
+def build_plots(sc: Scenario, traces: list[Trace], channel: int = 0, buckets: int = SERIES_BUCKETS) -> list[UplotSpec]:
     """One chart spec per signal group, for the given channel (joint)."""
     specs = []
     for key, title, lines, marks, t in _lines(sc, traces, channel):
@@ -190,7 +190,7 @@ class TimeSeriesPanel:
                     self._handles[spec.key] = self._gui.add_uplot(
                         spec.data, spec.series, title=spec.title, scales=_scales(), aspect=self._aspect,
                         legend=U.Legend(show=True, live=False), cursor=U.Cursor(drag=U.Cursor_Drag(x=True, y=False)),
-                        order=self._order,
+                        padding=(14, 20, 0, 4), order=self._order,
                     )
                     continue
                 if h.series != spec.series or len(h.data) != len(spec.data):
