@@ -12,7 +12,7 @@ import threading
 import time
 import urllib.request
 import uuid as uuid_mod
-from dataclasses import replace
+from dataclasses import fields, replace
 
 import numpy as np
 import pytest
@@ -26,7 +26,7 @@ from app.dashboard.worker import SimWorker
 from core.bounds import theorem2_bounds
 from core.export import scenario_to_json
 from core.presets import load_preset, preset_names
-from core.scenario import GAIN_NAMES, GAIN_SPECS, parse_scenario_json, scenario_from_dict
+from core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
 from core.simulate import simulate_all
 from viser_client import ViserClient
 
@@ -43,12 +43,13 @@ def dash():
     d.stop()
 
 
-def settled(app, published_at_least: int = 1, timeout: float = WAIT) -> None:
-    """Wait until the tab's worker is idle and it has drawn at least that many results."""
+def settled(app, published_at_least: int = 1, timeout: float = WAIT, scene: bool = False) -> None:
+    """Wait until the tab's worker is idle and it has drawn at least that many results (and, with
+    ``scene``, until the 3D scene and Learn text, sent a moment after the plots, show the last one)."""
     end = time.monotonic() + timeout
     while time.monotonic() < end:
         if app.worker.idle() and app.published >= published_at_least and app.last is not None \
-                and not app.worker.is_stale(app.last.rev):
+                and not app.worker.is_stale(app.last.rev) and (not scene or app.shown_rev == app.last.rev):
             return
         time.sleep(0.01)
     raise TimeoutError(f"tab not settled: published={app.published}, idle={app.worker.idle()}")
@@ -390,6 +391,7 @@ def test_disturbance_and_load_widgets_edit_the_scenario(dash) -> None:
 
 def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
     with tab(dash) as (client, app):
+        settled(app, scene=True)
         client.set_value(app.play._impl.uuid, True)  # a click
         end = time.monotonic() + WAIT
         while app.playback.t < 0.2 and time.monotonic() < end:
@@ -416,11 +418,30 @@ def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
 
 def test_learn_text_follows_the_scenario_and_gains(dash) -> None:
     with tab(dash) as (client, app):
+        settled(app, scene=True)
         text = app.learn_md.content
         assert "Fig. 11" in text and "T_r (42)** = 1.12 s" in text
         for name in ("alpha2", "beta2"):
             app.gains_panel.sliders[(name, 0)].value = 4.0
-        settled(app, app.published + 1)
+        settled(app, app.published + 1, scene=True)
         b = theorem2_bounds(1.5, 1.5, 3.0, 0.6, 4.0, 4.0, 2.0, 0.6)
         assert f"T_r (42)** = {b.reaching:.3g} s" in app.learn_md.content
         assert f"{b.reaching:.3g} s" in app.bounds_html.content
+
+
+def test_scenario_panel_offers_every_option_and_applies_it(dash) -> None:
+    with tab(dash) as (client, app):
+        w = app.scenario_panel.widgets
+        bools = [f.name for f in fields(Options) if f.type in ("bool", bool)]
+        assert bools and all(name in w for name in bools)
+        assert tuple(w["lam"].options) == LAMBDA_FORMS
+        assert {"noise", "seed", "dt", "tf", "din", "load", "more"} <= set(w)
+        assert [v.label for v in VARIANTS] == list(app.scenario_panel.variants)
+        w["reaching_as_printed"].value = True
+        settled(app, app.published + 1)
+        assert app.last.scenario.options.reaching_as_printed
+        w["lam"].value = "difference"
+        w["noise"].value = 0.01
+        settled(app, app.published + 1)
+        opts = app.last.scenario.options
+        assert opts.lambda_form == "difference" and opts.noise_std == 0.01 and opts.reaching_as_printed

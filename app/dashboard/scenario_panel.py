@@ -184,9 +184,10 @@ class ScenarioPanel:
         with self._gui.add_folder("As printed", expand_by_default=False):
             self._gui.add_markdown("<small>Off: the corrected forms. On: the paper's formula as printed.</small>")
             for flag in AS_PRINTED_FLAGS:
-                if m.plant == "vdp" and flag in ("feedforward_as_printed", "coriolis_as_printed", "gravity_as_printed"):
-                    continue  # arm-only formulas
-                box = self._gui.add_checkbox(_PRINTED_LABEL.get(flag, flag), False, hint=PRINTED_HINTS.get(flag))
+                # Arm-only formulas stay listed for the circuit, greyed out: every switch is visible.
+                arm_only = flag in ("feedforward_as_printed", "coriolis_as_printed", "gravity_as_printed")
+                box = self._gui.add_checkbox(_PRINTED_LABEL.get(flag, flag), False, hint=PRINTED_HINTS.get(flag),
+                                             disabled=arm_only and m.plant == "vdp")
                 self.widgets[flag] = box
                 self._option_widget(box, flag, bool)
 
