@@ -28,17 +28,13 @@ import math
 import re
 from typing import Any, Sequence
 
-from .scenario import GAIN_NAMES, Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
+from .scenario import GAIN_NAMES, TOP_KEYS, Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
 
 #: Names that set one field of every run.
 RUN_FIELDS = ("x0", "controller", "observer")
 #: Fields of a signal term that ``disturbance.FIELD`` / ``desired.FIELD`` set on every term.
 TERM_FIELDS = ("amp", "freq_hz", "phase", "rate")
 SIGNALS = ("disturbance", "desired")
-_TOP_KEYS = (
-    "name", "title", "figures", "description", "plant", "gains", "disturbance", "desired",
-    "runs", "dt", "t_final", "options", "init", "notes",
-)
 
 OVERRIDE_HELP = """\
 NAME=VALUE overrides (repeatable; applied in order, then validated like a preset file):
@@ -158,7 +154,7 @@ def _child(node: Any, tok: str | int, tokens: Sequence[str | int], i: int) -> An
 
 def _set_path(d: dict, name: str, raw: str) -> None:
     tokens = _tokens(name)
-    if tokens[0] not in _TOP_KEYS:
+    if tokens[0] not in TOP_KEYS:
         raise _unknown(name)
     node: Any = d
     for i, tok in enumerate(tokens[:-1]):

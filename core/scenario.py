@@ -411,7 +411,8 @@ def _init(v: Any) -> ObserverInit:
     )
 
 
-_TOP_KEYS = (
+#: Keys a preset file may hold at its top level.
+TOP_KEYS = (
     "name", "title", "figures", "description", "plant", "gains", "disturbance", "desired",
     "runs", "dt", "t_final", "options", "init", "notes",
 )
@@ -419,7 +420,7 @@ _TOP_KEYS = (
 
 def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
     """Validate a parsed preset and build a :class:`Scenario`; raise :class:`ScenarioError` on the first problem."""
-    m = _mapping("scenario", d, _TOP_KEYS, ("plant", "gains", "runs", "dt", "t_final"))
+    m = _mapping("scenario", d, TOP_KEYS, ("plant", "gains", "runs", "dt", "t_final"))
     plant = _plant(m["plant"])
     nc = plant.channels
     dt = _positive("dt", m["dt"])
