@@ -11,7 +11,6 @@ import math
 
 import numpy as np
 import plotly.graph_objects as go
-from plotly.subplots import make_subplots
 
 from core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
 from core.scenario import Scenario

@@ -15,7 +15,7 @@ import viser.uplot as U
 from core.scenario import Scenario
 from core.trace import Trace
 
-from .bounds_view import ChannelBounds, channel_bounds
+from .bounds_view import channel_bounds
 from .style import BOUND_COLOUR, SERIES_BUCKETS, run_colour
 
 _MARK_SCALE = "mark"  # a fixed 0..1 scale: a bound marker spans the chart height whatever the data
