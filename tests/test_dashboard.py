@@ -238,6 +238,12 @@ def test_downloads_are_valid_files(dash) -> None:
         lines = content.decode().splitlines()
         assert lines[0].startswith("run,t,x1_1,x1_2")
         assert len(lines) - 1 == sum(tr.t.size for tr in app.last.traces)
+        mark = client.mark()
+        client.set_value(app.export_panel.json_button._impl.uuid, True)
+        name, content = _download(client, mark)
+        doc = json.loads(content)
+        assert name.endswith(".json") and doc["format"] == "ftsmc-traces"
+        assert [r["label"] for r in doc["runs"]] == [tr.label for tr in app.last.traces]
 
 
 def test_two_tabs_explore_independently(dash) -> None:
