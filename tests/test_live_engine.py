@@ -271,3 +271,77 @@ def test_thread_applies_commands_at_the_next_chunk() -> None:
     finally:
         eng.close()
     assert not eng.alive
+
+
+# -- the Live tab of a served dashboard -----------------------------------------------------------
+
+
+def test_live_tab_streams_takes_edits_exports_and_stops_with_the_tab() -> None:
+    import csv
+    import io
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from app.dashboard import Dashboard, warm_up
+    from viser_client import ViserClient
+
+    warm_up()
+    dash = Dashboard("127.0.0.1", 0, "arm-test2")
+    try:
+        with ViserClient(dash.port, timeout=10.0) as client:
+            app = dash.wait_for_client()
+            live = app.live
+            wait_until(lambda: app.published >= 1, 20.0, "first result")
+            client.set_value(live.switch._impl.uuid, True)
+            wait_until(lambda: live.active and live.frames > 15, 10.0, "frames")
+            eng = live.engine
+            assert eng.labels == ("NFNTSMC-ADO", "NFNTSMC")
+            assert set(live.series.handles) == {"e1", "s", "u", "D", "v"}
+            # The tab receives the rolling chart data, a few hundred points per line, and it keeps changing.
+            s_uuid = live.series.handles["s"]._impl.uuid
+            mark = client.mark()
+            updates = client.wait_for(
+                lambda c: (u := [m.data["updates"]["data"] for m in c.messages("GuiUpdateMessage", after=mark)
+                                 if m.data["uuid"] == s_uuid and "data" in m.data["updates"]]) and len(u) >= 3 and u,
+                timeout=5.0)
+            first, last = updates[0], updates[-1]
+            assert 2 * 40 <= len(last[0]) <= 2 * 100  # min/max pairs: a small payload
+            assert last[0][-1] > first[0][-1]  # the time axis moves on
+            # A gain moved in the Gains tab reaches the running loops.
+            app.gains_panel.sliders[("alpha2", 0)].value = 6.0
+            wait_until(lambda: eng.scenario.gain("alpha2", 0) == 6.0, 5.0, "gain in the live loops")
+            # Kick and load from the buttons, as clicks.
+            k = eng.k
+            client.set_value(live.kick._impl.uuid, True)
+            wait_until(lambda: live.kicks == 1, 5.0, "kick")
+            client.set_value(live.load._impl.uuid, True)
+            wait_until(lambda: eng.loops[0]._true_m2 == 2.5, 5.0, "load")
+            # Export the last 2 s as CSV: a download that parses back to 2 s of both runs.
+            live.seconds.value = 2.0
+            wait_until(lambda: eng.t > 2.5, 5.0, "2.5 s of live run")
+            mark = client.mark()
+            client.set_value(live.csv._impl.uuid, True)
+            start = client.wait_for_message("FileTransferStartDownload", after=mark, timeout=10.0)
+            assert start.data["filename"] == "arm-test2-live-last2s.csv"
+            uuid, n = start.data["transfer_uuid"], start.data["part_count"]
+            parts = client.wait_for(lambda c: (p := [m for m in c.messages("FileTransferPart", after=mark)
+                                                     if m.data["transfer_uuid"] == uuid]) and len(p) == n and p,
+                                    timeout=10.0)
+            text = b"".join(m.data["content"] for m in sorted(parts, key=lambda m: m.data["part_index"])).decode()
+            rows = list(csv.DictReader(io.StringIO(text)))
+            labels = {r["run"] for r in rows}
+            assert labels == {"NFNTSMC-ADO", "NFNTSMC"}
+            ts = [float(r["t"]) for r in rows if r["run"] == "NFNTSMC-ADO"]
+            assert ts[-1] - ts[0] == pytest.approx(2.0, abs=2e-3) and ts[-1] > 2.5
+            assert eng.k > k
+            # Switching off stops the thread; switching on again starts a new one; closing the tab stops it.
+            client.set_value(live.switch._impl.uuid, False)
+            wait_until(lambda: not eng.alive and not live.active, 3.0, "stopped")
+            client.set_value(live.switch._impl.uuid, True)
+            wait_until(lambda: live.active and live.engine.alive, 3.0, "restarted")
+            second = live.engine
+        wait_until(lambda: not second.alive, 5.0, "live thread stopped with the tab")
+        assert not app.live.active
+    finally:
+        dash.stop()

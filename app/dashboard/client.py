@@ -24,6 +24,7 @@ from core.trace import Trace
 from . import learn
 from .export_panel import ExportPanel
 from .gains_panel import GainsPanel
+from .live_panel import LivePanel
 from .metrics_view import bounds_html, metrics_html
 from .phase import fig1_figure, phase_figure, zoom_figure
 from .playback import Playback
@@ -31,6 +32,7 @@ from .scenario_panel import ScenarioPanel
 from .scene3d import ArmScene, SceneView, VdpScene
 from .state import EditableScenario
 from .timeseries import TimeSeriesPanel, build_plots
+from .tour_panel import TourPanel
 from .worker import Progress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
@@ -110,12 +112,15 @@ class ClientApp:
         self.scenario_tab = tabs.add_tab("Scenario", viser.Icon.ADJUSTMENTS)
         self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
         self.files_tab = tabs.add_tab("Files", viser.Icon.FILES)
+        self.live_tab = tabs.add_tab("Live", viser.Icon.ACTIVITY)
         with self.scenario_tab:
             options = preset_names()
             self.scenario_panel = ScenarioPanel(gui, self, options, preset)
         self.gains_panel = GainsPanel(gui, self._gain_moved)
         with self.files_tab:
             self.export_panel = ExportPanel(gui, self.client, self)
+        with self.live_tab:
+            self.live = LivePanel(gui, self.client, self, self.live_plots_tab)
 
     def _build_plots(self) -> None:
         gui = self.gui
@@ -135,7 +140,9 @@ class ClientApp:
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
         with self.plots.add_tab("Learn", viser.Icon.SCHOOL):
+            self.tour = TourPanel(gui, self)
             self.learn_md = gui.add_markdown("")
+        self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
         self.plots.dock_right()
         self.plots.set_width(660)
         self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
@@ -174,6 +181,7 @@ class ClientApp:
                         revert()
                 return False
             self._request(sc)
+            self.live.scenario_changed(sc)
         self.warn("")
         return True
 
@@ -209,6 +217,10 @@ class ClientApp:
         self._apply(EditableScenario.from_scenario(sc), label)
         self.notify("Preset loaded", f"{filename}: {sc.title or sc.name}")
 
+    def show_scenario(self, sc: Scenario, label: str) -> None:
+        """Load a whole scenario as a preset would (the tour's steps)."""
+        self._apply(EditableScenario.from_scenario(sc), label)
+
     def _apply(self, m: EditableScenario, label: str, simulate: bool = True) -> None:
         """Show a whole new scenario: every widget is set with callbacks suppressed, then one simulation."""
         with self._lock, self.suppressed():
@@ -229,7 +241,9 @@ class ClientApp:
             self._ensure_scene(m.base)
             self.warn("")
             if simulate:
-                self._request(m.to_scenario(for_ui=True))
+                sc = m.to_scenario(for_ui=True)
+                self._request(sc)
+                self.live.scenario_replaced(sc)
 
     # -- results ----------------------------------------------------------------------------
 
@@ -319,6 +333,8 @@ class ClientApp:
         scene = self._scene
         if scene is None or not traces or sc.plant.kind != self._scene_kind or self._closed:
             return  # a newer scenario of another plant replaced the scene meanwhile
+        if self.live.active:
+            return  # live mode owns the 3D view
         scene.set_traces(sc, traces)
         self._lanes = len(traces)
         self._try_camera()
@@ -369,13 +385,35 @@ class ClientApp:
             self.playback.seek(float(self.time_slider.value))
 
     def _frame(self, t: float) -> None:
-        if self._scene is not None and not self._closed:
+        if self._scene is not None and not self._closed and not self.live.active:
             self._scene.show(t)
             if self.playback.playing or abs(self.time_slider.value - t) > 1e-9:
                 self.time_slider.value = float(np.round(t, 3))
             if not self.playback.playing and self.play.label == "Pause":
                 self.play.label = "Play"
                 self.play.icon = viser.Icon.PLAYER_PLAY
+
+    # -- live mode --------------------------------------------------------------------------
+
+    def live_scenario(self) -> Scenario:
+        with self._lock:
+            return self.model.to_scenario(for_ui=True)
+
+    @contextlib.contextmanager
+    def live_scene(self, kind: str) -> Iterator[SceneView | None]:
+        """The 3D scene if it shows plant ``kind``, held so that a preset cannot replace it mid-frame."""
+        with self._lock:
+            yield self._scene if (self._scene_kind == kind and not self._closed) else None
+
+    def live_changed(self, on: bool) -> None:
+        """Live mode took over the 3D view (on) or gave it back: then show the last result again."""
+        if on:
+            if self.playback.playing:
+                self._toggle_play()
+            return
+        last = self.last
+        if last is not None:
+            self.playback.defer(lambda: self._show_scene(last.scenario, last.traces), 0.0)
 
     # -- misc -------------------------------------------------------------------------------
 
@@ -385,5 +423,6 @@ class ClientApp:
 
     def close(self) -> None:
         self._closed = True
+        self.live.close()
         self.worker.close()
         self.playback.close()

@@ -285,12 +285,14 @@ class LiveEngine:
         self.scenario = eff
         self.revision += 1
 
-    def set_desired(self, desired: list | None) -> None:
+    def set_desired(self, desired: list | None, against: Scenario | None = None) -> None:
         """Replace the desired trajectory (preset JSON terms per channel), or None for the scenario's own.
 
-        Validated here, in the caller's thread: a bad value raises ScenarioError and changes nothing.
+        Validated here, in the caller's thread, against ``against`` (default: the newest scenario; pass
+        the one just given to :meth:`reset` or :meth:`update`): a bad value raises ScenarioError and
+        changes nothing.
         """
-        signal = None if desired is None else validate_desired(self._base, desired)
+        signal = None if desired is None else validate_desired(against or self._base, desired)
 
         def apply() -> None:
             self._desired = signal

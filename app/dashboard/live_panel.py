@@ -2,8 +2,8 @@
 of the last N seconds, and the rolling charts and 3D view fed by a :class:`LiveEngine`.
 
 The engine's pacing thread calls :meth:`LivePanel._on_frame` about 30 times a second; the panel
-poses the 3D scene on every frame (a few quaternions and a short trail), and on every third
-frame redraws the rolling charts (min/max-decimated to 240 float32 points per line, through the
+poses the 3D scene on every second frame (a few quaternions and a short trail), and on every third
+frame redraws the rolling charts (min/max-decimated to 200 points per line, through the
 same :func:`~app.dashboard.timeseries.build_plots` as the batch charts) and the status line. Controls only post commands to the engine, which applies them between two chunks.
 """
 
@@ -14,7 +14,7 @@ import threading
 import time
 import traceback
 from dataclasses import replace
-from typing import Protocol
+from typing import ContextManager, Protocol
 
 import numpy as np
 import viser
@@ -25,12 +25,12 @@ from core.trace import Trace
 
 from .export_panel import safe_name
 from .live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame
-from .timeseries import TimeSeriesPanel, UplotSpec, build_plots
+from .timeseries import TimeSeriesPanel, build_plots
 
 #: Seconds of history the live charts show.
 WINDOW_SECONDS = 8.0
-#: Points per line of a live chart: this many min/max pairs.
-LIVE_BUCKETS = 120
+#: Points per line of a live chart: this many min/max pairs (viser sends uPlot data as float64).
+LIVE_BUCKETS = 100
 #: The batch charts the live view keeps (by key): the circuit's x1 or the arm's error, s, u, D, v.
 LIVE_CHARTS = ("x1", "e1", "s", "u", "D", "v")
 #: Seconds of tip path the arm's trail shows, and the samples it is drawn with.
@@ -38,8 +38,9 @@ TRAIL_SECONDS = 1.0
 TRAIL_POINTS = 50
 #: Samples of the longer path (the chart window) the 3D view redraws every PATH_EVERY frames.
 PATH_POINTS = 400
-#: Frames between chart redraws, status updates and 3D path refreshes (the engine ticks at 30 Hz).
-PLOT_EVERY, STATUS_EVERY, PATH_EVERY = 3, 3, 60
+#: Frames between 3D poses, chart redraws, status updates and 3D path refreshes (the engine ticks at
+#: 30 Hz): the scene moves 15 times a second, the charts and the status line change 10 times.
+POSE_EVERY, PLOT_EVERY, STATUS_EVERY, PATH_EVERY = 2, 3, 3, 60
 
 
 class Host(Protocol):
@@ -49,7 +50,7 @@ class Host(Protocol):
 
     def live_scenario(self) -> Scenario: ...
 
-    def live_scene(self): ...  # the current SceneView, or None
+    def live_scene(self, kind: str) -> ContextManager: ...  # the SceneView showing that plant, or None
 
     def live_changed(self, on: bool) -> None: ...
 
@@ -59,11 +60,6 @@ class Host(Protocol):
 def _decimate(n: int, k: int) -> np.ndarray:
     """At most ``k`` evenly spread indices of ``n`` samples, the last one included."""
     return np.unique(np.linspace(0, n - 1, min(n, k)).round().astype(int)) if n else np.arange(0)
-
-
-def _compact(spec: UplotSpec) -> UplotSpec:
-    """Halve a chart's payload: float32 (7 digits; the time axis keeps ms resolution past t = 8000 s)."""
-    return replace(spec, data=tuple(np.asarray(y, dtype=np.float32) for y in spec.data))
 
 
 def _thin(tr: Trace, k: int) -> Trace:
@@ -203,7 +199,7 @@ class LivePanel:
         e = self.engine
         if e is not None:
             e.reset(sc)
-            self._desired()
+            self._call(lambda eng: eng.set_desired(self.desired_terms(sc.channels), sc))
 
     def close(self) -> None:
         self._closed = True
@@ -314,20 +310,20 @@ class LivePanel:
             return
         plot_frame = n % PLOT_EVERY == 0
         window = e.traces(WINDOW_SECONDS) if plot_frame or n - self._last_path >= PATH_EVERY else None
-        scene = self._host.live_scene()
-        if scene is not None:
-            key = (id(scene), frame.epoch, frame.labels)
-            refresh = key != self._scene_key or (window is not None and n - self._last_path >= PATH_EVERY
-                                                 and self._arm(e))
-            if refresh:
-                scene.set_traces(e.scenario, [_thin(tr, PATH_POINTS) for tr in (window or recent)])
-                self._scene_key = key
-                self._last_path = n
-            self._pose(scene, e, recent)
+        with self._host.live_scene(e.scenario.plant.kind) as scene:
+            if scene is not None:
+                key = (id(scene), frame.epoch, frame.labels)
+                refresh = key != self._scene_key or (window is not None and n - self._last_path >= PATH_EVERY
+                                                     and self._arm(e))
+                if refresh:
+                    scene.set_traces(e.scenario, [_thin(tr, PATH_POINTS) for tr in (window or recent)])
+                    self._scene_key = key
+                    self._last_path = n
+                if refresh or n % POSE_EVERY == 0 or not frame.running:
+                    self._pose(scene, e, recent)
         if plot_frame and window is not None:
             c = min(self._plot_channel, e.channels - 1)
-            specs = [_compact(sp) for sp in build_plots(e.scenario, window, c, buckets=LIVE_BUCKETS)
-                     if sp.key in LIVE_CHARTS]
+            specs = [sp for sp in build_plots(e.scenario, window, c, buckets=LIVE_BUCKETS) if sp.key in LIVE_CHARTS]
             self.series.show(specs, self._client.atomic)
         if n % STATUS_EVERY == 0 or not frame.running:
             self._status(frame)

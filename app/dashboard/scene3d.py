@@ -173,6 +173,19 @@ class ArmScene:
             stride = max(1, (k - a) // 80)
             lane["trail"].points = lane["tip"][a:k + 1:stride]
 
+    def show_live(self, q: list[np.ndarray], qd: list[np.ndarray]) -> None:
+        """Live mode: lane i's arm at the newest row of ``q[i]`` (recent joint angles, (m, 2)), its ghost
+        at ``qd[i]`` and its trail along the recent tip positions."""
+        for lane, qi, qdi in zip(self._lanes, q, qd):
+            if "trail" not in lane:  # set_traces has not filled this lane yet
+                continue
+            w = quat_about_minus_y(qi[-1])
+            lane["arm"].pose(w[0], w[1])
+            g = quat_about_minus_y(qdi)
+            lane["ghost"].pose(g[0], g[1])
+            _, tip = arm_points(qi[:, 0], qi[:, 1], self._p)
+            lane["trail"].points = np.column_stack([tip[:, 0], np.zeros(len(tip)), tip[:, 1]]).astype(np.float32)
+
     def camera_pose(self, n_lanes: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         mid = (n_lanes - 1) * self.LANE / 2
         return (mid + 0.8, -3.0 - 2.6 * n_lanes, self.BASE_Z + 1.8), (mid, 0.0, self.BASE_Z - 0.2)
@@ -284,6 +297,22 @@ class VdpScene:
                 continue
             k = min(int(np.searchsorted(r["t"], t)), r["t"].size - 1)
             r["dot"].position = r["p"][k]
+
+    def show_live(self, points: list[np.ndarray]) -> bool:
+        """Live mode: run i's dot at the newest row of ``points[i]`` ((m, 3): e1, e2, s) and its path
+        along them. Returns False, drawing nothing, when the newest point is well outside the drawn
+        box: the caller then rescales with set_traces."""
+        k = getattr(self, "_k", None)
+        if k is None or len(points) > len(self._runs):
+            return False
+        span = self.HALF / k
+        if any(np.any(np.abs(p[-1, :2]) > 1.5 * span[:2]) for p in points):
+            return False
+        for r, p in zip(self._runs, points):
+            scaled = np.column_stack([p[:, 0], p[:, 1], np.clip(p[:, 2], -span[2], span[2])]) * k
+            r["dot"].position = scaled[-1]
+            r["path"].points = scaled.astype(np.float32)
+        return True
 
     def camera_pose(self, n_lanes: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         return (4.5, -5.0, 3.5), (0.0, 0.0, 0.0)
