@@ -130,7 +130,8 @@ on the sliding mode Λ = 0 is Ḋ by (20); v is driven towards |χ|/η0 + η1, i
 being met (Figs. 5, 12).
 
 **Why it helps:** u (38) subtracts D̂, so the reaching law only has to fight the estimation error, not
-D itself: compare NFNTSMC-ADO with NFNTSMC on s and u (Figs. 6, 13, 14): far less chattering.
+D itself: compare NFNTSMC-ADO with NFNTSMC on s and u (Figs. 6, 13, 14). Without the observer s does
+not converge under d; the chattering of u differs little here (the tour's chattering step measures it).
 """
 
 

@@ -69,7 +69,7 @@ class TourPanel:
             "to look and explains it with numbers computed here. Your current settings are replaced.")
         self.back = gui.add_button("Back", icon=viser.Icon.ARROW_LEFT, disabled=True, hint="The previous step.")
         self.next = gui.add_button("Start the tour", icon=viser.Icon.ARROW_RIGHT, hint="Load the next step.")
-        self.alt = gui.add_checkbox("alternative", False, visible=False)
+        self.alt = gui.add_checkbox("as printed", False, visible=False)
         self.text = gui.add_markdown("")
         self.look = gui.add_markdown("")
         self.figure = gui.add_plotly(go.Figure(), aspect=0.75, config=_PLOTLY_CONFIG, visible=False)
@@ -103,7 +103,8 @@ class TourPanel:
             self._suppress = False
         self.alt.visible = step.alt is not None
         if step.alt is not None:
-            self.alt.label = f"Show: {step.alt[0]}"
+            self.alt.label = step.alt[0]
+            self.alt.hint = "Load this step with " + ", ".join(step.alt[1]) + "; untick for the default."
         self.text.content = "*Computing this step's numbers…*"
         self.look.content = ""
         self.figure.visible = False

@@ -49,7 +49,7 @@ class TourStep:
     text: str  # markdown; {name} placeholders are filled from facts()
     look: str  # what to look at, and where (markdown; placeholders allowed)
     overrides: tuple[str, ...] = ()
-    alt: tuple[str, tuple[str, ...]] | None = None  # (toggle label, extra overrides)
+    alt: tuple[str, tuple[str, ...]] | None = None  # (short toggle label, extra overrides)
     facts: Callable[[], Facts] | None = None
     figure: str | None = None  # an extra chart the panel shows: "sweep"
     notes: str = ""  # the section of docs/paper-notes.md the step explains, if any
@@ -497,7 +497,7 @@ and T = {T} s in all; the simulated NFNTSMC reaches its surfaces at {r1} s (join
 (joint 2).
 
 Each step of this tour loads a scenario into the dashboard (your own edits are replaced) and tells
-you where to look. Use **Next** and **Back**; where a step has a toggle, it shows a second version.""",
+you where to look. Use **Next** and **Back**; where a step has a tick box (*as printed*), it loads a second version.""",
         look="The **3D view**: each arm follows its grey ghost (the desired q_d). The **Metrics** tab lists "
              "every run's reaching and settling times against the bounds.",
     ),
@@ -565,7 +565,7 @@ exponents γ make the reaching law (37) stronger than Lemma 2's and Lemma 1's.""
         title="Fixed time, not finite time (Fig. 7)",
         preset=SWEEP_PRESET,
         overrides=FIXED_TIME_OVERRIDES,
-        alt=(f"almost linear far field (ψ1 = ψ2 = {PSI_LIN:g})", NEAR_LINEAR),
+        alt=(f"ψ = {PSI_LIN:g}", NEAR_LINEAR),
         facts=facts_fixed_time,
         figure="sweep",
         text="""*Finite-time* control reaches the target in a time that grows with the distance of the initial
@@ -581,7 +581,7 @@ The chart below is a sweep of {n} initial states with |x(0)| from {rmin} to {rma
   time grows from {l_small} s to {l_large} s, settling from {l_set_small} s to {l_set_large} s, and the
   bound becomes T_r = {Tr_lin} s (T = {T_lin} s): the 1/(ψ−1) terms of (42) and (45) blow up as ψ → 1.
 
-Runs that stayed finite: {f_ok} and {l_ok}. The toggle loads the ψ = {psi_lin} version into the dashboard.""",
+Runs that stayed finite: {f_ok} and {l_ok}. Tick **ψ = {psi_lin}** above to load that version into the dashboard.""",
         look="The **Metrics** tab (every run against T_r and T) and the **Phase plane**; the sweep chart below "
              "this text.",
     ),
@@ -659,7 +659,7 @@ With the observer, {recovery}: the "nominal performance recovery" of the paper."
         title="Printed vs theory: the log term of the bounds",
         preset="vdp-test1",
         overrides=LOG_OVERRIDES,
-        alt=("bounds as printed", ("options.bounds_as_printed=true",)),
+        alt=("as printed", ("options.bounds_as_printed=true",)),
         facts=facts_log_term,
         notes="Errors 1: the logarithmic term of (6), (8), (42), (45), (47)",
         text="""Lemma 2 (6), Lemma 3 (8) and Theorem 2 (42), (45), (47) print the log term as
@@ -670,14 +670,14 @@ In every example of the paper α = β, and the two forms agree (Van der Pol, α2
 {paper_d} s derived, {paper_p} s printed). Here α2 = {a2}, β2 = {b2}: the derived T_r is {Tr_d} s, the printed one {Tr_p} s,
 and the simulated NFNTSMC reaches s = 0 at **{reach} s**: the printed "bound" is broken, the derived one
 holds. For α ≠ β the printed value is off by the factor β/α = {ratio}.""",
-        look="The **Metrics** tab: T_r and the measured reaching time. The toggle switches the bounds to the "
-             "printed form; the simulation does not change, the bound does.",
+        look="The **Metrics** tab: T_r and the measured reaching time. Tick **as printed** to switch the bounds "
+             "to the printed form: the simulation does not change, the bound does.",
     ),
     TourStep(
         key="omega_dot",
         title="Printed vs theory: x2 twice in ω̇ (35), (36)",
         preset="vdp-test1",
-        alt=("ω̇ as printed", ("options.omega_dot_as_printed=true",)),
+        alt=("as printed", ("options.omega_dot_as_printed=true",)),
         facts=facts_omega_dot,
         notes="Errors 2: ω̇ in (35), (36), (38)",
         text="""(36) defines ω̇(x1) with x2 already inside, and (35)/(38) multiply it by x2 again: β1 ω̇ x2 has the
@@ -687,13 +687,13 @@ With the printed form u no longer cancels the surface's drift and the reaching l
 Reaching times, chain rule → as printed: NFNTSMC {d_nfntsmc} s → {p_nfntsmc} s (bound {Tr} s),
 FNTSMC {d_fntsmc} s → {p_fntsmc} s, NTSMC {d_ntsmc} s → {p_ntsmc} s. The largest |u| of NFNTSMC goes
 from {u_d} to {u_p}.""",
-        look="**Time series**: s and u; the toggle loads the printed form (NFNTSMC misses T_r).",
+        look="**Time series**: s and u; tick **as printed** to load the printed form (NFNTSMC misses T_r).",
     ),
     TourStep(
         key="reaching_exponent",
         title="Printed vs theory: the reaching exponent of (53), (55)",
         preset="vdp-test3",
-        alt=("reaching term as printed", ("options.reaching_as_printed=true",)),
+        alt=("as printed", ("options.reaching_as_printed=true",)),
         facts=facts_reaching_exponent,
         notes="Errors 3: the reaching term of (53) and (55)",
         text="""The Van der Pol laws (53) and (55) print the reaching term −β2 sig(s)^φ2, whereas (37) and (38) use
@@ -702,13 +702,13 @@ paper reports for test 3 is Lemma 3's value, T_r = {Tr} s, so the paper's own nu
 
 Test 3's three runs reach s = 0 at {d_list} s with γ2 (all below {Tr} s) and at {p_list} s as printed:
 {above} of {n} above it.""",
-        look="**Metrics**: the three reaching times against T_r; the toggle loads the printed law.",
+        look="**Metrics**: the three reaching times against T_r; tick **as printed** to load the printed law.",
     ),
     TourStep(
         key="feedforward",
         title="Printed vs theory: the tracking feed-forward of (63)",
         preset="arm-test1",
-        alt=("feed-forward as printed", ("options.feedforward_as_printed=true",)),
+        alt=("as printed", ("options.feedforward_as_printed=true",)),
         facts=facts_feedforward,
         notes="Errors 4: the feed-forward of (63)",
         text="""For tracking, (63) writes the error dynamics with F(ξ) = f(x) − q̇d. But ξ̇2 = q̈ − q̈d, so the
@@ -716,13 +716,13 @@ feed-forward must be **f(x) − q̈d** (units of acceleration).
 
 NFNTSMC reaching times, joint 1 / joint 2: {d1} / {d2} s with q̈d, {p1} / {p2} s as printed (bound
 T_r = {Tr} s).""",
-        look="**Time series**: ξ1 and s of both joints; the toggle loads the printed F.",
+        look="**Time series**: ξ1 and s of both joints; tick **as printed** to load the printed F.",
     ),
     TourStep(
         key="coriolis_gravity",
         title="Printed vs theory: Coriolis and gravity of (60)",
         preset="arm-test1",
-        alt=("C and G as printed", CG_PRINTED),
+        alt=("as printed", CG_PRINTED),
         facts=facts_coriolis_gravity,
         notes="Errors 5: Coriolis matrix and gravity vector of (60)",
         text="""The printed C(q, q̇) of (60) swaps the velocity indices, and G1 has cos q2 where the potential gives
@@ -734,7 +734,7 @@ In the closed loop the effect is small, because the controller's model uses the 
 cancels them: NFNTSMC reaches its surfaces at {d1} / {d2} s with the consistent model and {p1} / {p2} s
 with the printed one ({apart}); the tracking
 errors ξ1 of the two runs differ by at most {de} rad.""",
-        look="**Time series** and the **3D arm**; the toggle loads the printed C and G for plant and model.",
+        look="**Time series** and the **3D arm**; tick **as printed** to load the printed C and G (plant and model).",
     ),
     TourStep(
         key="live",
