@@ -335,6 +335,21 @@ def test_live_tab_streams_takes_edits_exports_and_stops_with_the_tab() -> None:
             ts = [float(r["t"]) for r in rows if r["run"] == "NFNTSMC-ADO"]
             assert ts[-1] - ts[0] == pytest.approx(2.0, abs=2e-3) and ts[-1] > 2.5
             assert eng.k > k
+            # The desired trajectory, pause / resume and reset, from the widgets.
+            live.target.value = (0.4, -0.3)
+            live.des_mode.value = "hold"
+            wait_until(lambda: eng.last_frame.latest[0]["xd1"].tolist() == [0.4, -0.3], 5.0, "hold target")
+            client.set_value(live.pause._impl.uuid, True)
+            wait_until(lambda: not eng.running and live.pause.label == "Resume", 5.0, "paused")
+            k = eng.k
+            time.sleep(0.2)
+            assert eng.k == k
+            client.set_value(live.pause._impl.uuid, True)
+            wait_until(lambda: eng.running and eng.k > k, 5.0, "resumed")
+            epoch = eng.epoch
+            client.set_value(live.reset._impl.uuid, True)
+            wait_until(lambda: eng.epoch == epoch + 1, 5.0, "reset")
+            assert eng.scenario.gain("alpha2", 0) == 6.0  # reset keeps the current settings
             # Switching off stops the thread; switching on again starts a new one; closing the tab stops it.
             client.set_value(live.switch._impl.uuid, False)
             wait_until(lambda: not eng.alive and not live.active, 3.0, "stopped")
