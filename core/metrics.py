@@ -7,12 +7,29 @@ from that sample to the last one.
 
 from __future__ import annotations
 
+import functools
+from typing import Callable, TypeVar
+
 import numpy as np
 
 from .trace import Trace
 
 #: Default |s| tolerance that counts as "on the surface".
 S_TOL = 1e-3
+
+F = TypeVar("F", bound=Callable)
+
+
+def _overflow_is_inf(f: F) -> F:
+    """A run that blew up (u ~ 1e300 before the kernel stopped it) has an infinite cost: say so
+    with inf / NaN, without numpy printing an overflow warning on the command line's stderr."""
+
+    @functools.wraps(f)
+    def quiet(*args, **kwargs):
+        with np.errstate(over="ignore", invalid="ignore"):  # a fresh context per call: thread-safe
+            return f(*args, **kwargs)
+
+    return quiet  # type: ignore[return-value]
 
 
 def entered_and_kept(t: np.ndarray, inside: np.ndarray) -> np.ndarray:
@@ -62,21 +79,25 @@ def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
     return np.trapezoid(y, t, axis=0)
 
 
+@_overflow_is_inf
 def iae(tr: Trace) -> np.ndarray:
     """Integral of |xi1| dt."""
     return _integral(tr.t, np.abs(tr["e1"]))
 
 
+@_overflow_is_inf
 def ise(tr: Trace) -> np.ndarray:
     """Integral of xi1^2 dt."""
     return _integral(tr.t, tr["e1"] ** 2)
 
 
+@_overflow_is_inf
 def control_energy(tr: Trace) -> np.ndarray:
     """Integral of u^2 dt."""
     return _integral(tr.t, tr["u"] ** 2)
 
 
+@_overflow_is_inf
 def chattering(tr: Trace, *, t_start: float = 0.0) -> np.ndarray:
     """Total variation of u per second over t >= t_start (on the recorded samples)."""
     keep = tr.t >= t_start
@@ -86,6 +107,7 @@ def chattering(tr: Trace, *, t_start: float = 0.0) -> np.ndarray:
     return np.abs(np.diff(u, axis=0)).sum(axis=0) / (t[-1] - t[0])
 
 
+@_overflow_is_inf
 def observer_rmse(tr: Trace, *, t_start: float = 0.0) -> np.ndarray | None:
     """RMS of D_hat - D over t >= t_start; None for a run without the observer."""
     if not tr.observer:

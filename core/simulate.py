@@ -180,6 +180,10 @@ def simulate(
         if status != OK:
             break
         if not last and cancel is not None and cancel():
+            # The exception's traceback keeps this frame alive for as long as anyone holds the
+            # exception (a Future does); drop the run's buffers first, so that a cancelled run
+            # pins no memory until the garbage collector happens to run.
+            del out, tout, X, noise
             raise Cancelled(run.label)
     k_end = done
     out = out[:rows]
