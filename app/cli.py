@@ -156,7 +156,7 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                   "never: not by t_final.\n")
     failed = [tr.message for tr in traces if not tr.ok]
     for msg in failed:
-        err.write(f"ftsmc: {msg}\n")
+        err.write(f"ftsmc: {_one_line(msg)}\n")
     return 1 if failed else 0
 
 
@@ -379,6 +379,11 @@ def build_parser() -> argparse.ArgumentParser:
     return p
 
 
+def _one_line(message: str) -> str:
+    """Messages quote what the user typed (a --set name, a path), which may hold a line break."""
+    return "".join(ch if ch.isprintable() else repr(ch)[1:-1] for ch in message)
+
+
 def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, stderr: TextIO | None = None) -> int:
     """Run the command line; return the exit code (0 ok, 1 diverged or failed, 2 bad input)."""
     out = stdout or sys.stdout
@@ -402,11 +407,11 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
     except SystemExit as exc:  # --help
         return exc.code if isinstance(exc.code, int) else 0
     except (ScenarioError, UsageError, ExportError) as exc:
-        err.write(f"ftsmc: error: {exc}\n")
+        err.write(f"ftsmc: error: {_one_line(str(exc))}\n")
         return 2
     except OSError as exc:
         where = f" {exc.filename}" if getattr(exc, "filename", None) else ""
-        err.write(f"ftsmc: error: cannot write or read{where}: {exc.strerror or exc}\n")
+        err.write(f"ftsmc: error: {_one_line(f'cannot write or read{where}: {exc.strerror or exc}')}\n")
         return 2
     except KeyboardInterrupt:
         err.write("ftsmc: interrupted\n")

@@ -364,7 +364,8 @@ def test_diverging_gain_is_shown_and_the_tab_recovers(dash, capfd) -> None:
         assert "Traceback" not in out + err
 
 
-@pytest.mark.parametrize("sets", [["alpha2=1e6", "dt=0.01"], ["alpha2=1e300", "t_final=0.01"]])
+@pytest.mark.parametrize("sets", [["alpha2=1e6", "dt=0.01"], ["alpha2=1e300", "t_final=0.01"],
+                                  ["alpha2=1e6", "dt=0.01", "runs[0].label=two\nlines"]])
 def test_diverging_cli_run_exits_1_with_one_line_per_run(sets) -> None:
     argv = ["run", "vdp-test1", "--json"]
     for s in sets:
@@ -457,6 +458,11 @@ def test_random_set_overrides_are_exit_0_or_2_with_one_line(preset: str, sets: l
     (["bounds", "vdp-test1", "--set", "theta=2"], "gains.theta"),
     (["sweep", "vdp-test3", "--n", "1000000"], "--n"),
     (["sweep", "vdp-test3", "--n", "2", "--radius", "nan"], "--radius"),
+    # Found by the fuzzing above: a line break in what the user typed used to split the message.
+    (["run", "vdp-test1", "--set", "0\n0=1"], "0\\n0"),
+    (["run", "vdp-test1", "--set", "alpha1=\n"], "alpha1"),
+    (["run", "vdp-test1", "--out", "/no/such\ndir/x.csv"], "/no/such\\ndir"),
+    (["run", "vdp-test1\r\nx"], "vdp-test1\\r\\nx"),
 ])
 def test_more_bad_arguments_are_exit_2_with_one_line(argv, needle, tmp_path, monkeypatch) -> None:
     monkeypatch.chdir(tmp_path)
@@ -822,3 +828,54 @@ def test_a_cancelled_run_holds_no_buffers_while_its_exception_lives() -> None:
         tracemalloc.stop()
     assert len(kept) == 5
     assert held < buffer_bytes / 4, held
+
+
+# ---------------------------------------------------------------------------------------------
+# Found here: slider callbacks queued without bound, and ran on after their tab had gone
+
+
+def test_a_slider_burst_collapses_to_the_newest_value_without_queueing() -> None:
+    """viser runs one callback per slider message on a shared pool. While one edit runs, the
+    other callbacks of the panel store their value and return at once; the newest value per
+    slider is applied next. (Each used to run a whole edit: a tab sending faster than an edit
+    took queued work without bound, and a new tab's GUI waited behind it, see test_load.py.)"""
+    from app.dashboard.gains_panel import GainsPanel
+
+    entered, release = threading.Event(), threading.Event()
+    applied: list[tuple[str, int, float]] = []
+
+    def on_gain(name: str, channel: int, value: float) -> None:
+        applied.append((name, channel, value))
+        if len(applied) == 1:
+            entered.set()
+            assert release.wait(WAIT)
+
+    panel = GainsPanel(gui=None, on_gain=on_gain)  # the callback path needs no GUI
+    first = threading.Thread(target=panel._moved, args=("alpha2", 0, 1.0))
+    first.start()
+    assert entered.wait(WAIT)
+    t0 = time.perf_counter()
+    for k in range(1000):
+        panel._moved("alpha2", 0, 2.0 + k)  # returns at once: the first callback is still editing
+        panel._moved("beta2", 0, 0.5 + k)
+    assert time.perf_counter() - t0 < 1.0
+    assert applied == [("alpha2", 0, 1.0)]
+    release.set()
+    first.join(WAIT)
+    assert sorted(applied[1:]) == [("alpha2", 0, 1001.0), ("beta2", 0, 999.5)]
+    panel._moved("alpha2", 0, 7.0)  # idle again: applied at once, in the caller's thread
+    assert applied[-1] == ("alpha2", 0, 7.0)
+
+
+def test_callbacks_of_a_tab_that_went_away_change_nothing(dash) -> None:
+    with tab(dash) as (client, app):
+        pass  # the tab closes here
+    end = time.monotonic() + WAIT
+    while app.client.client_id in dash.apps and time.monotonic() < end:
+        time.sleep(0.01)
+    requests = app.requests
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        app._gain_moved("alpha2", 0, 5.0)  # as a callback still queued on the pool would
+    assert app.requests == requests
+    assert [str(w.message) for w in caught] == []  # viser warned "Queued ... on a closed connection"

@@ -167,7 +167,7 @@ class ClientApp:
     def edit(self, mutate: Callable[[], None], undo: Callable[[], None],
              revert: Callable[[], None] | None = None) -> bool:
         """Apply a change to the model and simulate; an invalid result is undone and explained."""
-        if self.applying:
+        if self.applying or self._closed:  # callbacks still queued when the tab went away do nothing
             return False
         with self._lock:
             mutate()

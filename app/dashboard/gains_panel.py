@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import threading
 from typing import Callable
 
 import viser
@@ -21,11 +22,17 @@ class GainsPanel:
         self.sliders: dict[tuple[str, int], viser.GuiSliderHandle] = {}
         self._root: viser.GuiFolderHandle | None = None
         self.channels = 0
+        # Newest value per slider not yet handed to on_gain, and whether a callback is handing them.
+        self._pending: dict[tuple[str, int], float] = {}
+        self._pending_lock = threading.Lock()
+        self._draining = False
 
     def build(self, gains: dict[str, list[float]], channels: int) -> None:
         """(Re)create the sliders for ``channels`` joints with the given values."""
         if self._root is not None:
             self._root.remove()
+        with self._pending_lock:
+            self._pending.clear()  # values of the sliders being replaced
         self.sliders = {}
         self.channels = channels
         with self._gui.add_folder(None) as root:
@@ -51,9 +58,38 @@ class GainsPanel:
 
         @handle.on_update
         def _(_: viser.GuiEvent) -> None:
-            self._on_gain(name, channel, float(handle.value))
+            self._moved(name, channel, float(handle.value))
 
         return handle
+
+    def _moved(self, name: str, channel: int, value: float) -> None:
+        """Hand a slider value to on_gain; a burst collapses to the newest value per slider.
+
+        viser runs one callback per message on a shared thread pool, which also builds the GUI of
+        a tab that connects. An edit costs milliseconds (validation, bounds, a simulation request),
+        so a tab sending faster than that used to queue callbacks without bound: latency grew for
+        as long as the burst lasted and a new tab waited behind the queue. Now the callback that
+        finds no edit running applies the newest values until none is left; the others only store
+        their value and return at once.
+        """
+        with self._pending_lock:
+            self._pending[(name, channel)] = value
+            if self._draining:
+                return
+            self._draining = True
+        try:
+            while True:
+                with self._pending_lock:
+                    if not self._pending:
+                        self._draining = False
+                        return
+                    batch, self._pending = self._pending, {}
+                for (n, c), v in batch.items():
+                    self._on_gain(n, c, v)
+        except BaseException:
+            with self._pending_lock:
+                self._draining = False
+            raise
 
     def set_values(self, gains: dict[str, list[float]]) -> None:
         """Show new values (a preset); widens a slider whose range does not hold the value."""
