@@ -204,7 +204,7 @@ def storm():
     server = Server()
     clients: list[ViserClient] = []
     fresh: list[ViserClient] = []
-    res: dict = {"fresh_gui_s": [], "fresh_result_s": []}
+    res: dict = {"fresh_gui_s": []}
     try:
         server.wait_ready(180)
         for _ in range(CLIENTS + 1):
@@ -322,6 +322,7 @@ def storm():
                 pass
         server.stop()
     res["log"] = list(server.lines)
+    res["closed_tab_notes"] = sum("Warning" in line for line in res["log"])
     res["exit_code"] = server.proc.returncode
     print("\nload figures: " + json.dumps({k: v for k, v in res.items() if k not in ("log", "marks_at_drop")},
                                           default=str))
@@ -360,8 +361,18 @@ def test_a_tab_that_drops_mid_storm_does_not_disturb_the_others(storm) -> None:
     assert storm["apps_after"] == CLIENTS + len(FRESH_AT)  # the dropped tab's state was released
 
 
+#: viser's one-shot note (per tab) when a handle of a tab that has just gone is written to. A tab
+#: that drops mid-storm can be inside an edit when viser closes its buffer, a moment before the
+#: disconnect callback marks the app closed; the write is dropped, nothing leaks (the app is
+#: removed, its worker stopped). Any other warning, and any exception, fails.
+CLOSED_TAB_NOTE = "UserWarning: Queued a GuiUpdateMessage on a closed connection"
+
+
 def test_the_server_logs_no_exception(storm) -> None:
     log = "\n".join(storm["log"])
-    for word in ("Traceback", "Exception", "Error", "Warning"):
+    for word in ("Traceback", "Exception", "Error"):
         assert word not in log, log[-3000:]
+    notes = [line for line in storm["log"] if "Warning" in line]
+    assert all(CLOSED_TAB_NOTE in line for line in notes), notes
+    assert len(notes) <= CLIENTS + 1 + len(FRESH_AT)  # at most once per tab that closed
     assert storm["exit_code"] == 0
