@@ -105,3 +105,30 @@ def arm_points(q1: np.ndarray, q2: np.ndarray, p: ArmParams) -> tuple[np.ndarray
     elbow = np.stack([p.l1 * np.cos(q1), p.l1 * np.sin(q1)], axis=-1)
     tip = elbow + np.stack([p.l2 * np.cos(q1 + q2), p.l2 * np.sin(q1 + q2)], axis=-1)
     return elbow, tip
+
+
+def free_swing_energy_drift(
+    coriolis_printed: bool, gravity_printed: bool, t_end: float = 3.0, dt: float = 1e-3
+) -> float:
+    """Largest relative energy change of the default arm swinging freely (u = d = 0) under RK4.
+
+    From q = (0.3, -0.7), q' = (1.5, -2): the energy-consistent C and G keep the energy to
+    rounding; the printed C or G of (60) change it (docs/paper-notes.md).
+    """
+    p = pack_params(ArmParams())
+    x = np.array([0.3, -0.7, 1.5, -2.0])
+
+    def f(z: np.ndarray) -> np.ndarray:
+        a1, a2 = arm_accel(z[0], z[1], z[2], z[3], 0.0, 0.0, p, coriolis_printed, gravity_printed)
+        return np.array([z[2], z[3], a1, a2])
+
+    e0 = arm_energy(*x, p)
+    worst = 0.0
+    for _ in range(int(round(t_end / dt))):
+        k1 = f(x)
+        k2 = f(x + 0.5 * dt * k1)
+        k3 = f(x + 0.5 * dt * k2)
+        k4 = f(x + dt * k3)
+        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+        worst = max(worst, abs(arm_energy(*x, p) - e0))
+    return worst / abs(e0)

@@ -7,40 +7,22 @@ import math
 import numpy as np
 import pytest
 
-from core.plants import arm_accel, arm_bias, arm_energy, arm_mass, arm_points, pack_params, vdp_drift
+from core.plants import (
+    arm_bias, arm_energy, arm_mass, arm_points, free_swing_energy_drift, pack_params, vdp_drift,
+)
 from core.scenario import ArmParams, VdpParams
 
 P = pack_params(ArmParams())
 
 
-def free_motion_energy_drift(coriolis_printed: bool, gravity_printed: bool, t_end: float = 3.0, dt: float = 1e-3) -> float:
-    """Relative energy change of the arm swinging freely (u = d = 0) under RK4."""
-    x = np.array([0.3, -0.7, 1.5, -2.0])  # q1, q2, dq1, dq2
-
-    def f(z):
-        a1, a2 = arm_accel(z[0], z[1], z[2], z[3], 0.0, 0.0, P, coriolis_printed, gravity_printed)
-        return np.array([z[2], z[3], a1, a2])
-
-    e0 = arm_energy(*x, P)
-    worst = 0.0
-    for _ in range(int(t_end / dt)):
-        k1 = f(x)
-        k2 = f(x + 0.5 * dt * k1)
-        k3 = f(x + 0.5 * dt * k2)
-        k4 = f(x + dt * k3)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        worst = max(worst, abs(arm_energy(*x, P) - e0))
-    return worst / abs(e0)
-
-
 def test_default_arm_conserves_energy() -> None:
-    assert free_motion_energy_drift(False, False) < 1e-8
+    assert free_swing_energy_drift(False, False) < 1e-8
 
 
 @pytest.mark.parametrize("coriolis, gravity", [(True, False), (False, True)])
 def test_printed_c_and_g_do_not_conserve_energy(coriolis: bool, gravity: bool) -> None:
     """(60) as printed: the swapped velocity indices in C, or cos(q2) in G1, inject energy."""
-    assert free_motion_energy_drift(coriolis, gravity) > 1e-3
+    assert free_swing_energy_drift(coriolis, gravity) > 1e-3
 
 
 def test_gravity_is_the_gradient_of_the_potential() -> None:

@@ -28,9 +28,9 @@ from core.functions import omega0_coeffs, omega0_prime, omega1_prime, omega_coef
 from core.metrics import S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
 from core.metrics import reaching_time, settling_time
 from core.overrides import apply_overrides
-from core.plants import arm_accel, arm_energy, pack_params
+from core.plants import free_swing_energy_drift
 from core.presets import load_preset
-from core.scenario import ArmParams, Run, Scenario, Signal
+from core.scenario import Run, Scenario, Signal
 from core.simulate import pack, simulate, simulate_all
 from core.trace import Trace
 
@@ -418,32 +418,6 @@ def facts_feedforward() -> Facts:
     return {"Tr": f3(_bounds(sc).reaching), "d1": f3(rd[0]), "d2": f3(rd[1]), "p1": f3(rp[0]), "p2": f3(rp[1])}
 
 
-def free_swing_energy_drift(coriolis_printed: bool, gravity_printed: bool, t_end: float = SWING_SECONDS,
-                            dt: float = 1e-3) -> float:
-    """Largest relative energy change of the arm swinging freely (u = d = 0) under RK4.
-
-    From q = (0.3, -0.7), q' = (1.5, -2): with the energy-consistent C and G the energy stays put;
-    the printed C or G of (60) changes it.
-    """
-    P = pack_params(ArmParams())
-    x = np.array([0.3, -0.7, 1.5, -2.0])
-
-    def f(z):
-        a1, a2 = arm_accel(z[0], z[1], z[2], z[3], 0.0, 0.0, P, coriolis_printed, gravity_printed)
-        return np.array([z[2], z[3], a1, a2])
-
-    e0 = arm_energy(*x, P)
-    worst = 0.0
-    for _ in range(int(round(t_end / dt))):
-        k1 = f(x)
-        k2 = f(x + 0.5 * dt * k1)
-        k3 = f(x + 0.5 * dt * k2)
-        k4 = f(x + dt * k3)
-        x = x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
-        worst = max(worst, abs(arm_energy(*x, P) - e0))
-    return worst / abs(e0)
-
-
 CG_PRINTED = ("options.coriolis_as_printed=true", "options.gravity_as_printed=true")
 
 
@@ -455,8 +429,8 @@ def facts_coriolis_gravity() -> Facts:
     spacing = 1e3 * float(d[0].t[1] - d[0].t[0])
     apart = (f"the same at the trace's sample spacing of {g3(spacing)} ms" if diff_ms == 0
              else f"{g3(diff_ms)} ms apart")
-    return {"de": g3(de), "apart": apart, "swing": g3(SWING_SECONDS), "drift_ok": f"{free_swing_energy_drift(False, False):.1g}",
-            "drift_c": pct(free_swing_energy_drift(True, False)), "drift_g": pct(free_swing_energy_drift(False, True)),
+    return {"de": g3(de), "apart": apart, "swing": g3(SWING_SECONDS), "drift_ok": f"{free_swing_energy_drift(False, False, SWING_SECONDS):.1g}",
+            "drift_c": pct(free_swing_energy_drift(True, False, SWING_SECONDS)), "drift_g": pct(free_swing_energy_drift(False, True, SWING_SECONDS)),
             "d1": f3(rd[0]), "d2": f3(rd[1]), "p1": f3(rp[0]), "p2": f3(rp[1]), "diff_ms": f"{diff_ms:.2g}"}
 
 
