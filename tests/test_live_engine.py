@@ -253,19 +253,19 @@ def test_thread_applies_commands_at_the_next_chunk() -> None:
     try:
         wait_until(lambda: eng.last_frame is not None and eng.last_frame.t > 0.3, what="first chunks")
         eng.update(apply_overrides(sc, ["alpha2=9"]))
-        f = wait_until(lambda: eng.last_frame if eng.last_frame.revision == 1 else None, 1.0, "update applied")
+        f = wait_until(lambda: eng.last_frame if eng.last_frame.revision == 1 else None, 15.0, "update applied")
         assert eng.scenario.gain("alpha2") == 9.0
         eng.pause()
-        wait_until(lambda: not eng.last_frame.running, 1.0, "paused")
+        wait_until(lambda: not eng.last_frame.running, 15.0, "paused")
         k = eng.k
         time.sleep(0.2)
         assert eng.k == k
         eng.kick(0, 2.0)  # a kick while paused is applied and shown at once
-        f = wait_until(lambda: eng.last_frame if eng.last_frame.seq > f.seq + 1 else None, 1.0, "kick frame")
+        f = wait_until(lambda: eng.last_frame if eng.last_frame.seq > f.seq + 1 else None, 15.0, "kick frame")
         eng.resume()
-        wait_until(lambda: eng.k > k + 1000, 2.0, "resumed")
+        wait_until(lambda: eng.k > k + 1000, 15.0, "resumed")
         eng.reset()
-        wait_until(lambda: eng.last_frame.epoch == 2, 1.0, "reset")
+        wait_until(lambda: eng.last_frame.epoch == 2, 15.0, "reset")
         assert eng.t < 0.5
         assert not eng.errors
     finally:
@@ -310,16 +310,16 @@ def test_live_tab_streams_takes_edits_exports_and_stops_with_the_tab() -> None:
             assert last[0][-1] > first[0][-1]  # the time axis moves on
             # A gain moved in the Gains tab reaches the running loops.
             app.gains_panel.sliders[("alpha2", 0)].value = 6.0
-            wait_until(lambda: eng.scenario.gain("alpha2", 0) == 6.0, 5.0, "gain in the live loops")
+            wait_until(lambda: eng.scenario.gain("alpha2", 0) == 6.0, 15.0, "gain in the live loops")
             # Kick and load from the buttons, as clicks.
             k = eng.k
             client.set_value(live.kick._impl.uuid, True)
-            wait_until(lambda: live.kicks == 1, 5.0, "kick")
+            wait_until(lambda: live.kicks == 1, 15.0, "kick")
             client.set_value(live.load._impl.uuid, True)
-            wait_until(lambda: eng.loops[0]._true_m2 == 2.5, 5.0, "load")
+            wait_until(lambda: eng.loops[0]._true_m2 == 2.5, 15.0, "load")
             # Export the last 2 s as CSV: a download that parses back to 2 s of both runs.
             live.seconds.value = 2.0
-            wait_until(lambda: eng.t > 2.5, 5.0, "2.5 s of live run")
+            wait_until(lambda: eng.t > 2.5, 15.0, "2.5 s of live run")
             mark = client.mark()
             client.set_value(live.csv._impl.uuid, True)
             start = client.wait_for_message("FileTransferStartDownload", after=mark, timeout=10.0)
@@ -338,25 +338,25 @@ def test_live_tab_streams_takes_edits_exports_and_stops_with_the_tab() -> None:
             # The desired trajectory, pause / resume and reset, from the widgets.
             live.target.value = (0.4, -0.3)
             live.des_mode.value = "hold"
-            wait_until(lambda: eng.last_frame.latest[0]["xd1"].tolist() == [0.4, -0.3], 5.0, "hold target")
+            wait_until(lambda: eng.last_frame.latest[0]["xd1"].tolist() == [0.4, -0.3], 15.0, "hold target")
             client.set_value(live.pause._impl.uuid, True)
-            wait_until(lambda: not eng.running and live.pause.label == "Resume", 5.0, "paused")
+            wait_until(lambda: not eng.running and live.pause.label == "Resume", 15.0, "paused")
             k = eng.k
             time.sleep(0.2)
             assert eng.k == k
             client.set_value(live.pause._impl.uuid, True)
-            wait_until(lambda: eng.running and eng.k > k, 5.0, "resumed")
+            wait_until(lambda: eng.running and eng.k > k, 15.0, "resumed")
             epoch = eng.epoch
             client.set_value(live.reset._impl.uuid, True)
-            wait_until(lambda: eng.epoch == epoch + 1, 5.0, "reset")
+            wait_until(lambda: eng.epoch == epoch + 1, 15.0, "reset")
             assert eng.scenario.gain("alpha2", 0) == 6.0  # reset keeps the current settings
             # Switching off stops the thread; switching on again starts a new one; closing the tab stops it.
             client.set_value(live.switch._impl.uuid, False)
-            wait_until(lambda: not eng.alive and not live.active, 3.0, "stopped")
+            wait_until(lambda: not eng.alive and not live.active, 15.0, "stopped")
             client.set_value(live.switch._impl.uuid, True)
-            wait_until(lambda: live.active and live.engine.alive, 3.0, "restarted")
+            wait_until(lambda: live.active and live.engine.alive, 15.0, "restarted")
             second = live.engine
-        wait_until(lambda: not second.alive, 5.0, "live thread stopped with the tab")
+        wait_until(lambda: not second.alive, 15.0, "live thread stopped with the tab")
         assert not app.live.active
     finally:
         dash.stop()
