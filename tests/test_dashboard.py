@@ -212,35 +212,23 @@ def test_bad_upload_changes_nothing_and_good_upload_loads(dash) -> None:
         assert app.requests == requests + 1
 
 
-def _download(client, mark: int, timeout: float = WAIT) -> tuple[str, bytes]:
-    start = client.wait_for_message("FileTransferStartDownload", after=mark, timeout=timeout)
-    uuid, n = start.data["transfer_uuid"], start.data["part_count"]
-
-    def parts(c):
-        got = [m for m in c.messages("FileTransferPart", after=mark) if m.data["transfer_uuid"] == uuid]
-        return got if len(got) == n else None
-
-    got = client.wait_for(parts, timeout=timeout)
-    return start.data["filename"], b"".join(m.data["content"] for m in sorted(got, key=lambda m: m.data["part_index"]))
-
-
 def test_downloads_are_valid_files(dash) -> None:
     with tab(dash) as (client, app):
         mark = client.mark()
         client.set_value(app.export_panel.preset_button._impl.uuid, True)
-        name, content = _download(client, mark)
+        name, content = client.receive_download(mark, WAIT)
         assert name == "arm-test2.json"
         assert parse_scenario_json(content) == app.model.to_scenario()
         mark = client.mark()
         client.set_value(app.export_panel.csv_button._impl.uuid, True)
-        name, content = _download(client, mark)
+        name, content = client.receive_download(mark, WAIT)
         assert name.endswith(".csv")
         lines = content.decode().splitlines()
         assert lines[0].startswith("run,t,x1_1,x1_2")
         assert len(lines) - 1 == sum(tr.t.size for tr in app.last.traces)
         mark = client.mark()
         client.set_value(app.export_panel.json_button._impl.uuid, True)
-        name, content = _download(client, mark)
+        name, content = client.receive_download(mark, WAIT)
         doc = json.loads(content)
         assert name.endswith(".json") and doc["format"] == "ftsmc-traces"
         assert [r["label"] for r in doc["runs"]] == [tr.label for tr in app.last.traces]

@@ -14,6 +14,8 @@ import math
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
+from json_paths import json_paths
+
 from core import ScenarioError, load_preset, parse_scenario_json, preset_names
 from core.scenario import Scenario
 
@@ -48,17 +50,6 @@ def test_random_json_is_rejected_cleanly(value) -> None:
     assert check(json.dumps(value)) is None
 
 
-def _paths(d, prefix=()):
-    if isinstance(d, dict):
-        for k, v in d.items():
-            yield prefix + (k,)
-            yield from _paths(v, prefix + (k,))
-    elif isinstance(d, list):
-        for i, v in enumerate(d):
-            yield prefix + (i,)
-            yield from _paths(v, prefix + (i,))
-
-
 def _set(d, path, value):
     for p in path[:-1]:
         d = d[p]
@@ -73,7 +64,7 @@ def _set(d, path, value):
 )
 def test_mutated_presets_are_valid_or_rejected_with_the_key(name, pick, value) -> None:
     d = copy.deepcopy(PRESETS[name])
-    paths = list(_paths(d))
+    paths = list(json_paths(d))
     path = paths[pick % len(paths)]
     _set(d, path, value)
     try:

@@ -40,6 +40,7 @@ from app.dashboard.state import AS_PRINTED_FLAGS
 from core import load_preset, preset_names
 from core.scenario import GAIN_NAMES, MAX_FILE_BYTES, MAX_STEPS, ScenarioError, parse_scenario_json
 from core.simulate import Cancelled, simulate
+from json_paths import json_paths
 from viser_client import ViserClient
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -94,18 +95,6 @@ def upload(client: ViserClient, button_uuid: str, filename: str, content: bytes)
                  "part_index": 0, "content": content}, timeout=WAIT)
 
 
-def download(client: ViserClient, mark: int) -> tuple[str, bytes]:
-    start = client.wait_for_message("FileTransferStartDownload", after=mark, timeout=WAIT)
-    uuid, n = start.data["transfer_uuid"], start.data["part_count"]
-
-    def parts(c):
-        got = [m for m in c.messages("FileTransferPart", after=mark) if m.data["transfer_uuid"] == uuid]
-        return got if len(got) == n else None
-
-    got = client.wait_for(parts, timeout=WAIT)
-    return start.data["filename"], b"".join(m.data["content"] for m in sorted(got, key=lambda m: m.data["part_index"]))
-
-
 def widget_values(app) -> dict:
     """Every value a tab's panels show: each gain slider, each scenario widget, the preset."""
     out = {f"gain {k}": h.value for k, h in app.gains_panel.sliders.items()}
@@ -156,21 +145,10 @@ json_value = st.recursive(
 )
 
 
-def _paths(d, prefix=()):
-    if isinstance(d, dict):
-        for k, v in d.items():
-            yield prefix + (k,)
-            yield from _paths(v, prefix + (k,))
-    elif isinstance(d, list):
-        for i, v in enumerate(d):
-            yield prefix + (i,)
-            yield from _paths(v, prefix + (i,))
-
-
 @st.composite
 def mutated_preset(draw) -> bytes:
     d = copy.deepcopy(PRESETS[draw(st.sampled_from(sorted(PRESETS)))])
-    paths = list(_paths(d))
+    paths = list(json_paths(d))
     path = paths[draw(st.integers(0, len(paths) - 1))]
     value = draw(st.one_of(json_value, st.sampled_from([1e308, -1e308, 1e-320, 0, -1, "", [], {}, None])))
     target = d
@@ -617,7 +595,7 @@ def test_uploads_and_downloads_never_touch_the_filesystem(dash, tmp_path) -> Non
                            app.export_panel.npz_button, app.export_panel.json_button):
                 mark = client.mark()
                 client.set_value(button._impl.uuid, True)
-                name, content = download(client, mark)
+                name, content = client.receive_download(mark, WAIT)
                 names.append(name)
                 assert content
         assert calls == []
@@ -788,7 +766,7 @@ def test_dashboard_csv_download_is_identical_twice_and_after_resimulating(dash) 
         for _ in range(2):
             mark = client.mark()
             client.set_value(button, True)
-            contents.append(download(client, mark)[1])
+            contents.append(client.receive_download(mark, WAIT)[1])
         # Move a gain away and back: the same state simulates again (chunked, cancellable) to the bit.
         slider = app.gains_panel.sliders[("alpha2", 0)]._impl.uuid
         old = app.model.gains["alpha2"][0]
@@ -797,7 +775,7 @@ def test_dashboard_csv_download_is_identical_twice_and_after_resimulating(dash) 
             settled(app, app.published + 1)
         mark = client.mark()
         client.set_value(button, True)
-        contents.append(download(client, mark)[1])
+        contents.append(client.receive_download(mark, WAIT)[1])
         assert len(contents[0]) > 10_000
         assert contents[0] == contents[1] == contents[2]
 

@@ -940,6 +940,18 @@ class ViserClient(_ClientBase):
         """See :meth:`AsyncViserClient.set_value`."""
         self.send_gui_update(target, {"value": value}, local=local, timeout=timeout)
 
+    def receive_download(self, mark: int, timeout: float) -> tuple[str, bytes]:
+        """Wait for the next file download the server starts after ``mark``; (file name, content)."""
+        start = self.wait_for_message("FileTransferStartDownload", after=mark, timeout=timeout)
+        uuid, n = start.data["transfer_uuid"], start.data["part_count"]
+
+        def parts(c: ViserClient):
+            got = [m for m in c.messages("FileTransferPart", after=mark) if m.data["transfer_uuid"] == uuid]
+            return got if len(got) == n else None
+
+        got = self.wait_for(parts, timeout=timeout, what="download parts")
+        return start.data["filename"], b"".join(m.data["content"] for m in sorted(got, key=lambda m: m.data["part_index"]))
+
     def wait_for(self, predicate: Callable[[ViserClient], T], timeout: float, what: str = "condition") -> T:
         """See :meth:`AsyncViserClient.wait_for` (blocking)."""
         deadline = time.monotonic() + timeout
