@@ -382,6 +382,19 @@ def test_disturbance_and_load_widgets_edit_the_scenario(dash) -> None:
         assert len(app.last.traces) == 3
 
 
+def test_a_paused_redraw_keeps_the_value_the_user_just_dragged_in(dash) -> None:
+    """The race CI once hit: the redraw after a pause read a fresh user value and wrote the old t."""
+    with tab(dash) as (client, app):
+        settled(app, scene=True)
+        app._frame(0.213)  # the clock draws t = 0.213 ...
+        assert app.time_slider.value == pytest.approx(0.213)
+        app.time_slider.value = 3.0  # ... the user's 3.0 lands before its callback runs ...
+        app._frame(0.213)  # ... and the pause redraws the same t
+        assert app.time_slider.value == 3.0
+        app._frame(1.5)  # a clock that moved (a seek, a clamp) still moves the slider
+        assert app.time_slider.value == pytest.approx(1.5)
+
+
 def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
     with tab(dash) as (client, app):
         settled(app, scene=True)

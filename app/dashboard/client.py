@@ -13,7 +13,6 @@ import threading
 import time
 from typing import Callable, Iterator
 
-import numpy as np
 import plotly.graph_objects as go
 import viser
 
@@ -78,6 +77,7 @@ class ClientApp:
         self.requests = 1
         self.worker.request(self._rev, first)
         self._build_layout(preset)
+        self._frame_t: float | None = None  # the time the playback clock last drew
         self.playback = Playback(self._frame)
         self._apply(self.model, preset, simulate=False)
         self.bounds_html.content = bounds_html(first)
@@ -387,8 +387,12 @@ class ClientApp:
     def _frame(self, t: float) -> None:
         if self._scene is not None and not self._closed and not self.live.active:
             self._scene.show(t)
-            if self.playback.playing or abs(self.time_slider.value - t) > 1e-9:
-                self.time_slider.value = float(np.round(t, 3))
+            # Only a clock that moved writes the slider: a paused redraw must not overwrite a value
+            # the user is dragging in at that moment (its callback reads the handle, not the message).
+            moved = self.playback.playing or t != self._frame_t
+            self._frame_t = t
+            if moved and abs(self.time_slider.value - round(t, 3)) > 1e-9:
+                self.time_slider.value = round(t, 3)
             if not self.playback.playing and self.play.label == "Pause":
                 self.play.label = "Play"
                 self.play.icon = viser.Icon.PLAYER_PLAY
