@@ -319,7 +319,8 @@ def test_live_tab_streams_takes_edits_exports_and_stops_with_the_tab() -> None:
             wait_until(lambda: eng.loops[0]._true_m2 == 2.5, 15.0, "load")
             # Export the last 2 s as CSV: a download that parses back to 2 s of both runs.
             live.seconds.value = 2.0
-            wait_until(lambda: eng.t > 2.5, 15.0, "2.5 s of live run")
+            # The export holds the samples recorded so far, which may trail eng.t by a frame.
+            wait_until(lambda: eng.t > 2.6, 15.0, "2.6 s of live run")
             mark = client.mark()
             client.set_value(live.csv._impl.uuid, True)
             start = client.wait_for_message("FileTransferStartDownload", after=mark, timeout=10.0)

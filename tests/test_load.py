@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import socket
 import subprocess
 import sys
@@ -50,8 +51,10 @@ GAIN = "alpha2"
 SYMBOL = "α2"
 
 DRIVER = r"""
-import json, sys, threading, time
+import faulthandler, json, signal, sys, threading, time
 from app.dashboard.server import Dashboard, warm_up
+
+faulthandler.register(signal.SIGUSR1, all_threads=True)  # the test asks for stacks when a tab is late
 
 warm_up()
 dash = Dashboard("127.0.0.1", int(sys.argv[1]), sys.argv[2])
@@ -81,7 +84,9 @@ while not stop.is_set() and time.monotonic() < end:
             "current": last is not None and not app.worker.is_stale(last.rev),
         }
     s = status()
-    print("STATS " + json.dumps({"t": time.monotonic(), "rss_kb": s["VmRSS"], "threads": s["Threads"], "apps": apps}),
+    queued = dash.server._thread_executor._work_queue.qsize()  # viser's callback pool (private; a diagnostic)
+    print("STATS " + json.dumps({"t": time.monotonic(), "rss_kb": s["VmRSS"], "threads": s["Threads"],
+                                 "queued": queued, "apps": apps}),
           flush=True)
     stop.wait(0.2)
 dash.stop()
@@ -269,9 +274,12 @@ def storm():
                 res["marks_at_drop"] = {id(c): c.mark() for c in stormers}
                 continue
             t0 = time.monotonic()
+            late = threading.Timer(FRESH_LIMIT, lambda: server.proc.send_signal(signal.SIGUSR1))
+            late.start()  # stacks of every server thread land in the log if the tab is late
             f = ViserClient(server.port, timeout=30)
             fresh.append(f)
             f.wait_for(gui_built, timeout=60, what="the fresh tab's GUI")
+            late.cancel()
             res["fresh_gui_s"].append(time.monotonic() - t0)
             res.setdefault("fresh_alpha2", []).append(f.find(SYMBOL, type="slider").value)
         time.sleep(max(0.0, t_start + STORM - time.monotonic()))
@@ -284,6 +292,8 @@ def storm():
         res["victim_sent"] = sent[CLIENTS]
         res["errors"] = errors
         res["rss_storm_peak_mb"] = max(server.rss_mb(since=t_start))
+        with server._cond:
+            res["pool_queue_max"] = max(st["queued"] for st in server.stats if st["t"] >= t_start)
 
         # Every tab ends on its own last value: the server's counters, then what the tab shows.
         finals = {final_value(k) for k in range(CLIENTS)}
@@ -339,7 +349,7 @@ def test_every_tab_storms_at_the_full_rate(storm) -> None:
 
 def test_a_fresh_tab_gets_its_gui_within_2_s_during_the_storm(storm) -> None:
     assert len(storm["fresh_gui_s"]) == len(FRESH_AT)
-    assert max(storm["fresh_gui_s"]) < FRESH_LIMIT, storm["fresh_gui_s"]
+    assert max(storm["fresh_gui_s"]) < FRESH_LIMIT, (storm["fresh_gui_s"], "\n".join(storm["log"][-400:]))
     # Its own state: the preset's value, untouched by the ten storming tabs.
     assert storm["fresh_alpha2"] == [load_preset(PRESET).gain(GAIN)] * len(FRESH_AT)
 
