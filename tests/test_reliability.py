@@ -813,36 +813,74 @@ def test_a_cancelled_run_holds_no_buffers_while_its_exception_lives() -> None:
 
 
 def test_a_slider_burst_collapses_to_the_newest_value_without_queueing() -> None:
-    """viser runs one callback per slider message on a shared pool. While one edit runs, the
-    other callbacks of the panel store their value and return at once; the newest value per
-    slider is applied next. (Each used to run a whole edit: a tab sending faster than an edit
-    took queued work without bound, and a new tab's GUI waited behind it, see test_load.py.)"""
+    """A slider message only stores its value; one task per panel applies the newest value per
+    slider. (Each message used to run a whole edit on viser's shared pool: a tab sending faster
+    than an edit took queued work without bound, and a new tab's GUI waited behind it, see
+    test_load.py.)"""
     from app.dashboard.gains_panel import GainsPanel
 
     entered, release = threading.Event(), threading.Event()
     applied: list[tuple[str, int, float]] = []
+    threads: set[str] = set()
 
     def on_gain(name: str, channel: int, value: float) -> None:
         applied.append((name, channel, value))
+        threads.add(threading.current_thread().name)
         if len(applied) == 1:
             entered.set()
             assert release.wait(WAIT)
 
+    def wait_for(predicate) -> None:
+        end = time.monotonic() + WAIT
+        while not predicate() and time.monotonic() < end:
+            time.sleep(0.005)
+
     panel = GainsPanel(gui=None, on_gain=on_gain)  # the callback path needs no GUI
-    first = threading.Thread(target=panel._moved, args=("alpha2", 0, 1.0))
-    first.start()
+    panel._moved("alpha2", 0, 1.0)
     assert entered.wait(WAIT)
     t0 = time.perf_counter()
     for k in range(1000):
-        panel._moved("alpha2", 0, 2.0 + k)  # returns at once: the first callback is still editing
+        panel._moved("alpha2", 0, 2.0 + k)  # returns at once: the first edit is still running
         panel._moved("beta2", 0, 0.5 + k)
     assert time.perf_counter() - t0 < 1.0
     assert applied == [("alpha2", 0, 1.0)]
     release.set()
-    first.join(WAIT)
+    wait_for(lambda: len(applied) >= 3)
     assert sorted(applied[1:]) == [("alpha2", 0, 1001.0), ("beta2", 0, 999.5)]
-    panel._moved("alpha2", 0, 7.0)  # idle again: applied at once, in the caller's thread
-    assert applied[-1] == ("alpha2", 0, 7.0)
+    panel._moved("alpha2", 0, 7.0)  # idle again: applied at once
+    wait_for(lambda: applied[-1] == ("alpha2", 0, 7.0))
+    assert applied[-1] == ("alpha2", 0, 7.0) and len(applied) == 4
+    assert all(name.startswith("ftsmc-edit") for name in threads)
+
+
+def test_gain_sliders_never_queue_on_visers_callback_pool(dash) -> None:
+    """Their callbacks are coroutines: viser awaits them on its event loop instead of the pool."""
+    import inspect
+
+    with tab(dash) as (client, app):
+        for handle in app.gains_panel.sliders.values():
+            assert all(inspect.iscoroutinefunction(cb) for cb in handle._impl.update_cb)
+
+
+def test_a_tab_that_closes_while_its_gui_is_built_leaves_nothing_behind(dash) -> None:
+    """The GUI is built on a thread of its own; a disconnect that arrives first is remembered."""
+    with tab(dash) as (client, app):
+        handle = app.client
+        cid = handle.client_id
+        with dash._lock:
+            del dash.apps[cid]  # as if the build had not finished yet
+        dash._disconnected(handle)
+        assert cid in dash._gone
+        late = threading.Thread(target=dash._build, args=(handle,))
+        late.start()
+        late.join(WAIT)
+        assert cid not in dash.apps and cid not in dash._gone
+        app.close()
+        # Both apps of this tab are closed: no worker thread of it is left (the late one's would run on).
+        end = time.monotonic() + WAIT
+        while any(t.name == f"ftsmc-worker-{cid}" for t in threading.enumerate()) and time.monotonic() < end:
+            time.sleep(0.01)
+        assert not any(t.name == f"ftsmc-worker-{cid}" for t in threading.enumerate())
 
 
 def test_callbacks_of_a_tab_that_went_away_change_nothing(dash) -> None:

@@ -192,6 +192,8 @@ class ClientApp:
 
     def _gain_moved(self, name: str, channel: int, value: float) -> None:
         old = self.model.gains[name][channel]
+        if value == old:  # a preset or a revert set the slider to the model's value: no edit
+            return
         self.edit(lambda: self.model.set_gain(name, channel, value), lambda: self.model.set_gain(name, channel, old))
 
     def _request(self, sc: Scenario) -> None:

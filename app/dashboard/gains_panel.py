@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import threading
+import traceback
+from concurrent.futures import Future, ThreadPoolExecutor
 from typing import Callable
 
 import viser
@@ -11,6 +13,24 @@ from .ranges import GAIN_GROUPS, RANGES, SPECS, hint
 
 #: on_gain(name, channel, value): a slider moved (the app ignores it while it applies a preset).
 OnGain = Callable[[str, int, float], None]
+
+_EDIT_POOL: ThreadPoolExecutor | None = None
+_EDIT_POOL_LOCK = threading.Lock()
+
+
+def edit_pool() -> ThreadPoolExecutor:
+    """Threads that apply slider values to the tabs' models; each tab has at most one task here."""
+    global _EDIT_POOL
+    with _EDIT_POOL_LOCK:
+        if _EDIT_POOL is None:
+            _EDIT_POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="ftsmc-edit")
+        return _EDIT_POOL
+
+
+def _report_error(f: Future) -> None:
+    exc = f.exception()
+    if exc is not None:  # a bug shows in the log, as viser's pool shows its callbacks' errors
+        traceback.print_exception(exc)
 
 
 class GainsPanel:
@@ -57,26 +77,31 @@ class GainsPanel:
                                       hint=hint(SPECS[name], joint))
 
         @handle.on_update
-        def _(_: viser.GuiEvent) -> None:
+        async def _(_: viser.GuiEvent) -> None:
+            # A coroutine runs on viser's event loop, in message order, and is never queued on its
+            # thread pool; the handle holds exactly this message's value here.
             self._moved(name, channel, float(handle.value))
 
         return handle
 
     def _moved(self, name: str, channel: int, value: float) -> None:
-        """Hand a slider value to on_gain; a burst collapses to the newest value per slider.
+        """Store the newest value per slider and make sure one task hands the stored values on.
 
-        viser runs one callback per message on a shared thread pool, which also builds the GUI of
-        a tab that connects. An edit costs milliseconds (validation, bounds, a simulation request),
-        so a tab sending faster than that used to queue callbacks without bound: latency grew for
-        as long as the burst lasted and a new tab waited behind the queue. Now the callback that
-        finds no edit running applies the newest values until none is left; the others only store
-        their value and return at once.
+        viser runs a plain callback once per message on a thread pool that also builds the GUI of
+        a tab that connects. A tab sending 100 values a second (a script, or ten tabs at the
+        browser's 20) filled that queue faster than it drained, and a new tab waited behind it.
+        So the slider callback is a coroutine that only stores its value; the edit (validation,
+        bounds, a simulation request: under a millisecond) runs on :func:`edit_pool`, at most one
+        task per tab, and a burst collapses to its newest value.
         """
         with self._pending_lock:
             self._pending[(name, channel)] = value
             if self._draining:
                 return
             self._draining = True
+        edit_pool().submit(self._drain).add_done_callback(_report_error)
+
+    def _drain(self) -> None:
         try:
             while True:
                 with self._pending_lock:

@@ -48,6 +48,7 @@ class Dashboard:
             raise ScenarioError(f"preset: {preset!r} is not a preset; expected one of {', '.join(preset_names())}")
         self.preset = preset
         self.apps: dict[int, ClientApp] = {}
+        self._gone: set[int] = set()  # tabs that closed before their GUI was built
         self._lock = threading.Lock()
         self.server = viser.ViserServer(host=host, port=port, label="ftsmc", verbose=False)
         self.server.gui.configure_theme(show_share_button=False, brand_color=(0, 114, 178))
@@ -64,14 +65,27 @@ class Dashboard:
         shown = "127.0.0.1" if host in ("0.0.0.0", "") else host
         return f"http://{shown}:{self.port}"
 
-    def _connected(self, client: viser.ClientHandle) -> None:
+    async def _connected(self, client: viser.ClientHandle) -> None:
+        # A coroutine, so that viser does not queue the build on its callback pool behind other
+        # tabs' callbacks; the build itself (a few hundred widgets) gets a thread of its own.
+        threading.Thread(target=self._build, args=(client,), name=f"ftsmc-build-{client.client_id}",
+                         daemon=True).start()
+
+    def _build(self, client: viser.ClientHandle) -> None:
         app = ClientApp(client, self.preset)
         with self._lock:
-            self.apps[client.client_id] = app
+            gone = client.client_id in self._gone
+            self._gone.discard(client.client_id)
+            if not gone:
+                self.apps[client.client_id] = app
+        if gone:  # the tab closed while its GUI was being built
+            app.close()
 
     def _disconnected(self, client: viser.ClientHandle) -> None:
         with self._lock:
             app = self.apps.pop(client.client_id, None)
+            if app is None:
+                self._gone.add(client.client_id)
         if app is not None:
             app.close()
 
