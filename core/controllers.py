@@ -17,7 +17,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .functions import gamma, kappa, omega, omega0, omega0_prime, omega_prime, sig
+from .functions import apow, gamma, kappa, omega, omega0, omega0_prime, omega_prime, sig
 from .layout import (
     ALPHA1, ALPHA2, BETA1, BETA2, DELTA, FNTSMC, NFNTSMC, PHI1, PHI2, PSI1, PSI2, SIGMA, SIGMA0,
     THETA, VARPI, VARPI0,
@@ -41,7 +41,7 @@ def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: in
         w = omega0(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
         dw = omega0_prime(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
     s = e2 + a1 * sig(e1, k1) + b1 * w
-    return s, a1 * k1 * abs(e1) ** (k1 - 1.0), b1 * dw
+    return s, a1 * k1 * apow(abs(e1), k1 - 1.0), b1 * dw
 
 
 @njit(cache=True, inline="always")

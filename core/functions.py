@@ -23,9 +23,23 @@ def sign(x: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def apow(r: float, a: float) -> float:
+    """``r ** a`` for r >= 0, with the exponents 1 and 0 taken exactly and without a pow call.
+
+    The switched exponents kappa are exactly 1 near the origin, where a run spends most of its
+    steps; pow(r, 1) = r and pow(r, 0) = 1 exactly, so the shortcut changes no result.
+    """
+    if a == 1.0:
+        return r
+    if a == 0.0:
+        return 1.0
+    return r**a
+
+
+@njit(cache=True, inline="always")
 def sig(x: float, a: float) -> float:
     """``sig(x)^a = |x|^a sign(x)``."""
-    return abs(x) ** a * sign(x)
+    return apow(abs(x), a) * sign(x)
 
 
 @njit(cache=True, inline="always")

@@ -22,7 +22,7 @@ from .layout import (
     X_D_PREV, X_DQ, X_E_PREV, X_PHI, X_Q, X_V, X_V1,
 )
 from .observer import adaptive_rates, e_loop, estimate_rate
-from .plants import arm_accel, arm_bias, arm_mass, vdp_drift
+from .plants import arm_accel, arm_bias, arm_mass, solve2, vdp_drift
 
 
 @njit(cache=True, inline="always")
@@ -59,14 +59,30 @@ def signal(terms: np.ndarray, c: int, t: float) -> tuple[float, float, float]:
 
 
 @njit(cache=True, inline="always")
+def signal_value(terms: np.ndarray, c: int, t: float) -> float:
+    """The value of :func:`signal` alone (the same operations, so the same number), at half the cost."""
+    y = 0.0
+    for k in range(terms.shape[1]):
+        kind = terms[c, k, 0]
+        amp = terms[c, k, 1]
+        if kind == TERM_SIN:
+            y += amp * math.sin(terms[c, k, 2] * t + terms[c, k, 3])
+        elif kind == TERM_COS:
+            y += amp * math.cos(terms[c, k, 2] * t + terms[c, k, 3])
+        elif kind == TERM_EXP:
+            y += amp * math.exp(-terms[c, k, 2] * t)
+        elif kind == TERM_CONST:
+            y += amp
+    return y
+
+
+@njit(cache=True, inline="always")
 def true_accel(
     plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float, t: float,
-    dist: np.ndarray, p: np.ndarray, p_load: np.ndarray, t_load: float, flags: np.ndarray,
+    d1: float, d2: float, p: np.ndarray, p_load: np.ndarray, t_load: float, flags: np.ndarray,
 ) -> tuple[float, float]:
-    """Acceleration of the simulated (true) plant under held input u and disturbance d(t)."""
-    d1 = signal(dist, 0, t)[0]
+    """Acceleration of the simulated (true) plant under held input u and disturbance d(t) = (d1, d2)."""
     if plant == ARM:
-        d2 = signal(dist, 1, t)[0]
         pp = p_load if t >= t_load else p
         cor, grav = flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0
         if flags[F_DIST_ACCEL] != 0:
@@ -129,6 +145,10 @@ def run_kernel(
     ff_pr = flags[F_FEEDFORWARD_PRINTED] != 0
     has_noise = flags[F_NOISE] != 0
     cor, grav = flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0
+    dist_accel = flags[F_DIST_ACCEL] != 0
+    exact_model = p_true.shape == p_nom.shape  # the simulated plant is the controller's model
+    for i in range(p_true.shape[0]):
+        exact_model = exact_model and p_true[i] == p_nom[i]
 
     # Views into the resumable state; channel 2 stays zero for the circuit.
     q = X[X_Q]
@@ -172,21 +192,36 @@ def run_kernel(
                 out[row, S_E1, c] = e1
                 out[row, S_E2, c] = e2
                 out[row, S_S, c] = s
+        h1 = h2 = m11 = m12 = m22 = 0.0
         if plant == ARM:
             h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], p_nom, cor, grav)
             m11, m12, m22 = arm_mass(y1[1], p_nom)
             u[0] = h1 + m11 * a_cmd[0] + m12 * a_cmd[1]
             u[1] = h2 + m12 * a_cmd[0] + m22 * a_cmd[1]
+            # The nominal model at the measurement, from the terms just computed (as nominal_accel would).
+            m1, m2 = solve2(m11, m12, m22, u[0] - h1, u[1] - h2)
         else:
-            u[0] = a_cmd[0] - vdp_drift(y1[0], y2[0], p_nom)
+            f0 = vdp_drift(y1[0], y2[0], p_nom)
+            u[0] = a_cmd[0] - f0
+            m1, m2 = f0 + u[0], 0.0
 
         # True acceleration (also RK4's first stage) and the lumped disturbance D it implies.
-        a1, a2 = true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], t, dist, p_true, p_load, t_load, flags)
-        n1, n2 = nominal_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], p_nom, flags)
-        if has_noise:
-            m1, m2 = nominal_accel(plant, y1[0], y1[1], y2[0], y2[1], u[0], u[1], p_nom, flags)
+        d_t = (signal_value(dist, 0, t), signal_value(dist, 1, t) if nc > 1 else 0.0)
+        if exact_model and not has_noise and t < t_load:
+            # The plant is the nominal model at the measured state: reuse its terms (same numbers).
+            if plant != ARM:
+                a1, a2 = m1 + d_t[0], 0.0
+            elif dist_accel:
+                a1, a2 = m1 + d_t[0], m2 + d_t[1]
+            else:
+                a1, a2 = solve2(m11, m12, m22, (u[0] + d_t[0]) - h1, (u[1] + d_t[1]) - h2)
         else:
-            m1, m2 = n1, n2
+            a1, a2 = true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], t, d_t[0], d_t[1], p_true, p_load,
+                                t_load, flags)
+        if has_noise:
+            n1, n2 = nominal_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], p_nom, flags)
+        else:
+            n1, n2 = m1, m2  # the measurement is the state
         lumped = (a1 - n1, a2 - n2)
         measured_model = (m1, m2)
         true_acc = (a1, a2)
@@ -214,7 +249,7 @@ def run_kernel(
                 out[row, S_X1, c] = q[c]
                 out[row, S_X2, c] = dq[c]
                 out[row, S_U, c] = u[c]
-                out[row, S_D_EXT, c] = signal(dist, c, t)[0]
+                out[row, S_D_EXT, c] = d_t[c]
                 out[row, S_D, c] = lumped[c]
                 out[row, S_D_DOT, c] = 0.0 if first else (lumped[c] - d_prev[c]) / dt
                 out[row, S_D_HAT, c] = d_hat[c]
@@ -241,17 +276,20 @@ def run_kernel(
                 chi[c] += dt * rates[4, c]
 
         # Plant: one RK4 step with u held; stage one is the acceleration computed above.
+        # Stages two and three share d(t + h).
         h = 0.5 * dt
+        d_h = (signal_value(dist, 0, t + h), signal_value(dist, 1, t + h) if nc > 1 else 0.0)
+        d_dt = (signal_value(dist, 0, t + dt), signal_value(dist, 1, t + dt) if nc > 1 else 0.0)
         k1q0, k1q1, k1v0, k1v1 = dq[0], dq[1], a1, a2
         k2q0, k2q1 = dq[0] + h * k1v0, dq[1] + h * k1v1
         k2v0, k2v1 = true_accel(plant, q[0] + h * k1q0, q[1] + h * k1q1, k2q0, k2q1, u[0], u[1], t + h,
-                                dist, p_true, p_load, t_load, flags)
+                                d_h[0], d_h[1], p_true, p_load, t_load, flags)
         k3q0, k3q1 = dq[0] + h * k2v0, dq[1] + h * k2v1
         k3v0, k3v1 = true_accel(plant, q[0] + h * k2q0, q[1] + h * k2q1, k3q0, k3q1, u[0], u[1], t + h,
-                                dist, p_true, p_load, t_load, flags)
+                                d_h[0], d_h[1], p_true, p_load, t_load, flags)
         k4q0, k4q1 = dq[0] + dt * k3v0, dq[1] + dt * k3v1
         k4v0, k4v1 = true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1], t + dt,
-                                dist, p_true, p_load, t_load, flags)
+                                d_dt[0], d_dt[1], p_true, p_load, t_load, flags)
         w = dt / 6.0
         q[0] += w * (k1q0 + 2.0 * k2q0 + 2.0 * k3q0 + k4q0)
         dq[0] += w * (k1v0 + 2.0 * k2v0 + 2.0 * k3v0 + k4v0)
