@@ -142,8 +142,9 @@ class Cancelled(Exception):
     """Raised by :func:`simulate` when its ``cancel`` callback asks it to stop."""
 
 
-#: Steps per kernel call when a run can be cancelled: about 20 ms of arm simulation.
-CANCEL_CHUNK = 20_000
+#: Steps per kernel call when a run can be cancelled: about 3 ms of arm simulation, so a newer
+#: request waits at most that long for the stale run to stop (the calls cost under 1 % more).
+CANCEL_CHUNK = 5_000
 
 
 def simulate(
