@@ -297,11 +297,12 @@ class ClientApp:
             sc, traces = res.scenario, res.traces
             c = min(self.channel, sc.channels - 1)
             t0 = time.perf_counter()
-            # Build and send in order of what is seen: the phase plane (the default tab) in a
-            # frame of its own, then the time series, then everything else.
+            # The uPlot series first (small binary arrays, drawn in a few ms), then the phase
+            # plane (the default tab; plotly redraws slower), each in a frame of its own.
+            self.series.show(build_plots(sc, traces, c), self.client.atomic)
+            self.client.flush()
             self.phase_plot.figure = phase_figure(sc, traces, c, res.rev)
             self.client.flush()
-            self.series.show(build_plots(sc, traces, c), self.client.atomic)
             self.zoom_plot.figure = zoom_figure(sc, traces, c, res.rev)
             fig1_key = tuple(sc.gain(k, c) for k in ("phi1", "delta", "theta", "alpha1", "beta1"))
             if fig1_key != self._fig1_key:
