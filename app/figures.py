@@ -481,6 +481,12 @@ def figure_html(fig: go.Figure, page_title: str) -> str:
     return page.replace("<head>", f"<head>\n    <title>{html.escape(page_title)}</title>", 1)
 
 
+#: Flags that let a headless Chromium run on a server: no sandbox (root in a container), software
+#: rendering, and none of the background network and update traffic.
+CHROMIUM_FLAGS = ("--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
+                  "--disable-sync", "--no-first-run")
+
+
 def chromium_path() -> str | None:
     """A Chromium to screenshot with: $FTSMC_CHROMIUM, else chromium / chromium-browser on PATH."""
     env = os.environ.get("FTSMC_CHROMIUM")
@@ -526,8 +532,7 @@ def render_png(fig: go.Figure, html_path: Path, png_path: Path, *, width: int = 
     with tempfile.TemporaryDirectory(prefix="ftsmc-chromium-") as profile:
         shot = Path(profile) / "shot.png"
         cmd = [
-            exe, "--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
-            "--disable-component-update", "--disable-sync", "--no-first-run", "--hide-scrollbars",
+            exe, "--headless", *CHROMIUM_FLAGS, "--hide-scrollbars",
             f"--user-data-dir={profile}", f"--screenshot={shot}", f"--window-size={width},{height + 20}",
             Path(html_path).resolve().as_uri(),
         ]

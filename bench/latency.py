@@ -27,9 +27,10 @@ import threading
 import time
 from pathlib import Path
 
+from app.figures import CHROMIUM_FLAGS
+
 CHROMIUM = "/usr/bin/chromium"
-CHROMIUM_ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-                 "--disable-sync", "--no-first-run"]
+CHROMIUM_ARGS = list(CHROMIUM_FLAGS)
 
 # Installed in the page before it loads: records every mouseup and every change of the watched
 # plot, with performance.now() stamps, polled once per animation frame.

@@ -8,6 +8,8 @@ import os
 import pytest
 from hypothesis import settings
 
+from app.figures import CHROMIUM_FLAGS
+from chromium import CHROMIUM, require_chromium
 from core import load_preset, simulate_all
 
 # CI runs property tests with a fixed seed so that a landing never depends on luck; locally
@@ -26,3 +28,15 @@ def _traces(name: str):
 def preset_traces():
     """``preset_traces(name)`` → the traces of every run of a preset (cached)."""
     return _traces
+
+
+
+@pytest.fixture(scope="module")
+def browser():
+    """A headless Chromium driven by Playwright, one per test module."""
+    require_chromium()
+    sync_api = pytest.importorskip("playwright.sync_api")
+    with sync_api.sync_playwright() as pw:
+        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_FLAGS))
+        yield b
+        b.close()

@@ -19,16 +19,9 @@ from app.dashboard import Dashboard, warm_up
 from core.export import scenario_to_json
 from core.scenario import ScenarioError, parse_scenario_json
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", "--no-first-run"]
-ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
+from chromium import shot
 
-pytestmark = [
-    pytest.mark.browser,
-    pytest.mark.timeout(180),
-    pytest.mark.skipif(not CHROMIUM.exists(), reason=f"{CHROMIUM} is not installed (CI installs Debian's chromium)"),
-]
+pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 
 # The phase plot's layout.datarevision is the simulation revision it shows.
 REVISION_JS = """() => {
@@ -45,15 +38,6 @@ def dash():
     d.stop()
 
 
-@pytest.fixture(scope="module")
-def browser():
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        yield b
-        b.close()
-
-
 @pytest.fixture()
 def page(dash, browser):
     context = browser.new_context(viewport={"width": 1600, "height": 900}, accept_downloads=True)
@@ -62,13 +46,6 @@ def page(dash, browser):
     pg.wait_for_function(f"() => ({REVISION_JS})() !== null", timeout=30_000)
     yield pg
     context.close()
-
-
-def shot(page, name: str) -> Path:
-    ARTIFACTS.mkdir(exist_ok=True)
-    path = ARTIFACTS / f"{name}.png"
-    page.screenshot(path=str(path))
-    return path
 
 
 def revision(page) -> int:

@@ -12,9 +12,7 @@ unless FTSMC_REQUIRE_BROWSER is set: then they fail.
 from __future__ import annotations
 
 import io
-import os
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -22,10 +20,7 @@ import pytest
 from app.dashboard import Dashboard, warm_up
 from app.dashboard.tour_steps import STEPS
 
-CHROMIUM = Path("/usr/bin/chromium")
-ARGS = ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update",
-        "--disable-sync", "--no-first-run"]
-ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"
+from chromium import shot
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 
@@ -36,24 +31,6 @@ UPLOT_JS = """(uuid) => {
   if (!c || !c.chart.data || c.chart.data.length < 2) return null;
   return c.chart.data.map((col) => Array.from(col, (v) => (v === null || Number.isNaN(v) ? null : v)));
 }"""
-
-
-def _require_chromium() -> None:
-    if CHROMIUM.exists():
-        return
-    if os.environ.get("FTSMC_REQUIRE_BROWSER"):
-        pytest.fail(f"{CHROMIUM} is not installed and FTSMC_REQUIRE_BROWSER is set")
-    pytest.skip(f"{CHROMIUM} is not installed (apt-get install chromium); set FTSMC_REQUIRE_BROWSER to fail instead")
-
-
-@pytest.fixture(scope="module")
-def browser():
-    _require_chromium()
-    sync_api = pytest.importorskip("playwright.sync_api")
-    with sync_api.sync_playwright() as pw:
-        b = pw.chromium.launch(executable_path=str(CHROMIUM), args=ARGS)
-        yield b
-        b.close()
 
 
 @pytest.fixture(scope="module")
@@ -82,12 +59,11 @@ def page(dash, browser):
     context.close()
 
 
-def shot(page, name: str) -> np.ndarray:
+def canvas_shot(page, name: str) -> np.ndarray:
     """Save a screenshot to artifacts/ and return the 3D canvas's pixels cut out of it."""
     from PIL import Image  # noqa: PLC0415 - Pillow comes with viser
 
-    ARTIFACTS.mkdir(exist_ok=True)
-    png = page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
+    png = shot(page, name)
     box = page.locator("canvas").first.bounding_box()
     img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
     x0, y0 = int(box["x"]), int(box["y"])
@@ -116,9 +92,9 @@ def test_live_switch_streams_the_arm_and_the_charts(page) -> None:
     start_live(pg, app)
     pg.wait_for_timeout(300)
     first = chart(pg, app, "e1")
-    a = shot(pg, "live-streaming-1")
+    a = canvas_shot(pg, "live-streaming-1")
     pg.wait_for_timeout(1200)
-    b = shot(pg, "live-streaming-2")
+    b = canvas_shot(pg, "live-streaming-2")
     second = chart(pg, app, "e1")
     changed = np.any(np.abs(a - b) > 30, axis=-1)
     assert changed.sum() > 200, "the 3D view did not change while live"
@@ -143,7 +119,7 @@ def test_kick_knocks_s_off_the_surface(page) -> None:
         time.sleep(0.02)
     pg.wait_for_timeout(600)
     s_after = chart(pg, app, "s")
-    shot(pg, "live-after-kick")
+    canvas_shot(pg, "live-after-kick")
     tail_after = np.nanmax(np.abs(np.array(s_after[1][-40:], dtype=float)))
     assert tail_after > 10 * tail_before + 0.05, (tail_before, tail_after)
     pg.get_by_text("Live mode", exact=True).click()  # off again: the batch scene comes back
@@ -168,5 +144,5 @@ def test_tour_next_changes_the_scenario_and_the_text(page) -> None:
         assert time.monotonic() < end, "Next did not load step 2's preset"
         time.sleep(0.05)
     pg.wait_for_timeout(1500)
-    shot(pg, "tour-step-2")
+    canvas_shot(pg, "tour-step-2")
     assert pg.get_by_text("one time bound for every initial state", exact=False).count() == 0

@@ -154,6 +154,11 @@ def _bounds(sc: Scenario, channel: int = 0, controller: str = "nfntsmc"):
     return channel_bounds(sc, channel, controller)
 
 
+def _reach(tr: Trace, channel: int = 0) -> float:
+    """The run's reaching time on one channel (NaN if it never reaches)."""
+    return float(reaching_time(tr)[channel])
+
+
 def _time_below(tr: Trace, name: str, limit: float, channel: int = 0, t_from: float = 0.0) -> float:
     """First time >= t_from after which |signal| <= limit holds to the end."""
     keep = tr.t >= t_from
@@ -198,7 +203,7 @@ def sweep(overrides: tuple[str, ...] = ()) -> Sweep:
 
     def one(x0):
         tr = simulate(sc, Run("sweep", tmpl.controller, tmpl.observer, x0), pk)
-        return float(reaching_time(tr)[0]), float(settling_time(tr)[0]), tr.status
+        return _reach(tr), float(settling_time(tr)[0]), tr.status
 
     with ThreadPoolExecutor() as pool:
         res = list(pool.map(one, states))
@@ -230,7 +235,7 @@ def facts_regions() -> Facts:
     sc, trs = run("fig2-surface")
     g = {k: sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "delta")}
     r_x2 = g["alpha1"] * g["delta"] + g["beta1"] * g["delta"] ** g["phi1"]
-    reach = [float(reaching_time(tr)[0]) for tr in trs]
+    reach = [_reach(tr) for tr in trs]
     b = _bounds(sc)
     return {
         "delta": g3(g["delta"]), "Rx2": g3(r_x2),
@@ -262,7 +267,7 @@ def facts_test1() -> Facts:
     by = {tr.controller: tr for tr in trs}
     out = {"x0": state_text(sc.runs[0].x0), "s_tol": g3(S_TOL)}
     for ctrl in ("nfntsmc", "fntsmc", "ntsmc"):
-        out[f"r_{ctrl}"] = f3(float(reaching_time(by[ctrl])[0]))
+        out[f"r_{ctrl}"] = f3(_reach(by[ctrl]))
         out[f"b_{ctrl}"] = f3(_bounds(sc, 0, ctrl).reaching)
     return out
 
@@ -272,7 +277,7 @@ def facts_fixed_time() -> Facts:
     fixed, linear = sweep(), sweep(NEAR_LINEAR)
     small, large = np.argmin(fixed.norm), np.argmax(fixed.norm)
     ok_f, ok_l = np.isfinite(fixed.reaching), np.isfinite(linear.reaching)
-    reach = [float(reaching_time(tr)[0]) for tr in trs]
+    reach = [_reach(tr) for tr in trs]
     settle = [float(settling_time(tr)[0]) for tr in trs]
     b = _bounds(sc)
     bl = _bounds(apply_overrides(sc, list(NEAR_LINEAR)))
@@ -383,7 +388,7 @@ def facts_log_term() -> Facts:
     p_printed = channel_bounds(apply_overrides(paper, ["options.bounds_as_printed=true"]), 0, "nfntsmc")
     a2, b2 = sc.gain("alpha2"), sc.gain("beta2")
     return {"a2": g3(a2), "b2": g3(b2), "Tr_d": f3(derived.reaching), "Tr_p": f3(printed.reaching),
-            "reach": f3(float(reaching_time(tr)[0])), "ratio": g3(b2 / a2),
+            "reach": f3(_reach(tr)), "ratio": g3(b2 / a2),
             "paper_d": f3(p_derived.reaching), "paper_p": f3(p_printed.reaching),
             "a2_paper": g3(paper.gain("alpha2")), "b2_paper": g3(paper.gain("beta2"))}
 
@@ -393,20 +398,20 @@ def facts_omega_dot() -> Facts:
     _, dall = run("vdp-test1")
     _, pall = run("vdp-test1", ("options.omega_dot_as_printed=true",))
     out = {"Tr": f3(_bounds(sc).reaching),
-           "r_d": f3(float(reaching_time(d[0])[0])), "r_p": f3(float(reaching_time(p[0])[0])),
+           "r_d": f3(_reach(d[0])), "r_p": f3(_reach(p[0])),
            "u_d": f"{float(np.abs(d[0]['u']).max()):.0f}", "u_p": f"{float(np.abs(p[0]['u']).max()):.3g}"}
     for tr in pall:
-        out[f"p_{tr.controller}"] = f3(float(reaching_time(tr)[0]))
+        out[f"p_{tr.controller}"] = f3(_reach(tr))
     for tr in dall:
-        out[f"d_{tr.controller}"] = f3(float(reaching_time(tr)[0]))
+        out[f"d_{tr.controller}"] = f3(_reach(tr))
     return out
 
 
 def facts_reaching_exponent() -> Facts:
     sc, d, p = _reaching_pair("vdp-test3", (), ("options.reaching_as_printed=true",))
     lemma2 = channel_bounds(apply_overrides(sc, ["options.reaching_as_printed=true"]), 0, "nfntsmc").reaching
-    rd = [float(reaching_time(tr)[0]) for tr in d]
-    rp = [float(reaching_time(tr)[0]) for tr in p]
+    rd = [_reach(tr) for tr in d]
+    rp = [_reach(tr) for tr in p]
     return {"Tr": f3(_bounds(sc).reaching), "Tr_l2": f3(lemma2),
             "d_list": " / ".join(f3(x) for x in rd), "p_list": " / ".join(f3(x) for x in rp),
             "above": str(sum(x > _bounds(sc).reaching for x in rp)), "n": str(len(rp))}

@@ -1,0 +1,26 @@
+"""Debian's Chromium for the browser tests: where it is, skip or fail without it, screenshots."""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import pytest
+
+CHROMIUM = Path("/usr/bin/chromium")  # Debian's; Playwright cannot download its own browser here
+ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"  # screenshots (gitignored)
+
+
+def require_chromium() -> None:
+    """Skip without Debian's Chromium, or fail when FTSMC_REQUIRE_BROWSER is set (CI)."""
+    if CHROMIUM.exists():
+        return
+    if os.environ.get("FTSMC_REQUIRE_BROWSER"):
+        pytest.fail(f"{CHROMIUM} is not installed and FTSMC_REQUIRE_BROWSER is set")
+    pytest.skip(f"{CHROMIUM} is not installed (apt-get install chromium); set FTSMC_REQUIRE_BROWSER to fail instead")
+
+
+def shot(page, name: str) -> bytes:
+    """Save a screenshot of ``page`` as artifacts/NAME.png for a person to look at; returns the PNG."""
+    ARTIFACTS.mkdir(exist_ok=True)
+    return page.screenshot(path=str(ARTIFACTS / f"{name}.png"))
