@@ -4,28 +4,16 @@ from __future__ import annotations
 
 import threading
 import traceback
-from concurrent.futures import Future, ThreadPoolExecutor
+from concurrent.futures import Future
 from typing import Callable
 
 import viser
 
+from .pools import edit_pool
 from .ranges import GAIN_GROUPS, RANGES, SPECS, hint
 
 #: on_gain(name, channel, value): a slider moved (the app ignores it while it applies a preset).
 OnGain = Callable[[str, int, float], None]
-
-_EDIT_POOL: ThreadPoolExecutor | None = None
-_EDIT_POOL_LOCK = threading.Lock()
-
-
-def edit_pool() -> ThreadPoolExecutor:
-    """Threads that apply slider values to the tabs' models; each tab has at most one task here."""
-    global _EDIT_POOL
-    with _EDIT_POOL_LOCK:
-        if _EDIT_POOL is None:
-            _EDIT_POOL = ThreadPoolExecutor(max_workers=2, thread_name_prefix="ftsmc-edit")
-        return _EDIT_POOL
-
 
 def _report_error(f: Future) -> None:
     exc = f.exception()

@@ -15,7 +15,7 @@ import os
 import threading
 import time
 import traceback
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, ThreadPoolExecutor, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass
 from typing import Callable
 
@@ -23,23 +23,12 @@ from core.scenario import Scenario
 from core.simulate import Cancelled, pack, simulate
 from core.trace import Trace
 
+from .pools import shared_pool
+
 #: Seconds of kernel time per step and run, measured on the arm (about 1 us); used for the estimate.
 SECONDS_PER_STEP = 1.2e-6
 #: Show the progress indicator when a request is estimated to take longer than this.
 SLOW_SECONDS = 0.4
-
-_POOL: ThreadPoolExecutor | None = None
-_POOL_LOCK = threading.Lock()
-
-
-def shared_pool() -> ThreadPoolExecutor:
-    """One pool for every client: the machine has this many cores whatever the number of tabs."""
-    global _POOL
-    with _POOL_LOCK:
-        if _POOL is None:
-            _POOL = ThreadPoolExecutor(max_workers=os.cpu_count() or 2, thread_name_prefix="ftsmc-sim")
-        return _POOL
-
 
 def estimate_seconds(sc: Scenario) -> float:
     """Rough wall time of simulating every run of ``sc`` on the shared pool."""
