@@ -156,3 +156,18 @@ def test_trace_is_capped_at_max_samples() -> None:
     tr = simulate(sc, sc.runs[0])
     assert 900 < len(tr.t) <= 1000
     assert tr.t[-1] == pytest.approx(sc.t_final, abs=1e-9)  # the last sample is always kept
+
+
+@pytest.mark.parametrize("disturbance_input", ["torque", "acceleration"])
+def test_the_kernels_shortcut_for_a_plant_equal_to_its_model_changes_no_number(disturbance_input) -> None:
+    """When the plant is the nominal model the kernel reuses the control law's model terms for
+    RK4's first stage. A "load change" at t = 0 to the same m2 takes the general path with the
+    same numbers, so both traces must agree bit for bit."""
+    from core.scenario import LoadChange
+
+    sc = load_preset("arm-test2")
+    sc = replace(sc, t_final=1.0, options=replace(sc.options, disturbance_input=disturbance_input))
+    general = replace(sc, plant=replace(sc.plant, load_change=LoadChange(t=0.0, m2=sc.plant.params.m2)))
+    for fast, slow in zip(simulate_all(sc), simulate_all(general)):
+        for name in ("x1", "x2", "u", "s", "D", "D_hat", "v"):
+            np.testing.assert_array_equal(fast[name], slow[name])
