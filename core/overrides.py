@@ -187,6 +187,10 @@ def _set_terms(d: dict, which: str, field: str, raw: str, nc: int) -> None:
     name = f"{which}.{field}"
     values = _per_channel(name, parse_value(raw, name), nc)
     chans = d.get(which) or [[] for _ in range(nc)]
+    if not isinstance(chans, list) or not all(isinstance(ch, list) and all(isinstance(t, dict) for t in ch)
+                                              for ch in chans):
+        raise ScenarioError(f"{name}: cannot be set because {which} is {json.dumps(chans)}, not a list of "
+                            f"term lists per channel (an earlier assignment replaced it)")
     for c, (ch, value) in enumerate(zip(chans, values)):
         if not ch:
             raise ScenarioError(
@@ -203,11 +207,21 @@ def _set_terms(d: dict, which: str, field: str, raw: str, nc: int) -> None:
     d[which] = chans
 
 
+def _container(d: dict, key: str, kind: type, name: str) -> Any:
+    """``d[key]``, which an earlier assignment may have replaced by something that holds no ``name``."""
+    value = d.get(key)
+    if not isinstance(value, kind) or (kind is list and not all(isinstance(x, dict) for x in value)):
+        what = "an object" if kind is dict else "a list of objects"
+        raise ScenarioError(f"{name}: cannot be set because {key} is {json.dumps(value)}, not {what} "
+                            f"(an earlier assignment replaced it)")
+    return value
+
+
 def _apply_one(d: dict, name: str, raw: str, nc: int) -> None:
     if name in GAIN_NAMES:
-        d["gains"][name] = parse_value(raw, name)
+        _container(d, "gains", dict, name)[name] = parse_value(raw, name)
     elif name in RUN_FIELDS:
-        for run in d["runs"]:
+        for run in _container(d, "runs", list, name):
             run[name] = raw if name == "controller" else parse_value(raw, name)
     elif "." in name and name.split(".", 1)[0] in SIGNALS and name.split(".", 1)[1] in TERM_FIELDS + ("scale",):
         which, field = name.split(".", 1)

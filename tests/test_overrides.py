@@ -191,3 +191,19 @@ def test_any_positive_alpha_is_taken_exactly(x):
 def test_any_non_positive_alpha_is_rejected_naming_it(x):
     with pytest.raises(ScenarioError, match=r"gains\.alpha2"):
         apply_overrides(load_preset("vdp-test1"), [f"alpha2={x!r}"])
+
+
+@pytest.mark.parametrize("first, then, key", [
+    ("gains=1", "alpha1=1", "gains"),
+    ("gains=[]", "alpha1=2", "gains"),
+    ("runs=1", "observer=true", "runs"),
+    ("runs=[1]", "x0=[1,2]", "runs"),
+    ("disturbance=5", "disturbance.amp=1", "disturbance"),
+    ("disturbance=[[1]]", "disturbance.scale=2", "disturbance"),
+])
+def test_a_field_inside_a_container_an_earlier_assignment_replaced_is_one_clear_error(vdp, first, then, key):
+    """Found by the random --set fuzzing: these raised TypeError (a traceback from the CLI)."""
+    with pytest.raises(ScenarioError) as info:
+        apply_overrides(vdp, [first, then])
+    msg = str(info.value)
+    assert msg.startswith(then.split("=")[0] + ": cannot be set because " + key) and "\n" not in msg
