@@ -6,7 +6,6 @@ what the tab received.
 from __future__ import annotations
 
 import base64
-import contextlib
 import json
 import time
 import urllib.request
@@ -27,7 +26,7 @@ from core.export import scenario_to_json
 from core.presets import load_preset, preset_names
 from core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
 from core.simulate import simulate_all
-from viser_client import ViserClient
+from dash_tabs import settled, tab
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -40,33 +39,6 @@ def dash():
     d = Dashboard("127.0.0.1", 0, "arm-test2")
     yield d
     d.stop()
-
-
-def settled(app, published_at_least: int = 1, timeout: float = WAIT, scene: bool = False) -> None:
-    """Wait until the tab's worker is idle and it has drawn at least that many results (and, with
-    ``scene``, until the 3D scene and Learn text, sent a moment after the plots, show the last one)."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if app.worker.idle() and app.published >= published_at_least and app.last is not None \
-                and not app.worker.is_stale(app.last.rev) and (not scene or app.shown_rev == app.last.rev):
-            return
-        time.sleep(0.01)
-    raise TimeoutError(f"tab not settled: published={app.published}, idle={app.worker.idle()}")
-
-
-@contextlib.contextmanager
-def tab(dash: Dashboard):
-    """A connected headless tab and the server-side app built for it."""
-    before = set(dash.apps)
-    with ViserClient(dash.port, timeout=10.0) as client:
-        end = time.monotonic() + WAIT
-        while not (set(dash.apps) - before):
-            if time.monotonic() > end:
-                raise TimeoutError("no ClientApp was built for the new tab")
-            time.sleep(0.01)
-        app = dash.apps[next(iter(set(dash.apps) - before))]
-        settled(app)
-        yield client, app
 
 
 def _arr(v) -> np.ndarray:

@@ -41,6 +41,7 @@ from core import load_preset, preset_names
 from core.scenario import GAIN_NAMES, MAX_FILE_BYTES, MAX_STEPS, ScenarioError, parse_scenario_json
 from core.simulate import Cancelled, simulate
 from json_paths import json_paths
+from dash_tabs import settled, tab
 from viser_client import ViserClient
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -57,33 +58,6 @@ def cli(*argv: str) -> tuple[int, str, str]:
     out, err = io.StringIO(), io.StringIO()
     code = main(list(argv), stdout=out, stderr=err)
     return code, out.getvalue(), err.getvalue()
-
-
-def settled(app, published_at_least: int = 1, timeout: float = WAIT) -> None:
-    """The tab's worker is idle and its last result (at least that many) is drawn."""
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        last = app.last
-        if app.worker.idle() and app.published >= published_at_least and last is not None \
-                and not app.worker.is_stale(last.rev):
-            return
-        time.sleep(0.01)
-    raise TimeoutError(f"tab not settled: published={app.published}, idle={app.worker.idle()}")
-
-
-@contextlib.contextmanager
-def tab(dash: Dashboard):
-    """A connected headless tab and the server-side app built for it."""
-    before = set(dash.apps)
-    with ViserClient(dash.port, timeout=WAIT) as client:
-        end = time.monotonic() + WAIT
-        while not (set(dash.apps) - before):
-            if time.monotonic() > end:
-                raise TimeoutError("no ClientApp was built for the new tab")
-            time.sleep(0.01)
-        app = dash.apps[next(iter(set(dash.apps) - before))]
-        settled(app)
-        yield client, app
 
 
 def upload(client: ViserClient, button_uuid: str, filename: str, content: bytes) -> None:
@@ -264,9 +238,9 @@ def test_out_of_range_values_sent_by_a_tab_are_refused(dash, capfd) -> None:
             client.set_value(handle._impl.uuid, value)
             warning = app.scenario_panel.warning._impl.uuid
 
-            def warned(c) -> bool:
-                el = c.element(warning)
-                return el is not None and "Not applied" in (el.content or "")
+            def warned(c) -> bool:  # a new warning for this value, not the last case's
+                return any(m.data.get("uuid") == warning and "Not applied" in str(m.data["updates"].get("_markdown"))
+                           for m in c.messages("GuiUpdateMessage", after=mark))
 
             client.wait_for(warned, timeout=WAIT, what=f"a warning for {handle.label} = {value}")
             assert app.model.to_dict() == model, (handle.label, value)

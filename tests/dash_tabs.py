@@ -1,0 +1,53 @@
+"""Headless tabs of an in-process dashboard for the server tests: connect one, wait until settled."""
+
+from __future__ import annotations
+
+import contextlib
+import time
+from typing import Iterator
+
+from app.dashboard import Dashboard
+from app.dashboard.client import ClientApp
+from viser_client import ViserClient
+
+WAIT = 30.0  # s: a first simulation plus drawing, with room for a loaded 2-core CI machine
+
+
+def settled(app: ClientApp, published_at_least: int = 1, timeout: float = WAIT, scene: bool = False) -> None:
+    """Wait until the tab's worker is idle and it has drawn at least that many results (and, with
+    ``scene``, until the 3D scene and Learn text, sent a moment after the plots, show the last one)."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        last = app.last
+        if app.worker.idle() and app.published >= published_at_least and last is not None \
+                and not app.worker.is_stale(last.rev) and (not scene or app.shown_rev == last.rev):
+            return
+        time.sleep(0.01)
+    raise TimeoutError(f"tab not settled: published={app.published}, idle={app.worker.idle()}")
+
+
+def _input_uuids(app: ClientApp) -> list[str]:
+    """Every input widget of the tab a test may send to."""
+    sp = app.scenario_panel
+    handles = [*app.gains_panel.sliders.values(), *sp.variants.values(), sp.preset, app.play, app.time_slider]
+    for w in sp.widgets.values():
+        handles.extend(w if isinstance(w, tuple) else (w,))
+    return [h._impl.uuid for h in handles]
+
+
+@contextlib.contextmanager
+def tab(dash: Dashboard, timeout: float = WAIT) -> Iterator[tuple[ViserClient, ClientApp]]:
+    """A connected headless tab and the server-side app built for it, settled, with every input
+    widget already known to the client (the server registers the app before its messages land)."""
+    before = set(dash.apps)
+    with ViserClient(dash.port, timeout=10.0) as client:
+        end = time.monotonic() + timeout
+        while not (set(dash.apps) - before):
+            if time.monotonic() > end:
+                raise TimeoutError("no ClientApp was built for the new tab")
+            time.sleep(0.01)
+        app = dash.apps[next(iter(set(dash.apps) - before))]
+        settled(app, timeout=timeout)
+        client.wait_for(lambda c: all(c.element(u) is not None for u in _input_uuids(app)), timeout=timeout,
+                        what="the tab's widgets on the client")
+        yield client, app
