@@ -33,6 +33,7 @@ import pytest
 from app.dashboard.metrics_view import bounds_html, metrics_html
 from app.dashboard.state import EditableScenario
 from core import load_preset, simulate_all
+from chromium import ARTIFACTS
 from viser_client import ViserClient
 
 pytestmark = [pytest.mark.load, pytest.mark.timeout(300)]
@@ -92,6 +93,13 @@ while not stop.is_set() and time.monotonic() < end:
 dash.stop()
 print("STOPPED", flush=True)
 """
+
+
+def cpu_seconds(pid: int) -> float:
+    """User plus system CPU time of a process so far."""
+    with open(f"/proc/{pid}/stat") as fh:
+        fields = fh.read().rsplit(")", 1)[1].split()
+    return (int(fields[11]) + int(fields[12])) / os.sysconf("SC_CLK_TCK")
 
 
 def free_port() -> int:
@@ -239,6 +247,7 @@ def storm():
         stop = threading.Event()
         drop = threading.Event()
         t_start = time.monotonic()
+        cpu_start = (time.process_time(), cpu_seconds(server.proc.pid), os.getloadavg()[0])
 
         def pump(k: int, c: ViserClient) -> None:
             slider = c.find(SYMBOL, type="slider").uuid
@@ -288,6 +297,10 @@ def storm():
             t.join(30)
         t_end = time.monotonic()
         res["storm_s"] = t_end - t_start
+        # Who used the two cores during the storm: this process (the eleven tabs), the server, the rest.
+        res["cpu_tabs_s"] = time.process_time() - cpu_start[0]
+        res["cpu_server_s"] = cpu_seconds(server.proc.pid) - cpu_start[1]
+        res["load_avg_1min"] = [cpu_start[2], os.getloadavg()[0]]
         res["sent"] = sent[:CLIENTS]
         res["victim_sent"] = sent[CLIENTS]
         res["errors"] = errors
@@ -332,6 +345,8 @@ def storm():
                 pass
         server.stop()
     res["log"] = list(server.lines)
+    ARTIFACTS.mkdir(exist_ok=True)
+    (ARTIFACTS / "load-server.log").write_text("\n".join(res["log"]) + "\n")  # stacks if a tab was late
     res["closed_tab_notes"] = sum("Warning" in line for line in res["log"])
     res["exit_code"] = server.proc.returncode
     print("\nload figures: " + json.dumps({k: v for k, v in res.items() if k not in ("log", "marks_at_drop")},
@@ -349,7 +364,7 @@ def test_every_tab_storms_at_the_full_rate(storm) -> None:
 
 def test_a_fresh_tab_gets_its_gui_within_2_s_during_the_storm(storm) -> None:
     assert len(storm["fresh_gui_s"]) == len(FRESH_AT)
-    assert max(storm["fresh_gui_s"]) < FRESH_LIMIT, (storm["fresh_gui_s"], "\n".join(storm["log"][-400:]))
+    assert max(storm["fresh_gui_s"]) < FRESH_LIMIT, (storm["fresh_gui_s"], "server log with stacks: artifacts/load-server.log")
     # Its own state: the preset's value, untouched by the ten storming tabs.
     assert storm["fresh_alpha2"] == [load_preset(PRESET).gain(GAIN)] * len(FRESH_AT)
 

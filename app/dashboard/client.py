@@ -28,6 +28,7 @@ from .metrics_view import bounds_html, metrics_html
 from .phase import fig1_figure, phase_figure, zoom_figure
 from .playback import Playback
 from .scenario_panel import ScenarioPanel
+from .scheduling import SCHEDULING
 from .scene3d import ArmScene, SceneView, VdpScene
 from .state import EditableScenario
 from .timeseries import TimeSeriesPanel, build_plots
@@ -291,7 +292,7 @@ class ClientApp:
         """Draw a result into every plot (the worker thread calls this)."""
         if self._closed or not self._ready.wait(30.0):
             return
-        with self._publish_lock:
+        with SCHEDULING.drawing(), self._publish_lock:
             if rev_check and self.worker.is_stale(res.rev):
                 return
             sc, traces = res.scenario, res.traces
@@ -327,9 +328,10 @@ class ClientApp:
                                    f"simulated in {res.seconds:.2f} s, drawn in {build:.2f} s{warn}")
 
     def _show_later(self, sc: Scenario, traces: list[Trace], text: str, rev: int) -> None:
-        if self.learn_md.content != text:
-            self.learn_md.content = text
-        self._show_scene(sc, traces)
+        with SCHEDULING.drawing():
+            if self.learn_md.content != text:
+                self.learn_md.content = text
+            self._show_scene(sc, traces)
         self.shown_rev = rev
 
     def _show_scene(self, sc: Scenario, traces: list[Trace]) -> None:

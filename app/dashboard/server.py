@@ -15,6 +15,7 @@ from core.simulate import simulate_all
 from .client import ClientApp
 from .metrics_view import metrics_html
 from .phase import fig1_figure, phase_figure, zoom_figure
+from .scheduling import SCHEDULING
 from .timeseries import build_plots
 
 DEFAULT_PRESET = "arm-test2"
@@ -72,7 +73,8 @@ class Dashboard:
                          daemon=True).start()
 
     def _build(self, client: viser.ClientHandle) -> None:
-        app = ClientApp(client, self.preset)
+        with SCHEDULING.building():
+            app = ClientApp(client, self.preset)
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
