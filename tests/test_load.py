@@ -349,8 +349,9 @@ def storm():
     (ARTIFACTS / "load-server.log").write_text("\n".join(res["log"]) + "\n")  # stacks if a tab was late
     res["closed_tab_notes"] = sum("Warning" in line for line in res["log"])
     res["exit_code"] = server.proc.returncode
-    print("\nload figures: " + json.dumps({k: v for k, v in res.items() if k not in ("log", "marks_at_drop")},
-                                          default=str))
+    figures = json.dumps({k: v for k, v in res.items() if k not in ("log", "marks_at_drop")}, default=str)
+    (ARTIFACTS / "load-figures.json").write_text(figures + "\n")
+    print("\nload figures: " + figures)
     return res
 
 
