@@ -328,10 +328,10 @@ class ClientApp:
                                    f"simulated in {res.seconds:.2f} s, drawn in {build:.2f} s{warn}")
 
     def _show_later(self, sc: Scenario, traces: list[Trace], text: str, rev: int) -> None:
-        with SCHEDULING.drawing():
-            if self.learn_md.content != text:
-                self.learn_md.content = text
-            self._show_scene(sc, traces)
+        SCHEDULING.after_builds()
+        if self.learn_md.content != text:
+            self.learn_md.content = text
+        self._show_scene(sc, traces)
         self.shown_rev = rev
 
     def _show_scene(self, sc: Scenario, traces: list[Trace]) -> None:

@@ -3,8 +3,10 @@
 Drawing a result (plotly figures, uPlot arrays, metrics) is Python work that holds the GIL; so is
 building a tab's GUI (a few hundred widgets). With ten tabs storming sliders every worker thread
 wanted the GIL to draw, a new tab got a tenth of it and waited seconds for its controls. Here
-results are drawn one tab at a time, and not while a GUI is being built (for at most
-``max_wait`` seconds, so a tab that is slow to build cannot stop the others for long).
+results' plots are drawn one tab at a time, and neither they nor the 3D scenes while a GUI is
+being built (for at most ``max_wait`` seconds, so a tab that is slow to build cannot stop the
+others for long). A 3D scene is not serialized with the plots, so that new plots never wait
+for a scene rebuild (the browser's most expensive update).
 """
 
 from __future__ import annotations
@@ -33,11 +35,15 @@ class Scheduling:
                 self._building -= 1
                 self._cond.notify_all()
 
-    @contextlib.contextmanager
-    def drawing(self) -> Iterator[None]:
-        """Around the drawing of one result: after any build in progress, one tab at a time."""
+    def after_builds(self) -> None:
+        """Return when no GUI is being built, or after ``max_wait`` seconds."""
         with self._cond:
             self._cond.wait_for(lambda: self._building == 0, timeout=self.max_wait)
+
+    @contextlib.contextmanager
+    def drawing(self) -> Iterator[None]:
+        """Around the drawing of one result's plots: after any build in progress, one tab at a time."""
+        self.after_builds()
         with self._drawing:
             yield
 
