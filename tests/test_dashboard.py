@@ -367,6 +367,24 @@ def test_a_paused_redraw_keeps_the_value_the_user_just_dragged_in(dash) -> None:
         assert app.time_slider.value == pytest.approx(1.5)
 
 
+def test_the_animation_holds_while_a_new_result_is_computed(dash, monkeypatch) -> None:
+    """Frames would take CPU from the simulation whose result replaces them."""
+    from types import SimpleNamespace
+
+    with tab(dash) as (client, app):
+        settled(app, scene=True)
+        # A playing clock, without the real one's own frames racing the calls below.
+        monkeypatch.setattr(app, "playback", SimpleNamespace(playing=True))
+        before = app.time_slider.value
+        monkeypatch.setattr(app.worker, "idle", lambda: False)  # a simulation is running
+        app._frame(before + 1.25)
+        assert app.time_slider.value == before
+        monkeypatch.setattr(app.worker, "idle", lambda: True)
+        app._frame(before + 1.25)
+        assert app.time_slider.value == pytest.approx(before + 1.25)
+        monkeypatch.undo()  # the tab's own clock back before the tab closes (close() stops it)
+
+
 def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
     with tab(dash) as (client, app):
         settled(app, scene=True)

@@ -390,6 +390,10 @@ class ClientApp:
             self.playback.seek(float(self.time_slider.value))
 
     def _frame(self, t: float) -> None:
+        if self.playback.playing and not self.worker.idle():
+            # Hold the picture while a new result is computed: the animation is about to be
+            # replaced, and its frames would take CPU (server and browser) from the simulation.
+            return
         if self._scene is not None and not self._closed and not self.live.active:
             self._scene.show(t)
             # Only a clock that moved writes the slider: a paused redraw must not overwrite a value
