@@ -1,16 +1,41 @@
-"""Headless tabs of an in-process dashboard for the server tests: connect one, wait until settled."""
+"""An in-process dashboard and headless tabs for the server tests: serve, connect, wait until settled."""
 
 from __future__ import annotations
 
 import contextlib
 import time
-from typing import Iterator
+from typing import Callable, Iterator, TypeVar
 
-from app.dashboard import Dashboard
+from app.dashboard import Dashboard, warm_up
 from app.dashboard.client import ClientApp
 from viser_client import ViserClient
 
 WAIT = 30.0  # s: a first simulation plus drawing, with room for a loaded 2-core CI machine
+
+
+T = TypeVar("T")
+
+
+def wait_until(predicate: Callable[[], T], timeout: float = 5.0, what: str = "condition") -> T:
+    """Poll ``predicate`` until it returns something true, and return that; TimeoutError otherwise."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        value = predicate()
+        if value:
+            return value
+        time.sleep(0.005)
+    raise TimeoutError(what)
+
+
+@contextlib.contextmanager
+def served(preset: str) -> Iterator[Dashboard]:
+    """The dashboard on a free loopback port, numba warm as ``ftsmc serve`` has it, stopped after."""
+    warm_up()
+    dash = Dashboard("127.0.0.1", 0, preset)
+    try:
+        yield dash
+    finally:
+        dash.stop()
 
 
 def settled(app: ClientApp, published_at_least: int = 1, timeout: float = WAIT, scene: bool = False) -> None:

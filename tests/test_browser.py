@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.dashboard import Dashboard, warm_up
 from core.export import scenario_to_json
 from core.scenario import ScenarioError, parse_scenario_json
 
 from chromium import shot
+from dash_tabs import served
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 
@@ -32,10 +32,8 @@ REVISION_JS = """() => {
 
 @pytest.fixture(scope="module")
 def dash():
-    warm_up()
-    d = Dashboard("127.0.0.1", 0, "arm-test2")
-    yield d
-    d.stop()
+    with served("arm-test2") as d:
+        yield d
 
 
 @pytest.fixture()

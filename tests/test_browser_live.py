@@ -17,10 +17,10 @@ import time
 import numpy as np
 import pytest
 
-from app.dashboard import Dashboard, warm_up
 from app.dashboard.tour_steps import STEPS
 
 from chromium import shot
+from dash_tabs import served
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 
@@ -35,10 +35,8 @@ UPLOT_JS = """(uuid) => {
 
 @pytest.fixture(scope="module")
 def dash(browser):
-    warm_up()
-    d = Dashboard("127.0.0.1", 0, "arm-test2")
-    yield d
-    d.stop()
+    with served("arm-test2") as d:
+        yield d
 
 
 @pytest.fixture(scope="module")

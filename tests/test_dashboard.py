@@ -15,7 +15,6 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
-from app.dashboard import Dashboard, warm_up
 from app.dashboard.phase import phase_figure, region_bounds
 from app.dashboard.ranges import GAIN_GROUPS, RANGES, SPECS
 from app.dashboard.state import VARIANTS, EditableScenario, parse_x0_list
@@ -26,7 +25,7 @@ from core.export import scenario_to_json
 from core.presets import load_preset, preset_names
 from core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
 from core.simulate import simulate_all
-from dash_tabs import settled, tab
+from dash_tabs import served, settled, tab
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -35,10 +34,8 @@ WAIT = 20.0  # s: a first simulation plus drawing, with room for a loaded CI mac
 
 @pytest.fixture(scope="module")
 def dash():
-    warm_up()
-    d = Dashboard("127.0.0.1", 0, "arm-test2")
-    yield d
-    d.stop()
+    with served("arm-test2") as d:
+        yield d
 
 
 def _arr(v) -> np.ndarray:

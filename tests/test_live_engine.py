@@ -16,22 +16,13 @@ from core.live import LiveRun
 from core.overrides import apply_overrides
 from core.presets import load_preset
 from core.scenario import ScenarioError
+from dash_tabs import served, wait_until
 
 pytestmark = pytest.mark.timeout(60)
 
 
 def manual(preset: str = "arm-test2", **kw) -> LiveEngine:
     return LiveEngine(load_preset(preset), start=False, **kw)
-
-
-def wait_until(pred, timeout: float = 5.0, what: str = "condition"):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.005)
-    raise TimeoutError(what)
 
 
 # -- rolling buffer -------------------------------------------------------------------------------
@@ -283,12 +274,9 @@ def test_live_tab_streams_takes_edits_exports_and_stops_with_the_tab() -> None:
     from pathlib import Path
 
     sys.path.insert(0, str(Path(__file__).parent))
-    from app.dashboard import Dashboard, warm_up
     from viser_client import ViserClient
 
-    warm_up()
-    dash = Dashboard("127.0.0.1", 0, "arm-test2")
-    try:
+    with served("arm-test2") as dash:
         with ViserClient(dash.port, timeout=10.0) as client:
             app = dash.wait_for_client()
             live = app.live
@@ -359,5 +347,3 @@ def test_live_tab_streams_takes_edits_exports_and_stops_with_the_tab() -> None:
             second = live.engine
         wait_until(lambda: not second.alive, 15.0, "live thread stopped with the tab")
         assert not app.live.active
-    finally:
-        dash.stop()

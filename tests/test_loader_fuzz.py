@@ -14,22 +14,14 @@ import math
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from json_paths import json_paths
+from json_paths import json_paths, json_values
 
 from core import ScenarioError, load_preset, parse_scenario_json, preset_names
 from core.scenario import Scenario
 
 PRESETS = {name: load_preset(name).to_dict() for name in preset_names()}
 
-json_leaf = st.one_of(
-    st.none(), st.booleans(), st.integers(-(10**30), 10**30),
-    st.floats(allow_nan=False, allow_infinity=False), st.text(max_size=20),
-)
-json_value = st.recursive(
-    json_leaf,
-    lambda inner: st.one_of(st.lists(inner, max_size=5), st.dictionaries(st.text(max_size=10), inner, max_size=5)),
-    max_leaves=30,
-)
+json_value = json_values()
 
 
 def check(text: str | bytes) -> Scenario | None:

@@ -35,13 +35,13 @@ from hypothesis import strategies as st
 import app.cli as cli_mod
 import core.export as export_mod
 from app.cli import build_parser, main
-from app.dashboard import Dashboard, warm_up
+from app.dashboard import Dashboard
 from app.dashboard.state import AS_PRINTED_FLAGS
 from core import load_preset, preset_names
 from core.scenario import GAIN_NAMES, MAX_FILE_BYTES, MAX_STEPS, ScenarioError, parse_scenario_json
 from core.simulate import Cancelled, simulate
-from json_paths import json_paths
-from dash_tabs import settled, tab
+from json_paths import json_paths, json_values
+from dash_tabs import served, settled, tab
 from viser_client import ViserClient
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -88,10 +88,8 @@ def state_of(app) -> tuple:
 
 @pytest.fixture(scope="module")
 def dash():
-    warm_up()
-    d = Dashboard("127.0.0.1", 0, "vdp-test1")
-    yield d
-    d.stop()
+    with served("vdp-test1") as d:
+        yield d
 
 
 @pytest.fixture(scope="module")
@@ -108,15 +106,7 @@ def vdp_tab(dash):
 PRESETS = {name: load_preset(name).to_dict() for name in preset_names()}
 GOOD = json.dumps(PRESETS["vdp-test2"])
 
-json_leaf = st.one_of(
-    st.none(), st.booleans(), st.integers(-(10**30), 10**30),
-    st.floats(allow_nan=False, allow_infinity=False), st.text(max_size=20),
-)
-json_value = st.recursive(
-    json_leaf,
-    lambda inner: st.one_of(st.lists(inner, max_size=4), st.dictionaries(st.text(max_size=8), inner, max_size=4)),
-    max_leaves=20,
-)
+json_value = json_values(max_size=4, max_leaves=20)
 
 
 @st.composite

@@ -15,6 +15,7 @@ from app.dashboard.tour_steps import STEPS, TourStep, signal_text
 from core.metrics import reaching_time
 from core.presets import load_preset, preset_names
 from core.scenario import scenario_from_dict, scenario_to_dict
+from dash_tabs import served, wait_until
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -117,27 +118,12 @@ def test_signal_text_reads_like_the_paper() -> None:
 # -- the tour in a served dashboard ------------------------------------------------------------------
 
 
-def _wait(pred, timeout: float, what: str):
-    import time
-
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        v = pred()
-        if v:
-            return v
-        time.sleep(0.01)
-    raise TimeoutError(what)
-
-
 def test_walking_the_tour_applies_each_step() -> None:
     from dataclasses import asdict
 
-    from app.dashboard import Dashboard, warm_up
     from viser_client import ViserClient
 
-    warm_up()
-    dash = Dashboard("127.0.0.1", 0, "arm-test2")
-    try:
+    with served("arm-test2") as dash:
         with ViserClient(dash.port, timeout=10.0) as client:
             app = dash.wait_for_client()
             tour = app.tour
@@ -145,7 +131,7 @@ def test_walking_the_tour_applies_each_step() -> None:
             for i, step in enumerate(STEPS):
                 shown = tour.shown
                 client.set_value(tour.next._impl.uuid, True)  # "Start the tour", then "Next"
-                _wait(lambda: tour.shown > shown, 10.0, f"step {i + 1} applied")
+                wait_until(lambda: tour.shown > shown, 10.0, f"step {i + 1} applied")
                 want = step.scenario()
                 assert tour.index == i
                 assert app.model.base.name == want.name == load_preset(step.preset).name
@@ -157,25 +143,23 @@ def test_walking_the_tour_applies_each_step() -> None:
                 client.wait_for(lambda c: any(header in (e.content or "") for e in c.elements(type="markdown")),
                                 timeout=10.0)
                 text, _ = step.render()
-                _wait(lambda: tour.text.content == text, 30.0, f"step {i + 1} text")
+                wait_until(lambda: tour.text.content == text, 30.0, f"step {i + 1} text")
                 assert tour.back.disabled == (i == 0) and tour.next.disabled == (i == len(STEPS) - 1)
                 if step.alt is not None:
                     shown = tour.shown
                     client.set_value(tour.alt._impl.uuid, True)
-                    _wait(lambda: tour.shown > shown, 10.0, f"step {i + 1} alternative")
+                    wait_until(lambda: tour.shown > shown, 10.0, f"step {i + 1} alternative")
                     alt = step.scenario(True)
                     assert app.model.options == alt.options
                     assert {k: tuple(v) for k, v in app.model.gains.items()} == dict(alt.gains)
                     assert asdict(app.model.options) != asdict(want.options) or alt.gains != want.gains
                     client.set_value(tour.alt._impl.uuid, False)
-                    _wait(lambda: app.model.options == want.options and tour.shown > shown + 1, 10.0, "back")
+                    wait_until(lambda: app.model.options == want.options and tour.shown > shown + 1, 10.0, "back")
             # Back goes one step back and loads it again.
             shown = tour.shown
             client.set_value(tour.back._impl.uuid, True)
-            _wait(lambda: tour.index == len(STEPS) - 2 and tour.shown > shown, 10.0, "back")
+            wait_until(lambda: tour.index == len(STEPS) - 2 and tour.shown > shown, 10.0, "back")
             assert app.model.base.name == STEPS[-2].scenario().name
-            _wait(lambda: tour.text.content == STEPS[-2].render()[0], 30.0, "text of the step gone back to")
+            wait_until(lambda: tour.text.content == STEPS[-2].render()[0], 30.0, "text of the step gone back to")
             sweep_step = STEPS[tour_steps.step_index("fixed_time")]
             assert sweep_step.figure == "sweep"
-    finally:
-        dash.stop()
