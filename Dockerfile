@@ -15,6 +15,7 @@ RUN useradd --create-home --uid 10001 --shell /usr/sbin/nologin ftsmc
 
 WORKDIR /src
 COPY pyproject.toml README.md ./
+COPY ftsmc ./ftsmc
 COPY core ./core
 COPY app ./app
 COPY presets ./presets
@@ -25,7 +26,7 @@ USER ftsmc
 WORKDIR /home/ftsmc
 RUN mkdir -p "$NUMBA_CACHE_DIR" \
     && ftsmc run arm-test2 > /dev/null \
-    && python -c "from app.dashboard import warm_up; print(f'warm-up {warm_up():.1f} s')"
+    && python -c "from ftsmc.app.dashboard import warm_up; print(f'warm-up {warm_up():.1f} s')"
 
 EXPOSE 8080
 HEALTHCHECK --interval=30s --timeout=5s --start-period=60s --retries=3 \

@@ -16,11 +16,11 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Sequence, TextIO
 
-from core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
-from core.overrides import OVERRIDE_HELP, apply_overrides
-from core.presets import load_preset, preset_names
-from core.scenario import Scenario, ScenarioError, load_scenario
-from core.simulate import simulate_all
+from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
+from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
+from ftsmc.core.presets import load_preset, preset_names
+from ftsmc.core.scenario import Scenario, ScenarioError, load_scenario
+from ftsmc.core.simulate import simulate_all
 
 from .progress import Progress
 from .summary import bounds_report, channel_bounds, run_summary
@@ -283,7 +283,7 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
     if not 0 < args.port < 65536:
         raise UsageError(f"--port: {args.port}; expected 1-65535")
     try:
-        from app.dashboard import serve  # lazy: viser is heavy and only this command needs it
+        from ftsmc.app.dashboard import serve  # lazy: viser is heavy and only this command needs it
     except ImportError as exc:
         err.write(f"ftsmc: the dashboard cannot be loaded ({exc})\n")
         return 1

@@ -22,14 +22,14 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from core.export import write_bytes_atomic
-from core.functions import kappa, omega, omega0, omega0_coeffs, omega1, omega_coeffs, sig
-from core.metrics import gain_condition_time
-from core.overrides import apply_overrides
-from core.presets import load_preset, preset_names
-from core.scenario import Scenario
-from core.simulate import simulate_all
-from core.trace import Trace
+from ftsmc.core.export import write_bytes_atomic
+from ftsmc.core.functions import kappa, omega, omega0, omega0_coeffs, omega1, omega_coeffs, sig
+from ftsmc.core.metrics import gain_condition_time
+from ftsmc.core.overrides import apply_overrides
+from ftsmc.core.presets import load_preset, preset_names
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.simulate import simulate_all
+from ftsmc.core.trace import Trace
 
 from .summary import max_bounds
 

@@ -12,10 +12,10 @@ from typing import Any
 
 import numpy as np
 
-from core.bounds import theorem2_bounds
-from core.metrics import all_metrics
-from core.scenario import Scenario
-from core.trace import Trace
+from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.metrics import all_metrics
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.trace import Trace
 
 #: Order of the keys of one run's ``metrics`` object in ``ftsmc run --json``.
 METRIC_KEYS = (

@@ -24,10 +24,10 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
-from core.kernel import signal
-from core.metrics import reaching_time, settling_time
-from core.scenario import Run, Scenario
-from core.simulate import pack, simulate
+from ftsmc.core.kernel import signal
+from ftsmc.core.metrics import reaching_time, settling_time
+from ftsmc.core.scenario import Run, Scenario
+from ftsmc.core.simulate import pack, simulate
 
 from .summary import max_bounds
 

@@ -3,7 +3,7 @@
 Run ``python bench/kernel.py`` (``--quick`` for shorter plain-Python / solve_ivp horizons). Loops:
 the NFNTSMC-ADO run of vdp-test2 (Van der Pol) and arm-test2 (manipulator), at dt = 1e-4 and
 1e-5. Numba: one warm-up call (compile or cache load), then the median of >= 5 full 10 s runs of
-``core.simulate``; µs/step = time / n_steps. Plain Python (bench/reference.py) and solve_ivp
+``ftsmc.core.simulate``; µs/step = time / n_steps. Plain Python (bench/reference.py) and solve_ivp
 (RK45, rtol 1e-6, atol 1e-9, max_step dt) are timed once on a short horizon and divided by the
 number of dt steps in it. Timings are wall clock on a shared machine: compare ratios within a run.
 """
@@ -22,9 +22,9 @@ from typing import Callable
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.reference import simulate_ivp, simulate_reference  # noqa: E402
-from core import load_preset, simulate, simulate_all  # noqa: E402
-from core.scenario import Run, Scenario  # noqa: E402
-from core.simulate import pack  # noqa: E402
+from ftsmc.core import load_preset, simulate, simulate_all  # noqa: E402
+from ftsmc.core.scenario import Run, Scenario  # noqa: E402
+from ftsmc.core.simulate import pack  # noqa: E402
 
 TARGET_US = 1.0  # µs per step for the manipulator NFNTSMC-ADO loop on one core
 LOOPS = (("Van der Pol", "vdp-test2"), ("manipulator", "arm-test2"))

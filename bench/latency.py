@@ -27,7 +27,7 @@ import threading
 import time
 from pathlib import Path
 
-from app.figures import CHROMIUM_FLAGS
+from ftsmc.app.figures import CHROMIUM_FLAGS
 
 CHROMIUM = "/usr/bin/chromium"
 CHROMIUM_ARGS = list(CHROMIUM_FLAGS)
@@ -72,7 +72,7 @@ def ftsmc_command() -> list[str]:
     found = shutil.which("ftsmc")
     if found:
         return [found]
-    return [sys.executable, "-c", "import sys; from app.cli import main; sys.exit(main(sys.argv[1:]))"]
+    return [sys.executable, "-c", "import sys; from ftsmc.app.cli import main; sys.exit(main(sys.argv[1:]))"]
 
 
 class Server:

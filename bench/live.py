@@ -1,6 +1,6 @@
 """Live mode: does the engine keep up with real time, and with how much headroom?
 
-For each case (preset, number of loops, dt) a :class:`app.dashboard.live_engine.LiveEngine`
+For each case (preset, number of loops, dt) a :class:`ftsmc.app.dashboard.runtime.live_engine.LiveEngine`
 runs on its pacing thread for ``--seconds`` of wall time, with a frame callback that does what
 the dashboard's live panel does per frame (build the rolling plots' data from the buffer every
 other frame). Reported per case:
@@ -26,9 +26,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from app.dashboard.live_engine import LiveEngine  # noqa: E402
-from app.dashboard.timeseries import build_plots  # noqa: E402
-from core.presets import load_preset  # noqa: E402
+from ftsmc.app.dashboard.runtime.live_engine import LiveEngine  # noqa: E402
+from ftsmc.app.dashboard.panels.timeseries import build_plots  # noqa: E402
+from ftsmc.core.presets import load_preset  # noqa: E402
 
 CASES = (
     ("arm-test2", 1, 1e-4),

@@ -2,7 +2,7 @@
 
 Typical use::
 
-    from core import load_preset, simulate_all, all_metrics
+    from ftsmc.core import load_preset, simulate_all, all_metrics
     sc = load_preset("vdp-test1")
     for trace in simulate_all(sc):
         print(trace.label, all_metrics(trace)["reaching_time"])

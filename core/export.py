@@ -1,7 +1,7 @@
 """Traces and scenarios to files: CSV, NPZ and JSON, written atomically, read back exactly.
 
 Every format holds, per run, the time vector ``t`` (n,) and every signal of
-:data:`core.layout.SIGNALS` as an (n, channels) array; :func:`load_traces` returns
+:data:`ftsmc.core.layout.SIGNALS` as an (n, channels) array; :func:`load_traces` returns
 ``{run label: {"t": t, signal name: array}}`` for all three.
 
 * CSV: one file, a ``run`` column (the label), ``t``, then one column per signal and channel
@@ -81,7 +81,7 @@ def write_text_atomic(path: str | Path, text: str) -> None:
 
 
 def scenario_to_json(sc: Scenario) -> str:
-    """The scenario as preset-file JSON (loads back with :func:`core.scenario.load_scenario`)."""
+    """The scenario as preset-file JSON (loads back with :func:`ftsmc.core.scenario.load_scenario`)."""
     return json.dumps(scenario_to_dict(sc), indent=2, allow_nan=False) + "\n"
 
 

@@ -3,7 +3,7 @@
 At each step k (t = k dt) the loop measures the state (optionally with noise on x2), evaluates the
 control law once, evaluates the observer (18) and adaptive law (22)-(24) once, records the signals,
 advances the observer states one Euler step and the plant one RK4 step with u held over the step.
-Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`core.simulate`.
+Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`ftsmc.core.simulate`.
 """
 
 from __future__ import annotations
@@ -128,7 +128,7 @@ def run_kernel(
 ) -> tuple[int, int, int]:
     """Evaluate the loop at steps k0 ... k0 + n_eval - 1, advancing the state ``X`` in place.
 
-    ``X[row, channel]`` (rows in core.layout: X_Q ... X_D_PREV) is the resumable state, so a run
+    ``X[row, channel]`` (rows in ftsmc.core.layout: X_Q ... X_D_PREV) is the resumable state, so a run
     can be continued chunk by chunk with new gains or flags in between (live mode). The state is
     advanced after every evaluation except the last one when ``advance_last`` is false (a whole
     run then ends with a recorded sample at t_final). ``out[row, signal, channel]`` is filled every

@@ -1,7 +1,7 @@
 """Index layout shared by the Python configuration and the jitted kernel.
 
 Numba treats module-level integers as compile-time constants, so the kernel reads gains as
-``G[ALPHA1, c]`` at no cost. The gain rows follow :data:`core.scenario.GAIN_NAMES`; the order is
+``G[ALPHA1, c]`` at no cost. The gain rows follow :data:`ftsmc.core.scenario.GAIN_NAMES`; the order is
 checked at import so the two can never drift apart.
 """
 
@@ -36,7 +36,7 @@ TERM_IDS = {"sin": TERM_SIN, "cos": TERM_COS, "exp": TERM_EXP, "const": TERM_CON
  F_CORIOLIS_PRINTED, F_GRAVITY_PRINTED, F_DIST_ACCEL, F_NOISE) = range(9)
 N_FLAGS = 9
 
-# Recorded signals, per channel. Order matters only here and in core.trace.
+# Recorded signals, per channel. Order matters only here and in ftsmc.core.trace.
 SIGNALS = (
     "x1", "x2", "xd1", "xd2", "e1", "e2", "s", "u", "d", "D", "D_dot",
     "D_hat", "Lambda", "v", "v1", "chi", "eps",

@@ -1,4 +1,4 @@
-"""Performance metrics of a :class:`~core.trace.Trace`, one value per channel.
+"""Performance metrics of a :class:`~ftsmc.core.trace.Trace`, one value per channel.
 
 Thresholds are keyword arguments with the defaults named below. A time that a signal never
 settles by returns NaN, never the end of the run: "entered and kept" means the condition holds

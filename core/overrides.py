@@ -1,8 +1,8 @@
 """``NAME=VALUE`` overrides of a scenario, validated by the same rules as a preset file.
 
-An override edits the scenario's preset mapping (:func:`core.scenario.scenario_to_dict`) and the
-result goes through :func:`core.scenario.scenario_from_dict`, so a bad value fails with the same
-one-line :class:`~core.scenario.ScenarioError` a bad preset file gives. Names (see
+An override edits the scenario's preset mapping (:func:`ftsmc.core.scenario.scenario_to_dict`) and the
+result goes through :func:`ftsmc.core.scenario.scenario_from_dict`, so a bad value fails with the same
+one-line :class:`~ftsmc.core.scenario.ScenarioError` a bad preset file gives. Names (see
 :data:`OVERRIDE_HELP`):
 
 * a gain by the paper's symbol in ASCII: ``alpha1`` .. ``alpha4``, ``beta1`` .. ``beta4``,

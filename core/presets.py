@@ -9,7 +9,7 @@ from .scenario import Scenario, ScenarioError, parse_scenario_json
 
 def preset_names() -> list[str]:
     """Names of the shipped presets, sorted."""
-    root = resources.files("presets")
+    root = resources.files("ftsmc.presets")
     return sorted(p.name[:-5] for p in root.iterdir() if p.name.endswith(".json"))
 
 
@@ -17,5 +17,5 @@ def load_preset(name: str) -> Scenario:
     """Load and validate a shipped preset by name (``vdp-test1``, ``arm-test2``, ...)."""
     if name not in preset_names():
         raise ScenarioError(f"preset: {name!r} is not a preset; expected one of {', '.join(preset_names())}")
-    text = resources.files("presets").joinpath(f"{name}.json").read_text(encoding="utf-8")
+    text = resources.files("ftsmc.presets").joinpath(f"{name}.json").read_text(encoding="utf-8")
     return parse_scenario_json(text)

@@ -1,6 +1,6 @@
-"""Run scenarios: pack a :class:`~core.scenario.Scenario` for the kernel and wrap the result.
+"""Run scenarios: pack a :class:`~ftsmc.core.scenario.Scenario` for the kernel and wrap the result.
 
-``simulate(scenario, run)`` returns one :class:`~core.trace.Trace`; ``simulate_all`` runs every
+``simulate(scenario, run)`` returns one :class:`~ftsmc.core.trace.Trace`; ``simulate_all`` runs every
 run of a scenario, in parallel threads (the kernel releases the GIL).
 """
 
@@ -120,7 +120,7 @@ def pack(sc: Scenario) -> Packed:
 
 
 def initial_state(run: Run, pk: Packed) -> np.ndarray:
-    """The kernel's resumable state X[row, channel] at t = 0 (rows X_Q ... X_D_PREV of core.layout)."""
+    """The kernel's resumable state X[row, channel] at t = 0 (rows X_Q ... X_D_PREV of ftsmc.core.layout)."""
     nc = pk.G.shape[1]
     X = np.zeros((N_STATE, 2))
     X[X_Q, :nc] = run.x0[:nc]

@@ -1,1 +1,1 @@
-"""The paper's scenarios as JSON data files; see core.presets to load them."""
+"""The paper's scenarios as JSON data files; see ftsmc.core.presets to load them."""

@@ -8,9 +8,9 @@ import os
 import pytest
 from hypothesis import settings
 
-from app.figures import CHROMIUM_FLAGS
+from ftsmc.app.figures import CHROMIUM_FLAGS
 from chromium import CHROMIUM, require_chromium
-from core import load_preset, simulate_all
+from ftsmc.core import load_preset, simulate_all
 
 # CI runs property tests with a fixed seed so that a landing never depends on luck; locally
 # hypothesis explores new examples on every run.

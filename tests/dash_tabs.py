@@ -6,8 +6,8 @@ import contextlib
 import time
 from typing import Callable, Iterator, TypeVar
 
-from app.dashboard import Dashboard, warm_up
-from app.dashboard.client import ClientApp
+from ftsmc.app.dashboard import Dashboard, warm_up
+from ftsmc.app.dashboard.client import ClientApp
 from viser_client import ViserClient
 
 WAIT = 30.0  # s: a first simulation plus drawing, with room for a loaded 2-core CI machine

@@ -10,9 +10,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
-from core import load_preset
-from core.bounds import lemma1_bound, lemma2_bound, lemma3_bound, theorem2_bounds
-from core.functions import gamma, kappa, sig
+from ftsmc.core import load_preset
+from ftsmc.core.bounds import lemma1_bound, lemma2_bound, lemma3_bound, theorem2_bounds
+from ftsmc.core.functions import gamma, kappa, sig
 
 gain = st.floats(0.2, 8.0)
 psi_s = st.floats(1.2, 4.0)

@@ -15,8 +15,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from core.export import scenario_to_json
-from core.scenario import ScenarioError, parse_scenario_json
+from ftsmc.core.export import scenario_to_json
+from ftsmc.core.scenario import ScenarioError, parse_scenario_json
 
 from chromium import shot
 from dash_tabs import served

@@ -17,7 +17,7 @@ import time
 import numpy as np
 import pytest
 
-from app.dashboard.tour_steps import STEPS
+from ftsmc.app.dashboard.tour.steps import STEPS
 
 from chromium import shot
 from dash_tabs import served

@@ -1,4 +1,4 @@
-"""The ftsmc command line, mostly in-process through app.cli.main, twice through the console script."""
+"""The ftsmc command line, mostly in-process through ftsmc.app.cli.main, twice through the console script."""
 
 from __future__ import annotations
 
@@ -15,11 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from app.cli import main
-from core import load_preset, load_scenario, simulate_all
-from core.bounds import theorem2_bounds
-from core.export import load_traces
-from core.overrides import apply_overrides
+from ftsmc.app.cli import main
+from ftsmc.core import load_preset, load_scenario, simulate_all
+from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.export import load_traces
+from ftsmc.core.overrides import apply_overrides
 
 METRIC_KEYS = [
     "reaching_time", "settling_time", "bound_reaching", "bound_sliding", "bound_total", "iae", "ise",
@@ -97,7 +97,7 @@ def test_run_table_prints_every_run():
 def test_run_json_metrics_match_the_core():
     data = run_json("vdp-test3", "--t-final", "2")
     sc = apply_overrides(load_preset("vdp-test3"), ["t_final=2.0"])
-    from core.metrics import all_metrics
+    from ftsmc.core.metrics import all_metrics
 
     for r, tr in zip(data["runs"], simulate_all(sc)):
         m = all_metrics(tr)
@@ -281,7 +281,7 @@ def test_sweep_writes_csv_and_html_and_stays_within_the_bound(tmp_path):
 
 
 def test_sweep_samples_fill_the_ball_and_the_box():
-    from app.sweep import sample_errors
+    from ftsmc.app.sweep import sample_errors
 
     rng = np.random.default_rng(0)
     ball = sample_errors(4000, 2.0, 2, rng)
@@ -294,7 +294,7 @@ def test_sweep_samples_fill_the_ball_and_the_box():
 
 
 def test_sweep_starts_around_the_desired_trajectory_of_the_arm(tmp_path):
-    from app.sweep import desired_at_zero, run_sweep
+    from ftsmc.app.sweep import desired_at_zero, run_sweep
 
     sc = apply_overrides(load_preset("arm-test3"), ["t_final=0.02"])
     res = run_sweep(sc, 4, radius=1.0, seed=1)
@@ -309,9 +309,9 @@ def test_sweep_starts_around_the_desired_trajectory_of_the_arm(tmp_path):
 
 def test_serve_hands_its_arguments_to_the_dashboard(monkeypatch):
     calls = []
-    fake = types.ModuleType("app.dashboard")
+    fake = types.ModuleType("ftsmc.app.dashboard")
     fake.serve = lambda host, port, preset: calls.append((host, port, preset))
-    monkeypatch.setitem(sys.modules, "app.dashboard", fake)
+    monkeypatch.setitem(sys.modules, "ftsmc.app.dashboard", fake)
     assert cli("serve", "--port", "9123", "--preset", "arm-test2")[0] == 0
     assert cli("serve")[0] == 0
     assert calls == [("127.0.0.1", 9123, "arm-test2"), ("127.0.0.1", 8080, None)]

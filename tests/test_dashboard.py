@@ -15,16 +15,16 @@ from dataclasses import fields, replace
 import numpy as np
 import pytest
 
-from app.dashboard.phase import phase_figure, region_bounds
-from app.dashboard.ranges import GAIN_GROUPS, RANGES, SPECS
-from app.dashboard.state import VARIANTS, EditableScenario, parse_x0_list
-from app.dashboard.timeseries import build_plots, minmax_decimate
-from app.dashboard.worker import SimWorker
-from core.bounds import theorem2_bounds
-from core.export import scenario_to_json
-from core.presets import load_preset, preset_names
-from core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
-from core.simulate import simulate_all
+from ftsmc.app.dashboard.views.phase import phase_figure, region_bounds
+from ftsmc.app.dashboard.model.ranges import GAIN_GROUPS, RANGES, SPECS
+from ftsmc.app.dashboard.model.state import VARIANTS, EditableScenario, parse_x0_list
+from ftsmc.app.dashboard.panels.timeseries import build_plots, minmax_decimate
+from ftsmc.app.dashboard.runtime.worker import SimWorker
+from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.export import scenario_to_json
+from ftsmc.core.presets import load_preset, preset_names
+from ftsmc.core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
+from ftsmc.core.simulate import simulate_all
 from dash_tabs import served, settled, tab
 
 pytestmark = pytest.mark.timeout(120)

@@ -42,19 +42,25 @@ def test_base_is_slim_python_311() -> None:
     assert froms == ["python:3.11-slim"]
 
 
-def _shipped() -> set[str]:
-    """The packages `pip install .` ships, as setuptools finds them from pyproject's include list."""
-    from setuptools import find_packages
+def _setuptools() -> dict:
+    return tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]
 
-    include = tomllib.loads((ROOT / "pyproject.toml").read_text())["tool"]["setuptools"]["packages"]["find"]["include"]
-    return set(find_packages(where=str(ROOT), include=include))
+
+def _shipped() -> set[str]:
+    """The packages `pip install .` ships: pyproject's explicit list (all under the one name ftsmc)."""
+    return set(_setuptools()["packages"])
+
+
+def _source_dirs() -> set[str]:
+    """The repository folders the shipped packages come from (package-dir's top-level mapping)."""
+    return {src.split("/")[0] for src in _setuptools()["package-dir"].values()}
 
 
 def test_package_installed_from_the_source_tree() -> None:
     ins = instructions()
     copied = {a.split()[0] for i, a in ins if i == "COPY"}
-    # Every top-level package pyproject ships must be in the build context copied in.
-    assert {p.split(".")[0] for p in _shipped()} <= copied
+    # Every folder pyproject ships from must be in the build context copied in.
+    assert _source_dirs() <= copied
     assert "pyproject.toml" in " ".join(a for i, a in ins if i == "COPY")
     runs = [a for i, a in ins if i == "RUN"]
     assert any(re.search(r"\bpip install \.(\s|$)", r) for r in runs)
@@ -103,12 +109,12 @@ def test_starts_the_dashboard_on_all_interfaces() -> None:
 
 
 def test_pip_install_ships_every_package() -> None:
-    """`pip install .` (and so the image) must ship app.dashboard and every other package."""
+    """`pip install .` (and so the image) must ship the dashboard and every other package on disk."""
     shipped = _shipped()
     on_disk = {
-        ".".join(p.parent.relative_to(ROOT).parts)
-        for top in ("core", "app", "presets")
+        ".".join(("ftsmc",) + p.parent.relative_to(ROOT).parts).replace("ftsmc.ftsmc", "ftsmc")
+        for top in _source_dirs()
         for p in (ROOT / top).rglob("__init__.py")
     }
-    assert "app.dashboard" in shipped
+    assert "ftsmc.app.dashboard" in shipped
     assert on_disk <= shipped

@@ -1,4 +1,4 @@
-"""core.export: traces to CSV / NPZ / JSON and back, bit for bit; atomic writes."""
+"""ftsmc.core.export: traces to CSV / NPZ / JSON and back, bit for bit; atomic writes."""
 
 from __future__ import annotations
 
@@ -10,13 +10,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from core import load_preset, load_scenario, simulate_all
-from core.export import (
+from ftsmc.core import load_preset, load_scenario, simulate_all
+from ftsmc.core.export import (
     ExportError, load_traces, scenario_to_json, traces_to_csv, traces_to_json, traces_to_npz_bytes,
     write_bytes_atomic, write_text_atomic, write_traces,
 )
-from core.layout import SIGNALS
-from core.trace import Trace
+from ftsmc.core.layout import SIGNALS
+from ftsmc.core.trace import Trace
 
 FORMATS = (".csv", ".npz", ".json")
 

@@ -9,11 +9,11 @@ import os
 import numpy as np
 import pytest
 
-from app import figures as F
-from app.cli import main
-from app.summary import max_bounds
-from core import load_preset
-from core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
+from ftsmc.app import figures as F
+from ftsmc.app.cli import main
+from ftsmc.app.summary import max_bounds
+from ftsmc.core import load_preset
+from ftsmc.core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
 
 
 def cli(*argv: str) -> tuple[int, str, str]:

@@ -8,7 +8,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from core.functions import (
+from ftsmc.core.functions import (
     fal, gamma, kappa, omega, omega0, omega0_coeffs, omega0_prime, omega1, omega1_prime,
     omega_coeffs, omega_prime, sig,
 )

@@ -19,9 +19,9 @@ import pytest
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.reference import RefTrace, simulate_ivp, simulate_reference  # noqa: E402
-from core import load_preset, preset_names, simulate  # noqa: E402
-from core.scenario import Scenario  # noqa: E402
-from core.trace import Trace  # noqa: E402
+from ftsmc.core import load_preset, preset_names, simulate  # noqa: E402
+from ftsmc.core.scenario import Scenario  # noqa: E402
+from ftsmc.core.trace import Trace  # noqa: E402
 
 HORIZON = 0.3  # s of simulated time: long enough for reaching, observer convergence and a load step
 RTOL = 1e-9

@@ -7,8 +7,8 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from core import load_preset, scenario_from_dict, simulate
-from core.live import LiveRun
+from ftsmc.core import load_preset, scenario_from_dict, simulate
+from ftsmc.core.live import LiveRun
 
 
 @pytest.mark.parametrize("preset", ["vdp-test2", "arm-load"])
@@ -59,7 +59,7 @@ def test_kick_and_load_act_on_the_true_plant() -> None:
 
 
 def test_chunked_simulate_is_bit_identical_and_cancellable() -> None:
-    from core.simulate import CANCEL_CHUNK, Cancelled
+    from ftsmc.core.simulate import CANCEL_CHUNK, Cancelled
 
     sc = load_preset("arm-test2")
     sc = replace(sc, t_final=5.0, options=replace(sc.options, noise_std=1e-4, seed=2, max_samples=777))

@@ -9,13 +9,13 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from app.dashboard.live_engine import MAX_RUNS, LiveEngine, RollingBuffer
-from core.export import load_traces, traces_to_npz_bytes, write_traces
-from core.layout import SIGNALS
-from core.live import LiveRun
-from core.overrides import apply_overrides
-from core.presets import load_preset
-from core.scenario import ScenarioError
+from ftsmc.app.dashboard.runtime.live_engine import MAX_RUNS, LiveEngine, RollingBuffer
+from ftsmc.core.export import load_traces, traces_to_npz_bytes, write_traces
+from ftsmc.core.layout import SIGNALS
+from ftsmc.core.live import LiveRun
+from ftsmc.core.overrides import apply_overrides
+from ftsmc.core.presets import load_preset
+from ftsmc.core.scenario import ScenarioError
 from dash_tabs import served, wait_until
 
 pytestmark = pytest.mark.timeout(60)

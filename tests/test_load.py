@@ -30,9 +30,9 @@ from pathlib import Path
 
 import pytest
 
-from app.dashboard.metrics_view import bounds_html, metrics_html
-from app.dashboard.state import EditableScenario
-from core import load_preset, simulate_all
+from ftsmc.app.dashboard.views.metrics import bounds_html, metrics_html
+from ftsmc.app.dashboard.model.state import EditableScenario
+from ftsmc.core import load_preset, simulate_all
 from chromium import ARTIFACTS
 from viser_client import ViserClient
 
@@ -53,7 +53,7 @@ SYMBOL = "α2"
 
 DRIVER = r"""
 import faulthandler, json, signal, sys, threading, time
-from app.dashboard.server import Dashboard, warm_up
+from ftsmc.app.dashboard.server import Dashboard, warm_up
 
 faulthandler.register(signal.SIGUSR1, all_threads=True)  # the test asks for stacks when a tab is late
 

@@ -16,8 +16,8 @@ from hypothesis import strategies as st
 
 from json_paths import json_paths, json_values
 
-from core import ScenarioError, load_preset, parse_scenario_json, preset_names
-from core.scenario import Scenario
+from ftsmc.core import ScenarioError, load_preset, parse_scenario_json, preset_names
+from ftsmc.core.scenario import Scenario
 
 PRESETS = {name: load_preset(name).to_dict() for name in preset_names()}
 

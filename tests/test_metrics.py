@@ -5,13 +5,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from core.layout import SIGNALS
-from core.metrics import (
+from ftsmc.core.layout import SIGNALS
+from ftsmc.core.metrics import (
     all_metrics, chattering, control_energy, entered_and_kept, gain_condition_time, iae, ise,
     max_abs_u, observer_rmse, reaching_time, settling_time,
 )
-from core.scenario import GAIN_NAMES
-from core.trace import Trace
+from ftsmc.core.scenario import GAIN_NAMES
+from ftsmc.core.trace import Trace
 
 GAINS = {name: (0.5,) for name in GAIN_NAMES} | {"delta": (0.01,), "alpha1": (2.0,), "beta1": (2.0,), "phi1": (0.6,)}
 

@@ -1,4 +1,4 @@
-"""core.overrides: NAME=VALUE edits of a scenario, validated like a preset file."""
+"""ftsmc.core.overrides: NAME=VALUE edits of a scenario, validated like a preset file."""
 
 from __future__ import annotations
 
@@ -7,9 +7,9 @@ import math
 import pytest
 from hypothesis import given, strategies as st
 
-from core import load_preset
-from core.overrides import apply_overrides, parse_assignment, parse_value
-from core.scenario import GAIN_NAMES, ScenarioError, Term
+from ftsmc.core import load_preset
+from ftsmc.core.overrides import apply_overrides, parse_assignment, parse_value
+from ftsmc.core.scenario import GAIN_NAMES, ScenarioError, Term
 
 
 @pytest.fixture(scope="module")

@@ -32,14 +32,14 @@ import pytest
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
-import app.cli as cli_mod
-import core.export as export_mod
-from app.cli import build_parser, main
-from app.dashboard import Dashboard
-from app.dashboard.state import AS_PRINTED_FLAGS
-from core import load_preset, preset_names
-from core.scenario import GAIN_NAMES, MAX_FILE_BYTES, MAX_STEPS, ScenarioError, parse_scenario_json
-from core.simulate import Cancelled, simulate
+import ftsmc.app.cli as cli_mod
+import ftsmc.core.export as export_mod
+from ftsmc.app.cli import build_parser, main
+from ftsmc.app.dashboard import Dashboard
+from ftsmc.app.dashboard.model.state import AS_PRINTED_FLAGS
+from ftsmc.core import load_preset, preset_names
+from ftsmc.core.scenario import GAIN_NAMES, MAX_FILE_BYTES, MAX_STEPS, ScenarioError, parse_scenario_json
+from ftsmc.core.simulate import Cancelled, simulate
 from json_paths import json_paths, json_values
 from dash_tabs import served, settled, tab
 from viser_client import ViserClient
@@ -320,7 +320,7 @@ def test_diverging_cli_run_exits_1_with_one_line_per_run(sets) -> None:
     assert len(lines) == 3 and all(re.match(r"ftsmc: .* diverged at t = [0-9.e+-]+ s: ", ln) for ln in lines)
     assert "Traceback" not in err
     # u reached ~1e300 before the kernel stopped: its energy overflowed, which numpy used to print as
-    # a RuntimeWarning on stderr (found by the --set fuzzing below; fixed in core.metrics).
+    # a RuntimeWarning on stderr (found by the --set fuzzing below; fixed in ftsmc.core.metrics).
     assert [str(w.message) for w in caught] == []
     assert all(r["metrics"]["reaching_time"] == [None] for r in json.loads(out)["runs"])
 
@@ -569,7 +569,7 @@ def test_uploads_and_downloads_never_touch_the_filesystem(dash, tmp_path) -> Non
 
 
 def test_upload_handler_and_downloads_have_no_file_calls_in_their_source() -> None:
-    src = (ROOT / "app/dashboard/export_panel.py").read_text(encoding="utf-8")
+    src = (ROOT / "app/dashboard/panels/files.py").read_text(encoding="utf-8")
     tree = ast.parse(src)
     used = {_dotted(n.func) for n in ast.walk(tree) if isinstance(n, ast.Call)}
     file_calls = {n for n in used if n in ("open", "Path", "os.open", "os.replace", "shutil.copy")
@@ -582,7 +582,7 @@ def test_upload_handler_and_downloads_have_no_file_calls_in_their_source() -> No
 def test_the_server_binds_to_loopback_unless_told(dash) -> None:
     import inspect
 
-    from app.dashboard import serve
+    from ftsmc.app.dashboard import serve
     assert inspect.signature(Dashboard).parameters["host"].default == "127.0.0.1"
     assert inspect.signature(serve).parameters["host"].default == "127.0.0.1"
     assert build_parser().parse_args(["serve"]).host == "127.0.0.1"
@@ -603,7 +603,7 @@ def test_the_server_binds_to_loopback_unless_told(dash) -> None:
 
 def test_serve_passes_the_host_it_is_given(monkeypatch) -> None:
     seen = {}
-    import app.dashboard as dashboard_pkg
+    import ftsmc.app.dashboard as dashboard_pkg
     monkeypatch.setattr(dashboard_pkg, "serve", lambda host, port, preset: seen.update(host=host, port=port))
     assert cli("serve", "--port", "8123")[0] == 0
     assert seen == {"host": "127.0.0.1", "port": 8123}
@@ -696,7 +696,7 @@ def test_a_writer_that_fails_while_producing_its_data_creates_no_file(tmp_path, 
 
 
 def simulate_all_short():
-    from core import simulate_all
+    from ftsmc.core import simulate_all
     sc = load_preset("vdp-test1")
     return simulate_all(replace(sc, t_final=0.05))
 
@@ -745,7 +745,7 @@ def test_dashboard_csv_download_is_identical_twice_and_after_resimulating(dash) 
 
 
 # ---------------------------------------------------------------------------------------------
-# Found here: a cancelled run kept its buffers alive (fixed in core.simulate)
+# Found here: a cancelled run kept its buffers alive (fixed in ftsmc.core.simulate)
 
 
 def test_a_cancelled_run_holds_no_buffers_while_its_exception_lives() -> None:
@@ -781,7 +781,7 @@ def test_a_slider_burst_collapses_to_the_newest_value_without_queueing() -> None
     slider. (Each message used to run a whole edit on viser's shared pool: a tab sending faster
     than an edit took queued work without bound, and a new tab's GUI waited behind it, see
     test_load.py.)"""
-    from app.dashboard.gains_panel import GainsPanel
+    from ftsmc.app.dashboard.panels.gains import GainsPanel
 
     entered, release = threading.Event(), threading.Event()
     applied: list[tuple[str, int, float]] = []

@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from core import ScenarioError, load_preset, parse_scenario_json, preset_names, scenario_from_dict
+from ftsmc.core import ScenarioError, load_preset, parse_scenario_json, preset_names, scenario_from_dict
 
 
 def base() -> dict:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import threading
 import time
 
-from app.dashboard.scheduling import Scheduling
+from ftsmc.app.dashboard.runtime.scheduling import Scheduling
 
 
 def test_drawing_waits_for_a_build_in_progress() -> None:

@@ -9,12 +9,12 @@ import string
 import numpy as np
 import pytest
 
-from app.dashboard import tour_steps
-from app.dashboard.tour_panel import sweep_figure
-from app.dashboard.tour_steps import STEPS, TourStep, signal_text
-from core.metrics import reaching_time
-from core.presets import load_preset, preset_names
-from core.scenario import scenario_from_dict, scenario_to_dict
+from ftsmc.app.dashboard.tour import steps as tour_steps
+from ftsmc.app.dashboard.tour.panel import sweep_figure
+from ftsmc.app.dashboard.tour.steps import STEPS, TourStep, signal_text
+from ftsmc.core.metrics import reaching_time
+from ftsmc.core.presets import load_preset, preset_names
+from ftsmc.core.scenario import scenario_from_dict, scenario_to_dict
 from dash_tabs import served, wait_until
 
 pytestmark = pytest.mark.timeout(120)

@@ -4,6 +4,6 @@ time series, metrics against Theorem 2's bounds and short explanations, one inde
 ``serve(host, port, preset)`` blocks; ``Dashboard`` is the same server as an object (tests, benchmark).
 """
 
-from .server import Dashboard, serve, warm_up
+from ftsmc.app.dashboard.server import Dashboard, serve, warm_up
 
 __all__ = ["Dashboard", "serve", "warm_up"]

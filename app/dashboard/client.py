@@ -16,24 +16,24 @@ from typing import Callable, Iterator
 import plotly.graph_objects as go
 import viser
 
-from core.presets import load_preset, preset_names
-from core.scenario import ArmParams, Scenario, ScenarioError
-from core.trace import Trace
+from ftsmc.core.presets import load_preset, preset_names
+from ftsmc.core.scenario import ArmParams, Scenario, ScenarioError
+from ftsmc.core.trace import Trace
 
-from . import learn
-from .export_panel import ExportPanel
-from .gains_panel import GainsPanel
-from .live_panel import LivePanel
-from .metrics_view import bounds_html, metrics_html
-from .phase import fig1_figure, phase_figure, zoom_figure
-from .playback import Playback
-from .scenario_panel import ScenarioPanel
-from .scheduling import SCHEDULING
-from .scene3d import ArmScene, SceneView, VdpScene
-from .state import EditableScenario
-from .timeseries import TimeSeriesPanel, build_plots
-from .tour_panel import TourPanel
-from .worker import Progress, SimResult, SimWorker
+from ftsmc.app.dashboard.tour import learn
+from ftsmc.app.dashboard.panels.files import ExportPanel
+from ftsmc.app.dashboard.panels.gains import GainsPanel
+from ftsmc.app.dashboard.panels.live import LivePanel
+from ftsmc.app.dashboard.views.metrics import bounds_html, metrics_html
+from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure, zoom_figure
+from ftsmc.app.dashboard.runtime.playback import Playback
+from ftsmc.app.dashboard.panels.scenario import ScenarioPanel
+from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
+from ftsmc.app.dashboard.scene.views import ArmScene, SceneView, VdpScene
+from ftsmc.app.dashboard.model.state import EditableScenario
+from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
+from ftsmc.app.dashboard.tour.panel import TourPanel
+from ftsmc.app.dashboard.runtime.worker import Progress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "

@@ -1,4 +1,4 @@
-"""The viser server: warm-up, one :class:`~app.dashboard.client.ClientApp` per connected tab."""
+"""The viser server: warm-up, one :class:`~ftsmc.app.dashboard.client.ClientApp` per connected tab."""
 
 from __future__ import annotations
 
@@ -8,15 +8,15 @@ from dataclasses import replace
 
 import viser
 
-from core.presets import load_preset, preset_names
-from core.scenario import ScenarioError
-from core.simulate import simulate_all
+from ftsmc.core.presets import load_preset, preset_names
+from ftsmc.core.scenario import ScenarioError
+from ftsmc.core.simulate import simulate_all
 
-from .client import ClientApp
-from .metrics_view import metrics_html
-from .phase import fig1_figure, phase_figure, zoom_figure
-from .scheduling import SCHEDULING
-from .timeseries import build_plots
+from ftsmc.app.dashboard.client import ClientApp
+from ftsmc.app.dashboard.views.metrics import metrics_html
+from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure, zoom_figure
+from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
+from ftsmc.app.dashboard.panels.timeseries import build_plots
 
 DEFAULT_PRESET = "arm-test2"
 

@@ -4,7 +4,7 @@ of the last N seconds, and the rolling charts and 3D view fed by a :class:`LiveE
 The engine's pacing thread calls :meth:`LivePanel._on_frame` about 30 times a second; the panel
 poses the 3D scene on every second frame (a few quaternions and a short trail), and on every third
 frame redraws the rolling charts (min/max-decimated to 200 points per line, through the
-same :func:`~app.dashboard.timeseries.build_plots` as the batch charts) and the status line. Controls only post commands to the engine, which applies them between two chunks.
+same :func:`~ftsmc.app.dashboard.panels.timeseries.build_plots` as the batch charts) and the status line. Controls only post commands to the engine, which applies them between two chunks.
 """
 
 from __future__ import annotations
@@ -19,13 +19,13 @@ from typing import ContextManager, Protocol
 import numpy as np
 import viser
 
-from core.export import traces_to_csv, traces_to_npz_bytes
-from core.scenario import Scenario, ScenarioError
-from core.trace import Trace
+from ftsmc.core.export import traces_to_csv, traces_to_npz_bytes
+from ftsmc.core.scenario import Scenario, ScenarioError
+from ftsmc.core.trace import Trace
 
-from .export_panel import safe_name
-from .live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame
-from .timeseries import TimeSeriesPanel, build_plots
+from ftsmc.app.dashboard.panels.files import safe_name
+from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame
+from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 
 #: Seconds of history the live charts show.
 WINDOW_SECONDS = 8.0

@@ -1,6 +1,6 @@
 """The Scenario tab: preset, runs to compare, initial states, disturbance, load change, timing, options.
 
-Every widget edits the per-tab :class:`~app.dashboard.state.EditableScenario` through
+Every widget edits the per-tab :class:`~ftsmc.app.dashboard.model.state.EditableScenario` through
 ``Editor.edit``, which validates the result and, if it is out of range, undoes the change in the
 model and shows why under the preset. Text and number boxes are not reset (they send every
 keystroke, and a half-typed number must not be fought); ticks and choices are. Widgets that
@@ -13,9 +13,9 @@ from typing import Any, Callable, Protocol
 
 import viser
 
-from core.scenario import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS
+from ftsmc.core.scenario import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS
 
-from .state import AS_PRINTED_FLAGS, MAX_TERMS, VARIANTS, EditableScenario, format_x0, parse_x0_list
+from ftsmc.app.dashboard.model.state import AS_PRINTED_FLAGS, MAX_TERMS, VARIANTS, EditableScenario, format_x0, parse_x0_list
 
 #: Hover text of each "as printed" switch (what the paper prints against the corrected default).
 PRINTED_HINTS: dict[str, str] = {

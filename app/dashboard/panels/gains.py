@@ -9,8 +9,8 @@ from typing import Callable
 
 import viser
 
-from .pools import edit_pool
-from .ranges import GAIN_GROUPS, RANGES, SPECS, hint
+from ftsmc.app.dashboard.runtime.pools import edit_pool
+from ftsmc.app.dashboard.model.ranges import GAIN_GROUPS, RANGES, SPECS, hint
 
 #: on_gain(name, channel, value): a slider moved (the app ignores it while it applies a preset).
 OnGain = Callable[[str, int, float], None]

@@ -3,8 +3,8 @@
 GUI callbacks only call :meth:`SimWorker.request` (cheap, never blocks on a simulation). One
 thread per client takes the newest request and simulates its runs on a shared thread pool (the
 numba kernel releases the GIL, so runs go in parallel). Each run goes in chunks of
-:data:`core.simulate.CANCEL_CHUNK` steps and asks between chunks whether a newer request has
-arrived; if so it stops (:class:`core.simulate.Cancelled`), runs not started yet are dropped
+:data:`ftsmc.core.simulate.CANCEL_CHUNK` steps and asks between chunks whether a newer request has
+arrived; if so it stops (:class:`ftsmc.core.simulate.Cancelled`), runs not started yet are dropped
 and the partial result is thrown away. A burst of slider events therefore collapses to the
 latest value, and stale work costs at most one chunk per run.
 """
@@ -19,11 +19,11 @@ from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass
 from typing import Callable
 
-from core.scenario import Scenario
-from core.simulate import Cancelled, pack, simulate
-from core.trace import Trace
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.simulate import Cancelled, pack, simulate
+from ftsmc.core.trace import Trace
 
-from .pools import shared_pool
+from ftsmc.app.dashboard.runtime.pools import shared_pool
 
 #: Seconds of kernel time per step and run, measured on the arm (about 1 us); used for the estimate.
 SECONDS_PER_STEP = 1.2e-6

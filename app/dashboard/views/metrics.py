@@ -11,12 +11,12 @@ import math
 
 import numpy as np
 
-from core.metrics import all_metrics, chattering
-from core.scenario import Scenario
-from core.trace import Trace
+from ftsmc.core.metrics import all_metrics, chattering
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.trace import Trace
 
-from .bounds_view import channel_bounds
-from .style import run_colour
+from ftsmc.app.dashboard.views.bounds import channel_bounds
+from ftsmc.app.dashboard.views.style import run_colour
 
 _PAD = "<div style='padding:0 0.6em'>{}</div>"
 _TABLE = ("<table style='border-collapse:collapse;font-size:12px;width:100%'>{}</table>")

@@ -1,6 +1,6 @@
 """The guided tour through the paper, as data: one :class:`TourStep` per screen.
 
-A step names a preset and ``NAME=VALUE`` overrides (:func:`core.overrides.apply_overrides`) to
+A step names a preset and ``NAME=VALUE`` overrides (:func:`ftsmc.core.overrides.apply_overrides`) to
 load, says what to look at, and explains it in markdown. A step with an ``alt`` has a toggle in
 the tour panel that loads a second version (the formula as printed, or a contrasting gain) so
 both can be seen.
@@ -24,17 +24,17 @@ from typing import Callable
 
 import numpy as np
 
-from core.functions import omega0_coeffs, omega0_prime, omega1_prime, omega_coeffs
-from core.metrics import S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
-from core.metrics import reaching_time, settling_time
-from core.overrides import apply_overrides
-from core.plants import free_swing_energy_drift
-from core.presets import load_preset
-from core.scenario import Run, Scenario, Signal
-from core.simulate import pack, simulate, simulate_all
-from core.trace import Trace
+from ftsmc.core.functions import omega0_coeffs, omega0_prime, omega1_prime, omega_coeffs
+from ftsmc.core.metrics import S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
+from ftsmc.core.metrics import reaching_time, settling_time
+from ftsmc.core.overrides import apply_overrides
+from ftsmc.core.plants import free_swing_energy_drift
+from ftsmc.core.presets import load_preset
+from ftsmc.core.scenario import Run, Scenario, Signal
+from ftsmc.core.simulate import pack, simulate, simulate_all
+from ftsmc.core.trace import Trace
 
-from .bounds_view import channel_bounds
+from ftsmc.app.dashboard.views.bounds import channel_bounds
 
 Facts = dict[str, str]
 

@@ -1,6 +1,6 @@
 """The Files tab: download the scenario as a preset and the traces as CSV, NPZ or JSON; upload a preset.
 
-An upload goes through :func:`core.scenario.parse_scenario_json` (size limit, strict JSON, every
+An upload goes through :func:`ftsmc.core.scenario.parse_scenario_json` (size limit, strict JSON, every
 value range): a bad file gets a notification naming the problem and changes nothing.
 """
 
@@ -11,9 +11,9 @@ from typing import Callable, Protocol
 
 import viser
 
-from core.export import scenario_to_json, traces_to_csv, traces_to_json, traces_to_npz_bytes
-from core.scenario import MAX_FILE_BYTES, Scenario, ScenarioError, parse_scenario_json
-from core.trace import Trace
+from ftsmc.core.export import scenario_to_json, traces_to_csv, traces_to_json, traces_to_npz_bytes
+from ftsmc.core.scenario import MAX_FILE_BYTES, Scenario, ScenarioError, parse_scenario_json
+from ftsmc.core.trace import Trace
 
 
 class Host(Protocol):

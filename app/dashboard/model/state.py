@@ -3,7 +3,7 @@
 The dashboard edits a plain model (gains per channel, which controller variants run, the
 initial states, disturbance terms, options). :meth:`EditableScenario.to_scenario` writes it into
 the preset mapping of the scenario it started from and validates it with
-:func:`core.scenario.scenario_from_dict`, so a value the panels produce is checked by the same
+:func:`ftsmc.core.scenario.scenario_from_dict`, so a value the panels produce is checked by the same
 rules as a preset file, and whatever the panels do not edit (plant parameters, desired
 trajectory, observer initial state, notes) is kept.
 """
@@ -15,9 +15,9 @@ import threading
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-from core.scenario import GAIN_NAMES, LoadChange, Options, Run, Scenario, Term, scenario_from_dict
+from ftsmc.core.scenario import GAIN_NAMES, LoadChange, Options, Run, Scenario, Term, scenario_from_dict
 
-from .style import UI_MAX_SAMPLES
+from ftsmc.app.dashboard.views.style import UI_MAX_SAMPLES
 
 
 @dataclass(frozen=True)

@@ -9,10 +9,10 @@ from __future__ import annotations
 
 import math
 
-from core.functions import omega0_coeffs, omega_coeffs
-from core.scenario import Scenario
+from ftsmc.core.functions import omega0_coeffs, omega_coeffs
+from ftsmc.core.scenario import Scenario
 
-from .bounds_view import channel_bounds
+from ftsmc.app.dashboard.views.bounds import channel_bounds
 
 #: Where each of the paper's figures lives in the dashboard.
 FIGURE_PLACES: dict[int, str] = {

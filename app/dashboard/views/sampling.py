@@ -4,11 +4,11 @@ from __future__ import annotations
 
 import numpy as np
 
-from core.controllers import surface
-from core.layout import CONTROLLER_IDS
-from core.scenario import Scenario
-from core.simulate import pack_gains
-from core.trace import Trace
+from ftsmc.core.controllers import surface
+from ftsmc.core.layout import CONTROLLER_IDS
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.simulate import pack_gains
+from ftsmc.core.trace import Trace
 
 
 def stride_indices(n: int, max_points: int) -> np.ndarray:
@@ -46,7 +46,7 @@ def take(y: np.ndarray, idx: np.ndarray) -> np.ndarray:
 def surface_x2(sc: Scenario, controller: str, x1: np.ndarray, channel: int = 0) -> np.ndarray:
     """x2 on the controller's surface s(x1, x2) = 0: s is x2 plus a function of x1, so x2 = -s(x1, 0).
 
-    Evaluated with the kernel's own :func:`core.controllers.surface`, so the drawn curve is the
+    Evaluated with the kernel's own :func:`ftsmc.core.controllers.surface`, so the drawn curve is the
     one the controller uses ((15), (56) or (58)).
     """
     G, K = pack_gains(sc)

@@ -12,11 +12,11 @@ import numpy as np
 import viser
 import viser.uplot as U
 
-from core.scenario import Scenario
-from core.trace import Trace
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.trace import Trace
 
-from .bounds_view import channel_bounds
-from .style import BOUND_COLOUR, SERIES_BUCKETS, run_colour
+from ftsmc.app.dashboard.views.bounds import channel_bounds
+from ftsmc.app.dashboard.views.style import BOUND_COLOUR, SERIES_BUCKETS, run_colour
 
 _MARK_SCALE = "mark"  # a fixed 0..1 scale: a bound marker spans the chart height whatever the data
 

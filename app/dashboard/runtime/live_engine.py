@@ -1,6 +1,6 @@
 """Live mode without a GUI: closed loops advanced at wall-clock speed on a pacing thread.
 
-:class:`LiveEngine` owns one :class:`core.live.LiveRun` per compared run (the scenario's runs, at
+:class:`LiveEngine` owns one :class:`ftsmc.core.live.LiveRun` per compared run (the scenario's runs, at
 most :data:`MAX_RUNS`). A pacing thread wakes every ``1 / tick_hz`` seconds, asks the wall clock
 how much simulated time should have passed, and advances every loop by that many steps in one
 chunk. Between chunks it applies the commands queued by other threads (new gains or trajectory,
@@ -27,10 +27,10 @@ from typing import Callable
 
 import numpy as np
 
-from core.layout import N_SIGNALS, SIGNALS
-from core.live import LiveRun
-from core.scenario import Run, Scenario, ScenarioError, Signal, scenario_from_dict, scenario_to_dict
-from core.trace import Trace
+from ftsmc.core.layout import N_SIGNALS, SIGNALS
+from ftsmc.core.live import LiveRun
+from ftsmc.core.scenario import Run, Scenario, ScenarioError, Signal, scenario_from_dict, scenario_to_dict
+from ftsmc.core.trace import Trace
 
 #: Most closed loops one engine runs side by side (one per compared run).
 MAX_RUNS = 4
@@ -379,7 +379,7 @@ class LiveEngine:
     # -- reading (any thread) ---------------------------------------------------------------
 
     def traces(self, seconds: float | None = None) -> list[Trace]:
-        """The rolling buffer's last ``seconds`` as one :class:`~core.trace.Trace` per run."""
+        """The rolling buffer's last ``seconds`` as one :class:`~ftsmc.core.trace.Trace` per run."""
         with self._state:
             buffer, runs, loops, sc, dt, stride, epoch = (self.buffer, self.runs, self.loops, self.scenario,
                                                           self.dt, self.stride, self.epoch)

@@ -1,6 +1,6 @@
 """The guided tour in the Learn tab: step k of n, Back / Next, the step's text, an optional toggle.
 
-Each step (:mod:`app.dashboard.tour_steps`) loads its scenario into the tab through the host's
+Each step (:mod:`ftsmc.app.dashboard.tour.steps`) loads its scenario into the tab through the host's
 ``show_scenario`` (the same path a preset takes), then its numbers are computed on a background
 thread (cached per process: simulations and a small sweep) and filled into the text. The toggle
 of a step with an alternative loads that version instead.
@@ -16,12 +16,12 @@ import numpy as np
 import plotly.graph_objects as go
 import viser
 
-from core.scenario import Scenario
+from ftsmc.core.scenario import Scenario
 
-from . import tour_steps
-from .phase import _axis, _layout, _line
-from .style import BOUND_COLOUR, run_colour
-from .tour_steps import NEAR_LINEAR, PSI_LIN, STEPS, TourStep
+from ftsmc.app.dashboard.tour import steps as tour_steps
+from ftsmc.app.dashboard.views.phase import _axis, _layout, _line
+from ftsmc.app.dashboard.views.style import BOUND_COLOUR, run_colour
+from ftsmc.app.dashboard.tour.steps import NEAR_LINEAR, PSI_LIN, STEPS, TourStep
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 

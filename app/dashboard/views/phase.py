@@ -12,12 +12,12 @@ import math
 import numpy as np
 import plotly.graph_objects as go
 
-from core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
-from core.scenario import Scenario
-from core.trace import Trace
+from ftsmc.core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.trace import Trace
 
-from .sampling import stride_indices, surface_x2
-from .style import BOUND_COLOUR, PLOT_POINTS, REGION_COLOURS, REGION_LINE_COLOURS, run_colour
+from ftsmc.app.dashboard.views.sampling import stride_indices, surface_x2
+from ftsmc.app.dashboard.views.style import BOUND_COLOUR, PLOT_POINTS, REGION_COLOURS, REGION_LINE_COLOURS, run_colour
 
 _MARGIN = {"l": 55, "r": 12, "t": 40, "b": 45}
 _SURFACE_NAME = {"fntsmc": "FNTSMC surface (56)", "ntsmc": "NTSMC surface (58)"}

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from core.bounds import theorem2_bounds
-from core.scenario import Scenario
+from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.scenario import Scenario
 
 _BOUND_GAINS = ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")
 
