@@ -24,6 +24,7 @@ from ftsmc.core.simulate import simulate_all
 
 from .progress import Progress
 from .summary import bounds_report, channel_bounds, run_summary
+from .text import safe_name
 
 
 #: Largest sweep: runs, and steps summed over the runs (about 10 minutes on two cores).
@@ -263,7 +264,7 @@ def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     out_dir.mkdir(parents=True, exist_ok=True)
     with Progress(args.n, "sweep") as bar:
         res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape, on_done=bar.step)
-    stem = f"sweep-{sc.name}"
+    stem = f"sweep-{safe_name(sc.name)}"
     write_text_atomic(out_dir / f"{stem}.csv", sweep_csv(res))
     fig = sweep_figure(res)
     from .figures import figure_html

@@ -30,6 +30,7 @@ from ftsmc.core.scenario import Run, Scenario
 from ftsmc.core.simulate import pack, simulate
 
 from .summary import max_bounds
+from .text import escape_text
 
 SHAPES = ("ball", "box")
 #: Samples kept per sweep run: enough to time the reaching to within t_final / 2000.
@@ -215,7 +216,7 @@ def sweep_figure(res: SweepResult) -> go.Figure:
         fig.update_yaxes(title_text="time (s)", rangemode="tozero", row=row, col=1)
         fig.update_xaxes(title_text="|\u03be(0)|", row=row, col=1)
     fig.update_layout(
-        title={"text": f"Fixed-time convergence: {len(res.status)} random initial states of {sc.name} "
+        title={"text": f"Fixed-time convergence: {len(res.status)} random initial states of {escape_text(sc.name)} "
                        f"({sc.runs[0].controller.upper()}{'-ADO' if sc.runs[0].observer else ''}, "
                        f"|\u03be(0)| \u2264 {res.radius:g}, {res.shape}, seed {res.seed})", "x": 0.01},
         template="plotly_white", height=820, showlegend=False,

@@ -33,6 +33,7 @@ from ftsmc.app.dashboard.scene.views import ArmScene, SceneView, VdpScene
 from ftsmc.app.dashboard.model.state import EditableScenario
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 from ftsmc.app.dashboard.tour.panel import TourPanel
+from ftsmc.app.text import escape_text, plain_text
 from ftsmc.app.dashboard.runtime.worker import Progress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
@@ -188,7 +189,7 @@ class ClientApp:
 
     def warn(self, message: str) -> None:
         w = self.scenario_panel.warning
-        w.content = f"<span style='color:#cf222e'>⚠ {message}</span>" if message else ""
+        w.content = f"<span style='color:#cf222e'>⚠ {escape_text(message)}</span>" if message else ""
         w.visible = bool(message)
 
     def _gain_moved(self, name: str, channel: int, value: float) -> None:
@@ -324,7 +325,7 @@ class ClientApp:
             build = time.perf_counter() - t0
             diverged = sum(not tr.ok for tr in traces)
             warn = f" · <span style='color:#cf222e'>{diverged} diverged</span>" if diverged else ""
-            self.status.content = (f"**{sc.name}** · {len(traces)} run{'s' * (len(traces) != 1)} · "
+            self.status.content = (f"**{escape_text(sc.name)}** · {len(traces)} run{'s' * (len(traces) != 1)} · "
                                    f"simulated in {res.seconds:.2f} s, drawn in {build:.2f} s{warn}")
 
     def _show_later(self, sc: Scenario, traces: list[Trace], text: str, rev: int) -> None:
@@ -431,7 +432,7 @@ class ClientApp:
     # -- misc -------------------------------------------------------------------------------
 
     def notify(self, title: str, body: str, error: bool = False) -> None:
-        self.client.add_notification(title, body, color="red" if error else "green",
+        self.client.add_notification(plain_text(title), plain_text(body), color="red" if error else "green",
                                      auto_close_seconds=None if error else 4.0)
 
     def close(self) -> None:

@@ -6,7 +6,6 @@ value range): a bad file gets a notification naming the problem and changes noth
 
 from __future__ import annotations
 
-import re
 from typing import Callable, Protocol
 
 import viser
@@ -14,6 +13,8 @@ import viser
 from ftsmc.core.export import scenario_to_json, traces_to_csv, traces_to_json, traces_to_npz_bytes
 from ftsmc.core.scenario import MAX_FILE_BYTES, Scenario, ScenarioError, parse_scenario_json
 from ftsmc.core.trace import Trace
+
+from ftsmc.app.text import safe_name
 
 
 class Host(Protocol):
@@ -24,11 +25,6 @@ class Host(Protocol):
     def apply_uploaded(self, sc: Scenario, filename: str) -> None: ...
 
     def notify(self, title: str, body: str, error: bool = False) -> None: ...
-
-
-def safe_name(name: str) -> str:
-    """A file-name-safe version of a scenario name."""
-    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.") or "scenario"
 
 
 class ExportPanel:

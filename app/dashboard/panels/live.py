@@ -23,9 +23,9 @@ from ftsmc.core.export import traces_to_csv, traces_to_npz_bytes
 from ftsmc.core.scenario import Scenario, ScenarioError
 from ftsmc.core.trace import Trace
 
-from ftsmc.app.dashboard.panels.files import safe_name
 from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
+from ftsmc.app.text import escape_text, safe_name
 
 #: Seconds of history the live charts show.
 WINDOW_SECONDS = 8.0
@@ -353,5 +353,5 @@ class LivePanel:
         text = (f"**Live** · {state} · t = {frame.t:.2f} s · {len(frame.labels)} loop"
                 f"{'s' * (len(frame.labels) != 1)} · pacing ×{pacing} · {cpu}")
         if frame.message:
-            text += f"  \n<span style='color:#cf222e'>⚠ {frame.message}: press Reset.</span>"
+            text += f"  \n<span style='color:#cf222e'>⚠ {escape_text(frame.message)}: press Reset.</span>"
         self.status.content = text

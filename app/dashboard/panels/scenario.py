@@ -16,6 +16,7 @@ import viser
 from ftsmc.core.scenario import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS
 
 from ftsmc.app.dashboard.model.state import AS_PRINTED_FLAGS, MAX_TERMS, VARIANTS, EditableScenario, format_x0, parse_x0_list
+from ftsmc.app.text import escape_text
 
 #: Hover text of each "as printed" switch (what the paper prints against the corrected default).
 PRINTED_HINTS: dict[str, str] = {
@@ -258,7 +259,7 @@ class ScenarioPanel:
             self.preset.value = preset_label
         sc = m.base
         figs = ", ".join(str(f) for f in sc.figures)
-        self.about.content = f"**{sc.title or sc.name}**" + (f"  \nPaper Fig. {figs}" if figs else "")
+        self.about.content = f"**{escape_text(sc.title or sc.name)}**" + (f"  \nPaper Fig. {figs}" if figs else "")
         for label, box in self.variants.items():
             box.value = label in m.variants
         self.show_x0(m)

@@ -13,6 +13,7 @@ from ftsmc.core.functions import omega0_coeffs, omega_coeffs
 from ftsmc.core.scenario import Scenario
 
 from ftsmc.app.dashboard.views.bounds import channel_bounds
+from ftsmc.app.text import escape_text
 
 #: Where each of the paper's figures lives in the dashboard.
 FIGURE_PLACES: dict[int, str] = {
@@ -43,7 +44,8 @@ def _f(x: float, d: int = 3) -> str:
 
 
 def figure_section(sc: Scenario) -> str:
-    text = f"#### What this scenario shows\n**{sc.title or sc.name}**\n\n{sc.description}"
+    text = (f"#### What this scenario shows\n**{escape_text(sc.title or sc.name)}**\n\n"
+            f"{escape_text(sc.description, newlines=True)}")
     if sc.figures:
         places = "\n".join(f"- **Fig. {n}**: {FIGURE_PLACES.get(n, 'see the plots')}" for n in sc.figures)
         text += "\n\nPaper figures reproduced here:\n" + places

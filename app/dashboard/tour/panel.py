@@ -21,6 +21,7 @@ from ftsmc.core.scenario import Scenario
 from ftsmc.app.dashboard.tour import steps as tour_steps
 from ftsmc.app.dashboard.views.phase import _axis, _layout, _line
 from ftsmc.app.dashboard.views.style import BOUND_COLOUR, run_colour
+from ftsmc.app.text import escape_text
 from ftsmc.app.dashboard.tour.steps import NEAR_LINEAR, PSI_LIN, STEPS, TourStep
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
@@ -133,7 +134,7 @@ class TourPanel:
             fig = sweep_figure() if step.figure == "sweep" else None
         except Exception as exc:
             traceback.print_exc()
-            text, look, fig = f"*The numbers of this step could not be computed: {type(exc).__name__}: {exc}*", "", None
+            text, look, fig = f"*The numbers of this step could not be computed: {type(exc).__name__}: {escape_text(exc)}*", "", None
         with self._lock:
             if gen != self._generation:
                 return  # the user moved on meanwhile

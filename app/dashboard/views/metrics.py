@@ -6,7 +6,6 @@
 
 from __future__ import annotations
 
-import html
 import math
 
 import numpy as np
@@ -17,6 +16,7 @@ from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.views.bounds import channel_bounds
 from ftsmc.app.dashboard.views.style import run_colour
+from ftsmc.app.text import escape_text
 
 _PAD = "<div style='padding:0 0.6em'>{}</div>"
 _TABLE = ("<table style='border-collapse:collapse;font-size:12px;width:100%'>{}</table>")
@@ -93,13 +93,13 @@ def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     for r in run_metrics(sc, traces):
         dot = f"<span style='color:{run_colour(r['run'])}'>■</span> "
         rows.append(_row([
-            dot + html.escape(r["label"]), str(r["joint"] + 1) if sc.channels > 1 else "",
+            dot + escape_text(r["label"]), str(r["joint"] + 1) if sc.channels > 1 else "",
             _fmt(r["reaching"], " s"), _verdict(r["reaching"], r["T_r"]),
             _fmt(r["settling"], " s"), _verdict(r["settling"], r["T"]),
             _fmt(r["iae"], "", 3), _fmt(r["chattering"], "", 3), _fmt(r["observer_rmse"], "", 2),
             _fmt(r["gain_condition"], " s"), _fmt(r["max_u"], "", 3),
         ]))
-    diverged = [html.escape(tr.message) for tr in traces if not tr.ok]
+    diverged = [escape_text(tr.message) for tr in traces if not tr.ok]
     warn = "".join(f"<p style='color:#cf222e;font-size:12px;margin:2px 0'>{m}</p>" for m in diverged)
     notes = (
         "<p style='font-size:11px;color:#555;margin:4px 0'>reach: last entry into |s| ≤ 1e-3 kept to the end; "

@@ -18,6 +18,7 @@ from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.views.sampling import stride_indices, surface_x2
 from ftsmc.app.dashboard.views.style import BOUND_COLOUR, PLOT_POINTS, REGION_COLOURS, REGION_LINE_COLOURS, run_colour
+from ftsmc.app.text import escape_text
 
 _MARGIN = {"l": 55, "r": 12, "t": 40, "b": 45}
 _SURFACE_NAME = {"fntsmc": "FNTSMC surface (56)", "ntsmc": "NTSMC surface (58)"}
@@ -116,7 +117,7 @@ def _trajectories(traces: list[Trace], channel: int, max_points: int) -> list[di
         idx = stride_indices(tr.t.size, max_points)
         e1, e2 = tr["e1"][idx, channel], tr["e2"][idx, channel]
         colour = run_colour(i)
-        out.append(_line(e1, e2, tr.label, colour, 2.0, legendgroup=tr.label,
+        out.append(_line(e1, e2, escape_text(tr.label), colour, 2.0, legendgroup=tr.label,
                          hovertemplate="x1 = %{x:.4g}<br>x2 = %{y:.4g}"))
         out.append({"type": "scatter", "mode": "markers", "x": e1[:1], "y": e2[:1], "legendgroup": tr.label,
                     "marker": {"color": colour, "size": 9}, "showlegend": False, "hoverinfo": "skip"})
@@ -183,7 +184,7 @@ def zoom_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 
     data = _surface_pieces(sc, channel, -x_lim, x_lim, n=300)
     for i, tr in enumerate(traces):
         x, y = _inside_window(tr["e1"][:, channel], tr["e2"][:, channel], 1.2 * x_lim, 1.2 * y_lim, PLOT_POINTS)
-        data.append(_line(x, y, tr.label, run_colour(i), 1.5, connectgaps=False))
+        data.append(_line(x, y, escape_text(tr.label), run_colour(i), 1.5, connectgaps=False))
     ax1, ax2 = _axis_names(sc, channel)
     layout = _layout(f"Zoom on |x1| ≤ δ = {delta:g}: the sine patch (16) and region R",
                      xaxis=_axis(ax1, (-x_lim, x_lim)), yaxis=_axis(ax2, (-y_lim, y_lim)), shapes=shapes,

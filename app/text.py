@@ -1,0 +1,60 @@
+"""Untrusted text (a preset file, an upload, a ``--set``, a text box) on its way to the page.
+
+viser renders ``add_markdown`` as Markdown with raw HTML enabled and ``add_html`` as raw HTML,
+neither sanitized, and plotly reads its own subset of HTML (``<b>``, ``<a href>``, ``<br>``) in
+titles, trace names and hover text. :func:`escape_text` is the one encoder for all three: every
+character that Markdown, HTML or plotly could read as markup becomes a numeric character
+reference (``&#60;`` for ``<``), which CommonMark and HTML show as the literal character and plotly
+decodes only after it has split its tags. So a title ``<img src=x onerror=...>`` or
+``[link](javascript:...)`` shows as exactly those characters, never as an element or a link.
+
+Where the text lands in a plain React text node (notification title and body, dropdown options,
+uPlot's legend and title) nothing is interpreted and escaping would show the references; those
+get :func:`plain_text`, which only keeps the text on one line of bounded length. A name that
+becomes part of a file name (downloads, ``sweep``'s outputs) goes through :func:`safe_name`.
+"""
+
+from __future__ import annotations
+
+import re
+
+__all__ = ["escape_text", "plain_text", "safe_name"]
+
+# Markdown's ASCII punctuation (CommonMark escapable set), HTML's specials, and the characters
+# that make GFM autolinks (``www.``, ``http://``, ``a@b.c``) and table cells; letters, digits,
+# spaces and non-ASCII characters pass unchanged.
+_SPECIAL = frozenset("!\"#$%&'()*+,-./:;<=>?@[\\]^_`{|}~")
+_TABLE = {ord(c): f"&#{ord(c)};" for c in _SPECIAL}
+# GFM's autolink literals (``www.x``, ``https://x``, ``a@b.c``) are found in text after character
+# references are decoded, so a word joiner (U+2060, invisible) breaks each trigger instead.
+_AUTOLINK = re.compile(r"(?i)(www)(\.)|(:)(//)|(@)")
+_WJ = "\u2060"
+
+
+def escape_text(text: object, *, newlines: bool = False) -> str:
+    """``text`` as inert characters in Markdown, HTML and plotly text.
+
+    Line breaks become spaces unless ``newlines`` is true (a description keeps its paragraphs,
+    as Markdown line breaks); control characters are dropped.
+    """
+    s = str(text)
+    s = "".join(ch for ch in s if ch in "\n\t" or ch.isprintable())
+    if not newlines:
+        s = s.replace("\n", " ")
+    s = _AUTOLINK.sub(lambda m: _WJ.join(g for g in m.groups() if g) + (_WJ if m.group(5) else ""), s)
+    s = s.translate(_TABLE)
+    if newlines:
+        # A lone newline joins lines in Markdown; two spaces before it keep the break.
+        s = s.replace("\n", "  \n")
+    return s
+
+
+def plain_text(text: object, max_len: int = 500) -> str:
+    """``text`` for a place that shows it as text (notifications): one line, at most ``max_len``."""
+    s = "".join(ch if ch.isprintable() else " " for ch in str(text))
+    return s if len(s) <= max_len else s[: max_len - 1] + "…"
+
+
+def safe_name(name: str) -> str:
+    """A file-name-safe version of a scenario name: ``[A-Za-z0-9_.-]`` only, no leading dot, no path."""
+    return re.sub(r"[^A-Za-z0-9_.-]+", "-", name).strip("-.")[:80] or "scenario"
