@@ -285,10 +285,15 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
         raise UsageError(f"--port: {args.port}; expected 1-65535")
     try:
         from ftsmc.app.dashboard import serve  # lazy: viser is heavy and only this command needs it
+        from ftsmc.app.dashboard.origin import OriginError, normalize_origin
     except ImportError as exc:
         err.write(f"ftsmc: the dashboard cannot be loaded ({exc})\n")
         return 1
-    serve(args.host, args.port, args.preset)
+    try:
+        origins = [normalize_origin(o) for o in args.allow_origin]
+    except OriginError as exc:
+        raise UsageError(str(exc)) from None
+    serve(args.host, args.port, args.preset, origins)
     return 0
 
 
@@ -377,6 +382,10 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     q.add_argument("--preset", help="preset to open first")
+    q.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
+                   help="also accept websockets from pages of this origin, e.g. https://lab.example.org "
+                        "(a server behind a proxy); repeatable. By default only the page's own origin, "
+                        "and Host names this server answers to (localhost, IP addresses, --host)")
     return p
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import threading
 import time
 from dataclasses import replace
+from typing import Sequence
 
 import viser
 
@@ -13,6 +14,7 @@ from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import simulate_all
 
 from ftsmc.app.dashboard.client import ClientApp
+from ftsmc.app.dashboard.origin import OriginPolicy, guarded
 from ftsmc.app.dashboard.views.metrics import metrics_html
 from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure, zoom_figure
 from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
@@ -43,7 +45,8 @@ def warm_up() -> float:
 class Dashboard:
     """A running dashboard server; ``apps`` maps client ids to their per-tab state."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, preset: str | None = None) -> None:
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, preset: str | None = None,
+                 allow_origins: Sequence[str] = ()) -> None:
         preset = preset or DEFAULT_PRESET
         if preset not in preset_names():
             raise ScenarioError(f"preset: {preset!r} is not a preset; expected one of {', '.join(preset_names())}")
@@ -51,7 +54,9 @@ class Dashboard:
         self.apps: dict[int, ClientApp] = {}
         self._gone: set[int] = set()  # tabs that closed before their GUI was built
         self._lock = threading.Lock()
-        self.server = viser.ViserServer(host=host, port=port, label="ftsmc", verbose=False)
+        self.origin_policy = OriginPolicy(host, allow_origins)
+        with guarded(self.origin_policy):  # foreign Origin / Host: refused at the handshake
+            self.server = viser.ViserServer(host=host, port=port, label="ftsmc", verbose=False)
         self.server.gui.configure_theme(show_share_button=False, brand_color=(0, 114, 178))
         self.server.on_client_connect(self._connected)
         self.server.on_client_disconnect(self._disconnected)
@@ -110,10 +115,11 @@ class Dashboard:
         self.server.stop()
 
 
-def serve(host: str = "127.0.0.1", port: int = 8080, preset: str | None = None) -> None:
+def serve(host: str = "127.0.0.1", port: int = 8080, preset: str | None = None,
+          allow_origins: Sequence[str] = ()) -> None:
     """Warm the kernel, start the dashboard, print its URL and serve until interrupted."""
     seconds = warm_up()
-    dash = Dashboard(host, port, preset)
+    dash = Dashboard(host, port, preset, allow_origins)
     print(f"ftsmc dashboard: {dash.url}  (preset {dash.preset}; warm-up {seconds:.1f} s; Ctrl+C stops)", flush=True)
     try:
         while True:
