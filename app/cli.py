@@ -16,7 +16,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Sequence, TextIO
 
-from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
+from ftsmc.core.export import (ExportError, check_output, encode_traces, is_stdout, scenario_to_json, trace_format,
+                               write_bytes_atomic, write_files_atomic, write_text_atomic)
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import Scenario, ScenarioError, load_scenario
@@ -84,12 +85,38 @@ def _scenario(args: argparse.Namespace) -> Scenario:
 def _output_path(path: str, what: str) -> Path:
     """Fail before the work, not after it, when an output file cannot be created."""
     p = Path(path)
-    parent = p.parent
-    if not parent.is_dir():
-        raise UsageError(f"{what}: {path}: the directory {parent} does not exist")
-    if p.is_dir():
+    if not is_stdout(path) and p.is_dir():
         raise UsageError(f"{what}: {path} is a directory; expected a file name")
+    try:
+        check_output(p)
+    except ExportError as exc:
+        raise UsageError(f"{what}: {exc}") from None
     return p
+
+
+def _output_dir(path: str, what: str) -> Path:
+    """An output directory that exists or can be made; checked (not made) before the work."""
+    p = Path(path)
+    existing = next((a for a in (p, *p.parents) if a.exists()), None)
+    if p.exists() and not p.is_dir():
+        raise UsageError(f"{what}: {path} exists and is not a directory")
+    if existing is not None and not existing.is_dir():
+        raise UsageError(f"{what}: {existing} is not a directory")
+    return p
+
+
+def _write_output(path: str, data: bytes, out: TextIO) -> None:
+    """A file atomically, or standard output for ``-`` / ``/dev/stdout``."""
+    if not is_stdout(path):
+        write_bytes_atomic(path, data)
+        return
+    out.flush()
+    buffer = getattr(out, "buffer", None)
+    if buffer is not None:
+        buffer.write(data)
+        buffer.flush()
+    else:  # a text stream (tests): the outputs that go to stdout are text
+        out.write(data.decode("utf-8"))
 
 
 def _dump(obj: Any, out: TextIO) -> None:
@@ -128,16 +155,21 @@ def cmd_presets(args: argparse.Namespace, out: TextIO) -> int:
 
 
 def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    to_stdout = [flag for flag, v in (("--out", args.out), ("--save-preset", args.save_preset)) if v and is_stdout(v)]
+    if len(to_stdout) > 1 or (to_stdout and args.json):
+        raise UsageError(f"{' and '.join(to_stdout + ['--json'] * args.json)}: only one output can go to standard output")
     if args.out:
         trace_format(_output_path(args.out, "--out"))
     if args.save_preset:
         _output_path(args.save_preset, "--save-preset")
     sc = _scenario(args)
     if args.save_preset:
-        write_text_atomic(args.save_preset, scenario_to_json(sc))
+        _write_output(args.save_preset, scenario_to_json(sc).encode("utf-8"), out)
     traces = simulate_all(sc)
     if args.out:
-        write_traces(args.out, traces)
+        _write_output(args.out, encode_traces(traces, trace_format(args.out)), out)
+    if to_stdout:
+        out = err  # the data went to standard output; the summary goes beside it
     runs = [run_summary(sc, tr) for tr in traces]
     if args.json:
         _dump({"preset": sc.name, "runs": runs}, out)
@@ -207,7 +239,9 @@ def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from . import figures as F
 
     nums = _figure_numbers(args.only)
-    out_dir = Path(args.out)
+    if args.t_final is not None and not (math.isfinite(args.t_final) and args.t_final > 0):
+        raise UsageError(f"--t-final: {args.t_final}; expected a finite time > 0")
+    out_dir = _output_dir(args.out, "--out")
     out_dir.mkdir(parents=True, exist_ok=True)
     data = F.FigureData(t_final=args.t_final)
     backend = None if args.no_png else F.png_backend()
@@ -254,22 +288,25 @@ def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise UsageError(f"--n: {args.n}; expected at least 1")
     if not (args.radius > 0 and math.isfinite(args.radius)):
         raise UsageError(f"--radius: {args.radius}; expected a finite radius > 0")
+    if not 0 <= args.seed < 2**32:
+        raise UsageError(f"--seed: {args.seed}; expected 0 <= seed < 2**32")
     if args.n > SWEEP_MAX_RUNS:
         raise UsageError(f"--n: {args.n}; expected at most {SWEEP_MAX_RUNS}")
     sc = _scenario(args)
     if args.n * sc.n_steps > SWEEP_STEP_BUDGET:
         raise UsageError(f"--n: {args.n} runs of {sc.n_steps} steps is over the budget of {SWEEP_STEP_BUDGET:.0e} "
                          "steps; lower --n or --t-final")
-    out_dir = Path(args.out)
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = _output_dir(args.out, "--out")
     with Progress(args.n, "sweep") as bar:
         res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape, on_done=bar.step)
     stem = f"sweep-{safe_name(sc.name)}"
-    write_text_atomic(out_dir / f"{stem}.csv", sweep_csv(res))
     fig = sweep_figure(res)
     from .figures import figure_html
 
-    write_text_atomic(out_dir / f"{stem}.html", figure_html(fig, f"Sweep of {sc.name}"))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    # Both files or neither (a full disk must not leave the CSV without its HTML).
+    write_files_atomic({out_dir / f"{stem}.csv": sweep_csv(res).encode("utf-8"),
+                        out_dir / f"{stem}.html": figure_html(fig, f"Sweep of {sc.name}").encode("utf-8")})
     out.write("\n".join(summary_lines(res)) + f"\nwrote {out_dir / stem}.csv and .html\n")
     if res.diverged:
         first = next(m for m, s in zip(res.messages, res.status) if s != "ok")
@@ -283,17 +320,18 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
         raise ScenarioError(f"--preset: {args.preset!r} is not a preset; expected one of {', '.join(preset_names())}")
     if not 0 < args.port < 65536:
         raise UsageError(f"--port: {args.port}; expected 1-65535")
-    try:
-        from ftsmc.app.dashboard import serve  # lazy: viser is heavy and only this command needs it
-        from ftsmc.app.dashboard.origin import OriginError, normalize_origin
-    except ImportError as exc:
-        err.write(f"ftsmc: the dashboard cannot be loaded ({exc})\n")
-        return 1
+    from .origin import OriginError, normalize_origin
+
     try:
         origins = [normalize_origin(o) for o in args.allow_origin]
     except OriginError as exc:
         raise UsageError(str(exc)) from None
-    serve(args.host, args.port, args.preset, origins)
+    try:
+        from ftsmc.app.dashboard import serve  # lazy: viser is heavy and only this command needs it
+    except ImportError as exc:
+        err.write(f"ftsmc: the dashboard cannot be loaded ({exc})\n")
+        return 1
+    serve(args.host, args.port, args.preset, allow_origins=origins)
     return 0
 
 
@@ -399,6 +437,34 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
     out = stdout or sys.stdout
     err = stderr or sys.stderr
     parser = build_parser()
+    with _terminate_as_exception():
+        return _main(parser, argv, out, err)
+
+
+class _Terminated(BaseException):
+    """SIGTERM, raised in the main thread so that ``finally`` blocks run (no temporary file is left)."""
+
+
+@contextlib.contextmanager
+def _terminate_as_exception() -> Any:
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: Any) -> None:
+        raise _Terminated()
+
+    previous = signal.signal(signal.SIGTERM, handler)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
+def _main(parser: argparse.ArgumentParser, argv: Sequence[str] | None, out: TextIO, err: TextIO) -> int:
     try:
         # argparse prints --help to sys.stdout; send it where this call's output goes.
         with contextlib.redirect_stdout(out):
@@ -426,3 +492,6 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
     except KeyboardInterrupt:
         err.write("ftsmc: interrupted\n")
         return 130
+    except _Terminated:
+        err.write("ftsmc: terminated\n")
+        return 143

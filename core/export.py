@@ -13,24 +13,28 @@ Every format holds, per run, the time vector ``t`` (n,) and every signal of
   NaN is written as null and +-inf as the strings "Infinity" / "-Infinity" (strict JSON has
   neither).
 
-Duplicate labels get a `` (2)``, `` (3)`` suffix so that no run is lost on the way back.
+Duplicate labels get a `` (2)``, `` (3)`` suffix no other run has
+(:func:`ftsmc.core.scenario.unique_labels`, also applied when a scenario is validated) so that no
+run is lost on the way back.
 """
 
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import math
 import os
+import stat as stat_mod
 import tempfile
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any, Iterable, Mapping, Sequence
 
 import numpy as np
 
 from .layout import SIGNALS
-from .scenario import Scenario, scenario_to_dict
+from .scenario import Scenario, scenario_to_dict, unique_labels
 from .trace import Trace
 
 FORMAT = "ftsmc-traces"
@@ -45,39 +49,150 @@ class ExportError(ValueError):
 # ---------------------------------------------------------------------------------------------
 # Atomic writes
 
+#: Bytes per ``os.write`` call: a signal handler runs between chunks, and a short write is retried.
+_CHUNK = 1 << 20
+
+
+def _named(exc: OSError, path: Path) -> OSError:
+    """The same error naming the file the caller asked for (not a temporary one, or none)."""
+    return OSError(exc.errno, exc.strerror or str(exc), str(path))
+
+
+def _write_all(fd: int, data: bytes, path: Path) -> None:
+    view = memoryview(data)
+    try:
+        while view:
+            n = os.write(fd, view[:_CHUNK])
+            view = view[n:]
+    except OSError as exc:  # ENOSPC, EDQUOT, EIO, EPIPE: say which file
+        raise _named(exc, path) from None
+
+
+def _target(path: Path) -> tuple[Path, os.stat_result | None]:
+    """Where a write to ``path`` lands: symlinks followed (the link stays a link), and the node's
+    stat, None when nothing is there yet."""
+    real = Path(os.path.realpath(path))
+    try:
+        return real, os.stat(real)
+    except FileNotFoundError:
+        return real, None
+    except OSError as exc:
+        raise _named(exc, path) from None
+
+
+def _write_through(path: Path, real: Path, data: bytes, st: os.stat_result) -> None:
+    """A character device (``/dev/null``) or a FIFO: open without truncating, never replace the node."""
+    flags = os.O_WRONLY | getattr(os, "O_CLOEXEC", 0)
+    if stat_mod.S_ISFIFO(st.st_mode):
+        flags |= os.O_NONBLOCK  # no reader: ENXIO at once instead of blocking for ever
+    try:
+        fd = os.open(real, flags)
+    except OSError as exc:
+        if exc.errno == errno.ENXIO:
+            raise ExportError(f"{path}: a FIFO with no reader; start the reader first") from None
+        raise _named(exc, path) from None
+    try:
+        os.set_blocking(fd, True)
+        _write_all(fd, data, path)
+    finally:
+        os.close(fd)
+
+
+def _prepare(path: str | Path) -> tuple[Path, Path, os.stat_result | None]:
+    p = Path(path)
+    real, st = _target(p)
+    if st is not None and not stat_mod.S_ISREG(st.st_mode) and not stat_mod.S_ISCHR(st.st_mode) \
+            and not stat_mod.S_ISFIFO(st.st_mode):
+        kind = "a directory" if stat_mod.S_ISDIR(st.st_mode) else "not a regular file, character device or FIFO"
+        raise ExportError(f"{p}: {kind}; refusing to write there")
+    return p, real, st
+
+
+def _temporary(p: Path, real: Path, data: bytes, st: os.stat_result | None) -> str:
+    """``data`` in a hidden temporary file next to ``real``, synced, with the mode the file will have."""
+    try:
+        fd, tmp = tempfile.mkstemp(prefix=f".{real.name}.", suffix=".tmp", dir=real.parent)
+    except OSError as exc:
+        raise _named(exc, p) from None
+    try:
+        try:
+            _write_all(fd, data, p)
+            os.fsync(fd)
+            if st is not None:
+                mode = stat_mod.S_IMODE(st.st_mode)  # replacing a file keeps its mode
+            else:
+                umask = os.umask(0)  # mkstemp creates 0600; a new file gets what open() would give
+                os.umask(umask)
+                mode = 0o666 & ~umask
+            os.fchmod(fd, mode)
+        finally:
+            os.close(fd)
+    except BaseException:
+        _unlink(tmp)
+        raise
+    return tmp
+
+
+def _unlink(tmp: str) -> None:
+    try:
+        os.unlink(tmp)
+    except FileNotFoundError:
+        pass
+
 
 def write_bytes_atomic(path: str | Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same directory and ``os.replace``.
+    """Write ``data`` to ``path``; a regular file (or a new one) is replaced atomically.
 
-    A reader never sees a half-written file, and a failed write leaves any old file in place.
+    A regular file is written through a hidden temporary file in its directory and ``os.replace``:
+    a reader never sees half a file, a failed or interrupted write (an exception, or SIGTERM
+    under the CLI, which turns it into one) leaves the old file and no temporary. A replaced file
+    keeps its mode; a symlink is followed and stays a link. A character device (``/dev/null``)
+    or a FIFO is written through, never replaced; anything else (a directory, a socket, a block
+    device) is refused with :class:`ExportError`. Every ``OSError`` names ``path``.
     """
-    p = Path(path)
+    write_files_atomic({path: data})
+
+
+def write_files_atomic(files: Mapping[str | Path, bytes]) -> None:
+    """Write several files all or none: every temporary file is complete before the first is
+    renamed into place (``sweep``'s CSV and HTML on a full disk: neither, not one without the other)."""
+    if not all(isinstance(d, (bytes, bytearray, memoryview)) for d in files.values()):
+        raise TypeError("write_files_atomic: data must be bytes")
+    plans = [(*_prepare(path), data) for path, data in files.items()]
+    through = [(p, real, data, st) for p, real, st, data in plans if st is not None and not stat_mod.S_ISREG(st.st_mode)]
+    temps: list[tuple[str, Path]] = []
     try:
-        fd, tmp = tempfile.mkstemp(prefix=f".{p.name}.", suffix=".tmp", dir=p.parent)
-    except OSError as exc:
-        # Name the file the caller asked for, not the temporary one.
-        raise OSError(exc.errno, exc.strerror, str(p)) from None
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        # mkstemp creates 0600; give the file the mode a plain open() would have.
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)
-        os.replace(tmp, p)
+        for p, real, st, data in plans:
+            if st is None or stat_mod.S_ISREG(st.st_mode):
+                temps.append((_temporary(p, real, data, st), real))
+        for tmp, real in temps:
+            os.replace(tmp, real)
     except BaseException:
-        try:
-            os.unlink(tmp)
-        except FileNotFoundError:
-            pass
+        for tmp, _ in temps:
+            _unlink(tmp)
         raise
+    for p, real, data, st in through:
+        _write_through(p, real, data, st)
 
 
 def write_text_atomic(path: str | Path, text: str) -> None:
     """UTF-8 text version of :func:`write_bytes_atomic`."""
     write_bytes_atomic(path, text.encode("utf-8"))
+
+
+def check_output(path: str | Path) -> None:
+    """Fail before the work, not after it: :class:`ExportError` when ``path`` cannot be written
+    (no such directory, a directory, a socket or block device)."""
+    if is_stdout(path):
+        return
+    p, real, st = _prepare(path)
+    if st is None and not real.parent.is_dir():
+        raise ExportError(f"{p}: the directory {real.parent} does not exist")
+
+
+def is_stdout(path: str | Path) -> bool:
+    """``-`` or ``/dev/stdout``: the CLI writes such an output to its standard output."""
+    return str(path) in ("-", "/dev/stdout")
 
 
 def scenario_to_json(sc: Scenario) -> str:
@@ -90,13 +205,7 @@ def scenario_to_json(sc: Scenario) -> str:
 
 
 def _labels(traces: Sequence[Trace]) -> list[str]:
-    seen: dict[str, int] = {}
-    out = []
-    for tr in traces:
-        n = seen.get(tr.label, 0) + 1
-        seen[tr.label] = n
-        out.append(tr.label if n == 1 else f"{tr.label} ({n})")
-    return out
+    return unique_labels([tr.label for tr in traces])
 
 
 def _check(traces: Sequence[Trace]) -> int:
@@ -142,7 +251,7 @@ def traces_to_npz_bytes(traces: Sequence[Trace]) -> bytes:
     """All runs as a compressed ``.npz`` archive (no pickled objects)."""
     _check(traces)
     labels = _labels(traces)
-    arrays: dict[str, np.ndarray] = {"runs": np.array(json.dumps([_run_info(l, tr) for l, tr in zip(labels, traces)]))}
+    arrays: dict[str, np.ndarray] = {"runs": np.array(json.dumps([_run_info(l, tr) for l, tr in zip(labels, traces)], allow_nan=False))}
     for i, tr in enumerate(traces):
         arrays[f"run{i}/t"] = np.asarray(tr.t)
         for name in SIGNALS:
@@ -183,22 +292,36 @@ def traces_to_json(traces: Sequence[Trace]) -> str:
 
 
 def trace_format(path: str | Path) -> str:
-    """The trace format ``path`` asks for: ``.csv``, ``.npz`` or ``.json``; :class:`ExportError` otherwise."""
+    """The trace format ``path`` asks for: ``.csv``, ``.npz`` or ``.json`` (standard output, ``-``:
+    CSV, and so for a device or FIFO without an extension, such as ``/dev/null``);
+    :class:`ExportError` otherwise."""
+    if is_stdout(path):
+        return ".csv"
     ext = Path(path).suffix.lower()
+    if not ext:
+        try:
+            mode = os.stat(path).st_mode
+        except OSError:
+            mode = 0
+        if stat_mod.S_ISCHR(mode) or stat_mod.S_ISFIFO(mode):
+            return ".csv"
     if ext not in EXTENSIONS:
         raise ExportError(f"{path}: unknown trace file extension {ext or '(none)'!r}; expected one of {', '.join(EXTENSIONS)}")
     return ext
 
 
+def encode_traces(traces: Sequence[Trace], ext: str) -> bytes:
+    """The file content for format ``ext`` (".csv", ".npz" or ".json")."""
+    if ext == ".csv":
+        return traces_to_csv(traces).encode("utf-8")
+    if ext == ".npz":
+        return traces_to_npz_bytes(traces)
+    return traces_to_json(traces).encode("utf-8")
+
+
 def write_traces(path: str | Path, traces: Sequence[Trace]) -> None:
     """Write traces to ``path`` atomically, in the format its extension names (.csv, .npz, .json)."""
-    ext = trace_format(path)
-    if ext == ".csv":
-        write_text_atomic(path, traces_to_csv(traces))
-    elif ext == ".npz":
-        write_bytes_atomic(path, traces_to_npz_bytes(traces))
-    else:
-        write_text_atomic(path, traces_to_json(traces))
+    write_bytes_atomic(path, encode_traces(traces, trace_format(path)))
 
 
 # ---------------------------------------------------------------------------------------------

@@ -11,14 +11,20 @@ from __future__ import annotations
 
 import json
 import math
+import os
+import stat
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Any, Mapping, Sequence
 
 #: Largest number of steps one run may take (t_final / dt); caps the work any request can ask for.
 MAX_STEPS = 5_000_000
 #: Largest preset file the loader reads, in bytes.
 MAX_FILE_BYTES = 1_000_000
+#: Largest ``options.max_samples`` (samples one run's trace keeps), and the most samples all runs
+#: of a scenario keep together: 400 000 arm samples are about 260 MB as trace JSON (650 B each).
+MAX_SAMPLES = 200_000
+MAX_TOTAL_SAMPLES = 400_000
 
 CONTROLLERS = ("nfntsmc", "fntsmc", "ntsmc")
 PLANTS = ("vdp", "arm")
@@ -392,13 +398,56 @@ def _options(v: Any) -> Options:
         elif k in ("seed", "max_samples"):
             if isinstance(raw, bool) or not isinstance(raw, int):
                 raise _fail(key, raw, "an integer")
-            lo, hi = (0, 2**32 - 1) if k == "seed" else (2, 1_000_000)
+            lo, hi = (0, 2**32 - 1) if k == "seed" else (2, MAX_SAMPLES)
             if not lo <= raw <= hi:
                 raise _fail(key, raw, f"{lo} <= {k} <= {hi}")
             kw[k] = raw
         else:
             kw[k] = _bool(key, raw)
     return Options(**kw)
+
+
+def unique_labels(labels: Sequence[str]) -> list[str]:
+    """The labels with every repeat renamed ``"A (2)"``, ``"A (3)"``, ... to a name no other run
+    has (so "A", "A", "A (2)" become "A", "A (3)", "A (2)"): a file keyed by label loses no run."""
+    taken = set(labels)
+    seen: set[str] = set()
+    out = []
+    for label in labels:
+        if label in seen:
+            n = 2
+            while f"{label} ({n})" in taken:
+                n += 1
+            label = f"{label} ({n})"
+            taken.add(label)
+        seen.add(label)
+        out.append(label)
+    return out
+
+
+def _check_bounds_computable(gains: Mapping[str, tuple[float, ...]], nc: int) -> None:
+    """Every gain in its open range can still be too small or too large for the bounds (42)-(47):
+    alpha2 = 5e-324 makes alpha2 (psi2 - 1) zero. Refuse gains for which any Lemma's bound (every
+    controller, printed and derived log term) is not a finite number."""
+    from .bounds import lemma1_bound, lemma2_bound, lemma3_bound
+
+    for c in range(nc):
+        for i in ("1", "2"):
+            a, b, psi, phi = (gains[f"{k}{i}"][c] for k in ("alpha", "beta", "psi", "phi"))
+            values = []
+            try:
+                values.append(lemma1_bound(a, b, psi, phi))
+                for fn in (lemma2_bound, lemma3_bound):
+                    values += [fn(a, b, psi, phi, as_printed=False), fn(a, b, psi, phi, as_printed=True)]
+            except (ZeroDivisionError, OverflowError, ValueError):
+                values.append(math.inf)
+            if not all(math.isfinite(v) for v in values):
+                where = "" if nc == 1 else f" (joint {c + 1})"
+                raise ScenarioError(
+                    f"gains{where}: alpha{i}={a:g}, beta{i}={b:g}, psi{i}={psi:g}, phi{i}={phi:g} give a Theorem 2 "
+                    f"bound that is not a finite number (a product such as alpha{i} (psi{i} - 1) under- or "
+                    "overflows); expected gains nearer 1"
+                )
 
 
 def _init(v: Any) -> ObserverInit:
@@ -441,19 +490,31 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
     if not isinstance(notes_raw, Mapping):
         raise _fail("notes", notes_raw, "an object of strings")
     notes = {str(k): _string(f"notes.{json.dumps(str(k))[1:-1][:40]}", v) for k, v in notes_raw.items()}
+    gains = _gains(m["gains"], nc)
+    _check_bounds_computable(gains, nc)
+    parsed_runs = [_run(f"runs[{i}]", r, nc) for i, r in enumerate(runs)]
+    labels = unique_labels([r.label for r in parsed_runs])
+    parsed_runs = [r if r.label == lab else Run(lab, r.controller, r.observer, r.x0) for r, lab in zip(parsed_runs, labels)]
+    options = _options(m.get("options", {}))
+    samples = min(options.max_samples, int(round(steps)) + 1) * len(parsed_runs)
+    if samples > MAX_TOTAL_SAMPLES:
+        raise ScenarioError(
+            f"options.max_samples: {options.max_samples} samples x {len(parsed_runs)} runs = {samples} is over the "
+            f"budget; expected at most {MAX_TOTAL_SAMPLES} samples kept over all runs"
+        )
     return Scenario(
         name=_string("name", m.get("name", "custom"), max_len=80),
         title=_string("title", m.get("title", ""), max_len=200),
         figures=figures,
         description=_string("description", m.get("description", "")),
         plant=plant,
-        gains=_gains(m["gains"], nc),
+        gains=gains,
         disturbance=_signal("disturbance", m.get("disturbance"), nc),
         desired=_signal("desired", m.get("desired"), nc),
-        runs=tuple(_run(f"runs[{i}]", r, nc) for i, r in enumerate(runs)),
+        runs=tuple(parsed_runs),
         dt=dt,
         t_final=t_final,
-        options=_options(m.get("options", {})),
+        options=options,
         init=_init(m.get("init", {})),
         notes=notes,
     )
@@ -520,16 +581,39 @@ def parse_scenario_json(text: str | bytes, *, max_steps: int = MAX_STEPS) -> Sce
     return scenario_from_dict(data, max_steps=max_steps)
 
 
+def read_limited(path: str | Path, limit: int) -> bytes | None:
+    """At most ``limit + 1`` bytes of ``path`` (so that "too large" is known without reading the
+    rest), or None when it is not a regular file. Opened non-blocking, so a FIFO without a writer
+    is refused at once instead of blocking; a size from ``stat`` is never trusted (``/dev/zero``,
+    ``/proc`` files and FIFOs say 0)."""
+    fd = os.open(path, os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0))
+    try:
+        if not stat.S_ISREG(os.fstat(fd).st_mode):
+            return None
+        os.set_blocking(fd, True)
+        chunks, left = [], limit + 1
+        while left > 0:
+            chunk = os.read(fd, min(left, 1 << 20))
+            if not chunk:
+                break
+            chunks.append(chunk)
+            left -= len(chunk)
+        return b"".join(chunks)
+    finally:
+        os.close(fd)
+
+
 def load_scenario(path: str | Path, *, max_steps: int = MAX_STEPS) -> Scenario:
     """Read and validate a preset file."""
     p = Path(path)
     try:
-        size = p.stat().st_size
-        if size > MAX_FILE_BYTES:
-            raise ScenarioError(f"{p}: {size} bytes is too large; expected at most {MAX_FILE_BYTES} bytes")
-        raw = p.read_bytes()
+        raw = read_limited(p, MAX_FILE_BYTES)
     except OSError as exc:
         raise ScenarioError(f"{p}: cannot read ({exc.strerror})") from None
+    if raw is None:
+        raise ScenarioError(f"{p}: not a regular file (a FIFO, device or directory); expected a preset file")
+    if len(raw) > MAX_FILE_BYTES:
+        raise ScenarioError(f"{p}: more than {MAX_FILE_BYTES} bytes is too large; expected at most {MAX_FILE_BYTES} bytes")
     try:
         return parse_scenario_json(raw, max_steps=max_steps)
     except ScenarioError as exc:

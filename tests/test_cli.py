@@ -310,7 +310,7 @@ def test_sweep_starts_around_the_desired_trajectory_of_the_arm(tmp_path):
 def test_serve_hands_its_arguments_to_the_dashboard(monkeypatch):
     calls = []
     fake = types.ModuleType("ftsmc.app.dashboard")
-    fake.serve = lambda host, port, preset: calls.append((host, port, preset))
+    fake.serve = lambda host, port, preset, allow_origins=(): calls.append((host, port, preset))
     monkeypatch.setitem(sys.modules, "ftsmc.app.dashboard", fake)
     assert cli("serve", "--port", "9123", "--preset", "arm-test2")[0] == 0
     assert cli("serve")[0] == 0

@@ -11,7 +11,7 @@ import pytest
 import websockets.asyncio.server as wss
 
 from ftsmc.app.cli import main
-from ftsmc.app.dashboard.origin import OriginError, OriginPolicy, normalize_origin
+from ftsmc.app.origin import OriginError, OriginPolicy, normalize_origin
 
 from dash_tabs import served, tab
 

@@ -604,7 +604,8 @@ def test_the_server_binds_to_loopback_unless_told(dash) -> None:
 def test_serve_passes_the_host_it_is_given(monkeypatch) -> None:
     seen = {}
     import ftsmc.app.dashboard as dashboard_pkg
-    monkeypatch.setattr(dashboard_pkg, "serve", lambda host, port, preset: seen.update(host=host, port=port))
+    monkeypatch.setattr(dashboard_pkg, "serve",
+                        lambda host, port, preset, allow_origins=(): seen.update(host=host, port=port))
     assert cli("serve", "--port", "8123")[0] == 0
     assert seen == {"host": "127.0.0.1", "port": 8123}
 

@@ -14,7 +14,7 @@ from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import simulate_all
 
 from ftsmc.app.dashboard.client import ClientApp
-from ftsmc.app.dashboard.origin import OriginPolicy, guarded
+from ftsmc.app.origin import OriginPolicy, guarded
 from ftsmc.app.dashboard.views.metrics import metrics_html
 from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure, zoom_figure
 from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
