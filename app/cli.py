@@ -19,7 +19,7 @@ from typing import Any, Sequence, TextIO
 from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
 from ftsmc.core.presets import load_preset, preset_names
-from ftsmc.core.scenario import Scenario, ScenarioError, load_scenario
+from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario, scenario_from_dict
 from ftsmc.core.simulate import simulate_all
 
 from .progress import Progress
@@ -77,7 +77,25 @@ def _scenario(args: argparse.Namespace) -> Scenario:
         value = getattr(args, flag, None)
         if value is not None:
             timing.append(f"{key}={value!r}")
-    return apply_overrides(sc, timing + list(args.set))
+    sc = apply_overrides(sc, timing + list(args.set))
+    return add_runs(sc, getattr(args, "add", None))
+
+
+def add_runs(sc: Scenario, spec: str | None) -> Scenario:
+    """``--add smc,smc_bl``: one more run per controller from each initial state of the scenario."""
+    if not spec:
+        return sc
+    names = [n.strip() for n in spec.split(",") if n.strip()]
+    bad = [n for n in names if n not in CONTROLLERS]
+    if bad or not names:
+        raise UsageError(f"--add: {spec!r}; expected a comma list of controllers from {', '.join(CONTROLLERS)}")
+    d = sc.to_dict()
+    x0s = list(dict.fromkeys(tuple(r["x0"]) for r in d["runs"]))
+    for name in names:
+        for x0 in x0s:
+            label = name.upper().replace("_", "-") + ("" if len(x0s) == 1 else f" from {x0}")
+            d["runs"].append({"label": label, "controller": name, "observer": False, "x0": list(x0)})
+    return scenario_from_dict(d)
 
 
 def _output_path(path: str, what: str) -> Path:
@@ -149,7 +167,8 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         for r in runs:
             m = r["metrics"]
             rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no", _fmt(m["reaching_time"], none="never"),
-                         _fmt(m["settling_time"], none="never"), _fmt(m["bound_reaching"]), _fmt(m["bound_total"]), _fmt(m["iae"]),
+                         _fmt(m["settling_time"], none="never"), _fmt(m["bound_reaching"], none="n/a"),
+                         _fmt(m["bound_total"], none="n/a"), _fmt(m["iae"]),
                          _fmt(m["chattering"]), _fmt(m["max_abs_u"]), _fmt(m["observer_rmse"])])
         out.write(_table(header, rows) + "\n")
         out.write("\nT_reach: |s| <= 1e-3 from then on; T_settle: inside R of Theorem 2 from then on (s); "
@@ -302,8 +321,8 @@ metrics holds per-channel lists (reaching_time, settling_time, iae, ise, control
 chattering, observer_rmse, gain_condition_time, max_abs_u; null for NaN = never settled, and
 observer_rmse / gain_condition_time are null for a run without the observer) and the numbers
 bound_reaching (42), bound_sliding (45), bound_total (47) of Theorem 2 for that run's controller
-(FNTSMC / NTSMC: the same argument with Lemma 2 / Lemma 1); where the joints' gains differ each
-bound is the largest over the joints.
+(FNTSMC / NTSMC: the same argument with Lemma 2 / Lemma 1; null for the classical SMC baseline,
+which no fixed-time bound covers); each bound is the largest over the joints where they differ.
 
 --out PATH writes every run's signals: .csv (one file, a run column, columns x1_1, x1_2, ...),
 .npz or .json, by extension. --save-preset FILE writes the effective scenario (after --dt,
@@ -315,6 +334,7 @@ examples:
   ftsmc run vdp-test1 --json
   ftsmc run arm-test2 --set alpha4=7,1 --set options.noise_std=0.01 --out arm.csv
   ftsmc run vdp-test3 --set x0=10,-5 --t-final 3 --save-preset my.json
+  ftsmc run vdp-test2 --add smc,smc_bl --set smc_k=5 --set smc_eps=0.05
 """
 
 _BOUNDS_HELP = f"""\
@@ -348,6 +368,8 @@ def build_parser() -> argparse.ArgumentParser:
 
     q = sub.add_parser("run", help="run a scenario and print its metrics", epilog=_RUN_HELP, formatter_class=_Help)
     _add_scenario_args(q)
+    q.add_argument("--add", metavar="CTRL[,CTRL...]",
+                   help="add runs of these controllers (e.g. the classical baseline smc,smc_bl) from each initial state")
     q.add_argument("--out", metavar="PATH", help="write the traces (.csv, .npz or .json)")
     q.add_argument("--json", action="store_true", help="print the metrics as JSON")
     q.add_argument("--save-preset", metavar="FILE", help="write the effective scenario as a preset file")

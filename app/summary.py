@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.bounds import has_theorem2_bounds, theorem2_bounds
 from ftsmc.core.metrics import all_metrics
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
@@ -34,11 +34,14 @@ def channel_bounds(
     sc : Scenario
         Gains and options (``options.reaching_as_printed`` selects the reaching law's bound).
     controller : str
-        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1).
+        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1);
+        for the classical ``smc`` / ``smc_bl`` no bound applies and every value is NaN.
     as_printed : bool, optional
         Use the printed log term of (42)/(45); default ``options.bounds_as_printed``.
     """
     printed = sc.options.bounds_as_printed if as_printed is None else as_printed
+    if not has_theorem2_bounds(controller):
+        return [(math.nan, math.nan, math.nan)] * sc.channels
     out = []
     for c in range(sc.channels):
         g = {name: sc.gain(name, c) for name in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import csv
 import io
+import math
 import os
 import time
 from concurrent.futures import ThreadPoolExecutor
@@ -188,8 +189,10 @@ def summary_lines(res: SweepResult) -> list[str]:
         ok = np.isfinite(t)
         bound = res.bounds[key]
         worst = f"{np.nanmax(t):.4f} s" if ok.any() else "n/a"
+        within = (f"bound {eq} {bound:.4f} s, within bound {int((t[ok] <= bound).sum())}/{n}" if math.isfinite(bound)
+                  else "no fixed-time bound for this controller")
         lines.append(
-            f"  {what} time: max {worst}, bound {eq} {bound:.4f} s, within bound {int((t[ok] <= bound).sum())}/{n}"
+            f"  {what} time: max {worst}, {within}"
             + (f", never {'reached' if what == 'reaching' else 'settled'} {int((~ok).sum())}" if (~ok).any() else "")
         )
     if res.diverged:
@@ -210,6 +213,8 @@ def sweep_figure(res: SweepResult) -> go.Figure:
                                  showlegend=row == 1, legendgroup="runs",
                                  marker={"size": 5, "color": "#1f77b4", "opacity": 0.6}), row=row, col=1)
         bound = res.bounds[key]
+        if not math.isfinite(bound):  # the classical SMC baseline: Theorem 2 does not apply
+            continue
         fig.add_hline(y=bound, line={"color": "#d62728", "dash": "dash"}, row=row, col=1,
                       annotation={"text": f"{eq} bound = {bound:.3f} s"}, annotation_position="top left")
         fig.update_yaxes(title_text="time (s)", rangemode="tozero", row=row, col=1)

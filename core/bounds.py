@@ -53,6 +53,14 @@ def lemma3_bound(alpha: float, beta: float, psi: float, phi: float, *, as_printe
 # Which scalar system the surface (sliding phase) and the reaching law of each controller obey.
 _SURFACE_LEMMA = {"nfntsmc": lemma3_bound, "fntsmc": lemma2_bound, "ntsmc": lemma1_bound}
 _REACHING_LEMMA = {"nfntsmc": lemma3_bound, "fntsmc": lemma2_bound, "ntsmc": lemma1_bound}
+#: Controllers Theorem 2's reasoning covers. The classical SMC baseline is not one: its linear
+#: surface converges only exponentially, and its reaching time depends on |s(0)| (no fixed-time bound).
+THEOREM2_CONTROLLERS: tuple[str, ...] = tuple(_SURFACE_LEMMA)
+
+
+def has_theorem2_bounds(controller: str) -> bool:
+    """Whether :func:`theorem2_bounds` applies to ``controller``."""
+    return controller in _SURFACE_LEMMA
 
 
 @dataclass(frozen=True)

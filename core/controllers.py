@@ -6,7 +6,13 @@ name       surface                                reaching law
 NFNTSMC    (15): alpha1 sig^kappa1 + beta1 omega  (37): alpha2 sig^kappa2 + beta2 sig^gamma2
 FNTSMC     (56): alpha1 sig^kappa1 + beta1 omega0 (57): alpha2 sig^kappa2 + beta2 sig^phi2
 NTSMC      (58): alpha1 sig^psi1 + beta1 omega0   (59): alpha2 sig^psi2 + beta2 sig^phi2
+SMC        e2 + c e1 (linear, classical)          K sign(s)
+SMC-BL     e2 + c e1                              K sat(s / eps) (boundary layer)
 =========  =====================================  ==============================================
+
+SMC and SMC-BL are the textbook baseline, not the paper's: with the same equivalent control (the
+part of u that keeps s' = 0 for the nominal model) they show chattering, the boundary layer and
+invariance to a matched disturbance once K exceeds it. Theorem 2 does not cover them.
 
 NFNTSMC-ADO is NFNTSMC with the observer's estimate fed forward (38). The Van der Pol laws
 (53)/(55) print ``beta2 sig(s)^phi2`` for NFNTSMC too; ``reaching_printed`` selects that form.
@@ -17,10 +23,10 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from .functions import apow, gamma, kappa, omega, omega0, omega0_prime, omega_prime, sig
+from .functions import apow, gamma, kappa, omega, omega0, omega0_prime, omega_prime, sat, sig, sign
 from .layout import (
-    ALPHA1, ALPHA2, BETA1, BETA2, DELTA, FNTSMC, NFNTSMC, PHI1, PHI2, PSI1, PSI2, SIGMA, SIGMA0,
-    THETA, VARPI, VARPI0,
+    ALPHA1, ALPHA2, BETA1, BETA2, DELTA, FNTSMC, NFNTSMC, PHI1, PHI2, PSI1, PSI2, SIGMA, SIGMA0, SMC,
+    SMC_BL, SMC_C, SMC_EPS, SMC_K, THETA, VARPI, VARPI0,
 )
 
 
@@ -31,6 +37,8 @@ def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: in
     n_a is the alpha1 term's slope, n_b the beta1 term's (beta1 times omega'): (35)/(36) as printed
     put an extra x2 on the beta1 term only, so the kernel needs them apart.
     """
+    if ctrl == SMC or ctrl == SMC_BL:
+        return e2 + G[SMC_C, c] * e1, G[SMC_C, c], 0.0
     a1, b1, psi1, phi1, delta = G[ALPHA1, c], G[BETA1, c], G[PSI1, c], G[PHI1, c], G[DELTA, c]
     if ctrl == NFNTSMC:
         k1 = kappa(e1, psi1)
@@ -47,6 +55,10 @@ def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: in
 @njit(cache=True, inline="always")
 def reaching(ctrl: int, s: float, G: np.ndarray, c: int, reaching_printed: bool) -> float:
     """The reaching law's right-hand side with the sign flipped: s' = -reaching(s)."""
+    if ctrl == SMC:
+        return G[SMC_K, c] * sign(s)
+    if ctrl == SMC_BL:
+        return G[SMC_K, c] * sat(s / G[SMC_EPS, c])
     a2, b2, psi2, phi2 = G[ALPHA2, c], G[BETA2, c], G[PSI2, c], G[PHI2, c]
     if ctrl == NFNTSMC:
         low = phi2 if reaching_printed else gamma(s, psi2, phi2)

@@ -43,6 +43,16 @@ def sig(x: float, a: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def sat(x: float) -> float:
+    """sat(x): x inside [-1, 1], sign(x) outside (the boundary layer's replacement for sign)."""
+    if x > 1.0:
+        return 1.0
+    if x < -1.0:
+        return -1.0
+    return x
+
+
+@njit(cache=True, inline="always")
 def kappa(y: float, psi: float) -> float:
     """Switched exponent of Lemma 3: psi for |y| > 1, 1 for |y| < 1."""
     return 0.5 * (psi + 1.0) + 0.5 * (psi - 1.0) * sign(abs(y) - 1.0)

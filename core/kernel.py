@@ -4,6 +4,10 @@ At each step k (t = k dt) the loop measures the state (optionally with noise on 
 control law once, evaluates the observer (18) and adaptive law (22)-(24) once, records the signals,
 advances the observer states one Euler step and the plant one RK4 step with u held over the step.
 Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`ftsmc.core.simulate`.
+
+numba's on-disk cache of this kernel is keyed on this file's time stamp only, not on the modules
+it inlines (controllers, functions, observer, plants): after editing one of those, touch this file
+or a stale kernel runs.
 """
 
 from __future__ import annotations

@@ -13,17 +13,19 @@ from .scenario import GAIN_NAMES
  BETA1, BETA2, BETA3, BETA4,
  PSI1, PSI2, PSI3, PSI4,
  PHI1, PHI2, PHI3, PHI4,
- THETA, DELTA, DELTA0, V0, VD, EPS0, ETA0, ETA1, LAM, MU) = range(26)
-N_GAINS = 26
+ THETA, DELTA, DELTA0, V0, VD, EPS0, ETA0, ETA1, LAM, MU,
+ SMC_C, SMC_K, SMC_EPS) = range(29)
+N_GAINS = 29
 assert len(GAIN_NAMES) == N_GAINS and GAIN_NAMES.index("theta") == THETA and GAIN_NAMES.index("mu") == MU
+assert GAIN_NAMES.index("smc_eps") == SMC_EPS
 
 # Derived per-channel coefficients of the patched functions, computed once per run.
 VARPI, SIGMA, VARPI0, SIGMA0 = range(4)
 N_COEFFS = 4
 
 # Controllers and plants.
-NFNTSMC, FNTSMC, NTSMC = 0, 1, 2
-CONTROLLER_IDS = {"nfntsmc": NFNTSMC, "fntsmc": FNTSMC, "ntsmc": NTSMC}
+NFNTSMC, FNTSMC, NTSMC, SMC, SMC_BL = 0, 1, 2, 3, 4
+CONTROLLER_IDS = {"nfntsmc": NFNTSMC, "fntsmc": FNTSMC, "ntsmc": NTSMC, "smc": SMC, "smc_bl": SMC_BL}
 VDP, ARM = 0, 1
 PLANT_IDS = {"vdp": VDP, "arm": ARM}
 

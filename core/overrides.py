@@ -7,7 +7,8 @@ one-line :class:`~ftsmc.core.scenario.ScenarioError` a bad preset file gives. Na
 
 * a gain by the paper's symbol in ASCII: ``alpha1`` .. ``alpha4``, ``beta1`` .. ``beta4``,
   ``psi1`` .. ``psi4``, ``phi1`` .. ``phi4``, ``theta``, ``delta``, ``delta0``, ``v0``, ``vd``,
-  ``eps0``, ``eta0``, ``eta1``, ``lam``, ``mu``; a comma list gives one value per joint;
+  ``eps0``, ``eta0``, ``eta1``, ``lam``, ``mu``, and the classical baseline's ``smc_c``,
+  ``smc_k``, ``smc_eps``; a comma list gives one value per joint;
 * ``x0``, ``controller``, ``observer``: the same value for every run;
 * ``disturbance.amp`` / ``.freq_hz`` / ``.phase`` / ``.rate`` set that field of every term,
   ``disturbance.scale`` multiplies every amplitude (a comma list: one per joint), and
@@ -40,9 +41,9 @@ OVERRIDE_HELP = """\
 NAME=VALUE overrides (repeatable; applied in order, then validated like a preset file):
   gains        alpha1..alpha4 beta1..beta4 psi1..psi4 phi1..phi4 theta delta delta0
                v0 vd eps0 eta0 eta1 lam mu   (a comma list gives one value per joint:
-               alpha4=7,1)
+               alpha4=7,1); classical SMC baseline: smc_c smc_k smc_eps
   every run    x0=2,-1 (positions then velocities; the arm also takes q only: x0=2,1)
-               controller=nfntsmc|fntsmc|ntsmc   observer=true|false
+               controller=nfntsmc|fntsmc|ntsmc|smc|smc_bl   observer=true|false
   one run      runs[0].x0=5,-2   runs[1].label=slow   runs[2].observer=true
   timing       dt=1e-4   t_final=5   (same as --dt / --t-final)
   options      options.noise_std=0.01 options.seed=3 options.max_samples=5000

@@ -20,7 +20,10 @@ MAX_STEPS = 5_000_000
 #: Largest preset file the loader reads, in bytes.
 MAX_FILE_BYTES = 1_000_000
 
-CONTROLLERS = ("nfntsmc", "fntsmc", "ntsmc")
+CONTROLLERS = ("nfntsmc", "fntsmc", "ntsmc", "smc", "smc_bl")
+#: The classical baseline (not in the paper): linear surface s = e2 + c e1, equivalent control and
+#: -K sign(s) ("smc") or its boundary layer -K sat(s/eps) ("smc_bl"). Theorem 2 does not cover them.
+CLASSICAL_CONTROLLERS = ("smc", "smc_bl")
 PLANTS = ("vdp", "arm")
 LAMBDA_FORMS = ("ideal", "difference")
 DISTURBANCE_INPUTS = ("torque", "acceleration")
@@ -41,6 +44,8 @@ class GainSpec:
     hi: float
     equation: str
     meaning: str
+    #: Value used when a preset file does not give the gain (None: the file must give it).
+    default: float | None = None
 
     def allowed(self) -> str:
         if math.isinf(self.hi):
@@ -77,10 +82,24 @@ GAIN_SPECS: tuple[GainSpec, ...] = tuple(
         GainSpec("eta1", "η1", 0.0, 1.0, "(23)", "margin of v over |chi|/eta0"),
         GainSpec("lam", "λ", 0.0, _INF, "(24)", "bandwidth of the fal filter"),
         GainSpec("mu", "μ", 0.0, 1.0, "(25)", "exponent of the fal filter"),
+        # The classical SMC baseline (not in the paper); older preset files do not name these gains.
+        GainSpec("smc_c", "c", 0.0, _INF, "s = e2 + c e1 (classical SMC)",
+                 "on s = 0 the error decays as exp(-c t) whatever the matched disturbance; a larger c slides "
+                 "faster but asks for a larger u and passes more velocity noise into u", default=2.0),
+        GainSpec("smc_k", "K", 0.0, _INF, "-K sign(s) (classical SMC)",
+                 "must exceed the largest |D| (|D - D̂| with the observer) to reach s = 0, within "
+                 "|s(0)|/(K - |D|); a larger K reaches sooner but chatters harder (the commanded acceleration jumps by 2K)",
+                 default=5.0),
+        GainSpec("smc_eps", "ε", 0.0, _INF, "-K sat(s/ε) (boundary layer)",
+                 "width of the layer where sign(s) becomes the slope s/ε: a wider layer removes the "
+                 "chattering but only keeps |s| within about ε|D|/K, so the error is bounded, not zero",
+                 default=0.05),
     ]
 )
 GAIN_NAMES: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS)
 _GAIN_SPEC = {g.name: g for g in GAIN_SPECS}
+#: Gains every preset file must give (the others have a default).
+REQUIRED_GAINS: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS if g.default is None)
 
 
 @dataclass(frozen=True)
@@ -312,11 +331,11 @@ def _plant(v: Any) -> Plant:
 
 
 def _gains(v: Any, nc: int) -> dict[str, tuple[float, ...]]:
-    m = _mapping("gains", v, GAIN_NAMES, GAIN_NAMES)
+    m = _mapping("gains", v, GAIN_NAMES, REQUIRED_GAINS)
     out: dict[str, tuple[float, ...]] = {}
     for name in GAIN_NAMES:
         spec = _GAIN_SPEC[name]
-        raw = m[name]
+        raw = m.get(name, spec.default)
         key = f"gains.{name}"
         if isinstance(raw, list):
             if len(raw) != nc:
@@ -372,7 +391,7 @@ def _run(key: str, v: Any, nc: int) -> Run:
     if len(x0) != 2 * nc:
         raise _fail(f"{key}.x0", m["x0"], f"{2 * nc} numbers (positions then velocities)")
     x0t = tuple(_number(f"{key}.x0[{i}]", x) for i, x in enumerate(x0))
-    default_label = controller.upper() + ("-ADO" if observer else "")
+    default_label = controller.upper().replace("_", "-") + ("-ADO" if observer else "")
     label = _string(f"{key}.label", m.get("label", default_label), max_len=80)
     return Run(label=label, controller=controller, observer=observer, x0=x0t)
 

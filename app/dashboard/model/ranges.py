@@ -16,9 +16,10 @@ from ftsmc.core.scenario import GAIN_SPECS, GainSpec
 _STEP = {
     "alpha": 0.1, "beta": 0.1, "psi": 0.05, "phi": 0.01, "theta": 0.01, "delta": 0.001,
     "delta0": 0.001, "v0": 0.01, "vd": 10.0, "eps0": 0.01, "eta0": 0.001, "eta1": 0.01,
-    "lam": 1.0, "mu": 0.01,
+    "lam": 1.0, "mu": 0.01, "smc_c": 0.1, "smc_k": 0.1, "smc_eps": 0.001,
 }
-_DISPLAY_MAX = {"alpha": 20.0, "beta": 20.0, "psi": 5.0, "v0": 5.0, "vd": 5000.0, "eps0": 2.0, "lam": 200.0}
+_DISPLAY_MAX = {"alpha": 20.0, "beta": 20.0, "psi": 5.0, "v0": 5.0, "vd": 5000.0, "eps0": 2.0, "lam": 200.0,
+                "smc_c": 20.0, "smc_k": 50.0, "smc_eps": 1.0}
 
 #: The dashboard's gain groups: (title, equation, gain names), in the paper's order.
 GAIN_GROUPS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
@@ -26,6 +27,7 @@ GAIN_GROUPS: tuple[tuple[str, str, tuple[str, ...]], ...] = (
     ("Reaching law", "(37)", ("alpha2", "beta2", "psi2", "phi2")),
     ("Observer", "(18)", ("alpha3", "beta3", "psi3", "phi3", "alpha4", "beta4", "psi4", "phi4")),
     ("Adaptive gain", "(22)-(25)", ("v0", "vd", "eps0", "eta0", "eta1", "lam", "mu", "delta0")),
+    ("Classical SMC (baseline)", "not in the paper", ("smc_c", "smc_k", "smc_eps")),
 )
 
 

@@ -35,6 +35,8 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("NFNTSMC", "nfntsmc", False, "(54)-(55)"),
     Variant("FNTSMC", "fntsmc", False, "(56)-(57)"),
     Variant("NTSMC", "ntsmc", False, "(58)-(59)"),
+    Variant("SMC", "smc", False, "classical baseline: s = e2 + c e1, equivalent control − K sign(s)"),
+    Variant("SMC-BL", "smc_bl", False, "classical baseline with a boundary layer: − K sat(s/ε)"),
 )
 _VARIANT_BY_KEY = {(v.controller, v.observer): v for v in VARIANTS}
 
@@ -53,7 +55,7 @@ def variant_of(run: Run) -> Variant:
     """The variant a run belongs to (an NTSMC or FNTSMC run with the observer counts as its own)."""
     v = _VARIANT_BY_KEY.get((run.controller, run.observer))
     if v is None:
-        label = run.controller.upper() + ("-ADO" if run.observer else "")
+        label = run.controller.upper().replace("_", "-") + ("-ADO" if run.observer else "")
         return Variant(label, run.controller, run.observer, "")
     return v
 
@@ -141,7 +143,7 @@ class EditableScenario:
         return self.base.plant.kind
 
     def variant_list(self) -> list[Variant]:
-        """The variants to run: the paper's four in their order, then any others of the scenario."""
+        """The variants to run: the paper's four and the classical two in their order, then any others."""
         known = [v for v in VARIANTS if v.label in self.variants]
         extra = {variant_of(r).label: variant_of(r) for r in self.base.runs}
         return known + [extra[k] for k in self.variants if k in extra and k not in {v.label for v in known}]

@@ -4,7 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ftsmc.core.bounds import theorem2_bounds
+import math
+
+from ftsmc.core.bounds import has_theorem2_bounds, theorem2_bounds
 from ftsmc.core.scenario import Scenario
 
 _BOUND_GAINS = ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")
@@ -15,6 +17,11 @@ class ChannelBounds:
     controller: str
     reaching: float  # T_r (42)
     sliding: float  # T_s (45)
+
+    @property
+    def applies(self) -> bool:
+        """False for the classical SMC baseline: no fixed-time bound exists, the values are NaN."""
+        return has_theorem2_bounds(self.controller)
 
     @property
     def total(self) -> float:  # T (47)
@@ -29,6 +36,8 @@ def headline_controller(sc: Scenario) -> str:
 
 def channel_bounds(sc: Scenario, channel: int, controller: str | None = None) -> ChannelBounds:
     ctrl = controller or headline_controller(sc)
+    if not has_theorem2_bounds(ctrl):
+        return ChannelBounds(ctrl, math.nan, math.nan)
     b = theorem2_bounds(
         **{k: sc.gain(k, channel) for k in _BOUND_GAINS},
         controller=ctrl,

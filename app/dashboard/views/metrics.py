@@ -24,6 +24,8 @@ _TH = "<th style='text-align:left;padding:2px 4px;border-bottom:1px solid #ccc'>
 _TD = "<td style='padding:2px 4px;border-bottom:1px solid #eee'>{}</td>"
 PASS = "<span style='color:#1a7f37;font-weight:600'>pass</span>"
 FAIL = "<span style='color:#cf222e;font-weight:600'>fail</span>"
+#: In place of a bound (and its verdict) for a controller Theorem 2 does not cover.
+NA = "<span style='color:#555' title='Theorem 2 does not cover the classical SMC baseline'>n/a</span>"
 
 
 def _fmt(x: float | None, unit: str = "", digits: int = 3) -> str:
@@ -47,16 +49,19 @@ def bounds_html(sc: Scenario) -> str:
     for ctrl in ctrls:
         for c in range(sc.channels):
             b = channel_bounds(sc, c, ctrl)
-            rows.append(_row([ctrl.upper(), str(c + 1) if sc.channels > 1 else "", _fmt(b.reaching, " s"),
-                              _fmt(b.sliding, " s"), _fmt(b.total, " s")]))
+            cells = [_fmt(b.reaching, " s"), _fmt(b.sliding, " s"), _fmt(b.total, " s")] if b.applies else [NA] * 3
+            rows.append(_row([ctrl.upper().replace("_", "-"), str(c + 1) if sc.channels > 1 else "", *cells]))
     note = (
         "<p style='font-size:11px;color:#555;margin:4px 0'>Bounds from the gains alone, whatever the initial state"
-        f"{printed}. FNTSMC uses Lemma 2, NTSMC Lemma 1 on both phases (see Learn).</p>"
+        f"{printed}. FNTSMC uses Lemma 2, NTSMC Lemma 1 on both phases (see Learn). The classical SMC "
+        "baseline has none: its linear surface converges exponentially and its reaching time grows with |s(0)|.</p>"
     )
     return _PAD.format("<b>Theorem 2 bounds</b>" + _TABLE.format("".join(rows)) + note)
 
 
 def _verdict(measured: float | None, bound: float) -> str:
+    if not math.isfinite(bound):
+        return NA
     if measured is None or not math.isfinite(measured):
         return FAIL
     return PASS if measured <= bound else FAIL
@@ -70,7 +75,7 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
         for c in range(tr.channels):
             b = channel_bounds(sc, c, tr.controller)
             # Chattering after the transient: the initial swing of u would swamp the switching.
-            t_after = min(b.total, 0.5 * float(tr.t[-1]))
+            t_after = min(b.total, 0.5 * float(tr.t[-1])) if b.applies else 0.5 * float(tr.t[-1])
             chatter = float(chattering(tr, t_start=t_after)[c])
 
             def at(name: str) -> float | None:
