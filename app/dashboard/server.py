@@ -8,6 +8,7 @@ from dataclasses import replace
 
 import viser
 
+from ftsmc.core.kernel import run_kernel
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import simulate_all
@@ -19,6 +20,27 @@ from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
 from ftsmc.app.dashboard.panels.timeseries import build_plots
 
 DEFAULT_PRESET = "arm-test2"
+
+
+def kernel_cached() -> bool | None:
+    """Whether numba's on-disk cache holds the kernel compiled from the current source.
+
+    None when numba's cache cannot be inspected (its internals changed): then the start-up message
+    says that compiling may happen.
+    """
+    try:
+        return bool(run_kernel._cache._cache_file._load_index())  # empty when missing or stale
+    except Exception:  # noqa: BLE001 - a private numba API; any failure means "cannot tell"
+        return None
+
+
+def startup_message(cached: bool | None) -> str:
+    """What the first lines of ``ftsmc serve`` say while warm_up() runs."""
+    if cached:
+        return "ftsmc: loading the simulation kernel and the plots (about a second) ..."
+    maybe = "" if cached is False else "if it is not cached yet, "
+    return (f"ftsmc: {maybe}numba compiles the simulation kernel to machine code: this happens once after "
+            "install or an update (about 15 s on two cores) and is cached for every later start ...")
 
 
 def warm_up() -> float:
@@ -112,6 +134,7 @@ class Dashboard:
 
 def serve(host: str = "127.0.0.1", port: int = 8080, preset: str | None = None) -> None:
     """Warm the kernel, start the dashboard, print its URL and serve until interrupted."""
+    print(startup_message(kernel_cached()), flush=True)
     seconds = warm_up()
     dash = Dashboard(host, port, preset)
     print(f"ftsmc dashboard: {dash.url}  (preset {dash.preset}; warm-up {seconds:.1f} s; Ctrl+C stops)", flush=True)
