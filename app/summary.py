@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.metrics import all_metrics
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
@@ -38,15 +38,7 @@ def channel_bounds(
     as_printed : bool, optional
         Use the printed log term of (42)/(45); default ``options.bounds_as_printed``.
     """
-    printed = sc.options.bounds_as_printed if as_printed is None else as_printed
-    out = []
-    for c in range(sc.channels):
-        g = {name: sc.gain(name, c) for name in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}
-        b = theorem2_bounds(
-            **g, controller=controller, as_printed=printed, reaching_as_printed=sc.options.reaching_as_printed
-        )
-        out.append((b.reaching, b.sliding, b.total))
-    return out
+    return [(b.reaching, b.sliding, b.total) for b in scenario_bounds(sc, controller, as_printed=as_printed)]
 
 
 def max_bounds(sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None) -> dict[str, float]:

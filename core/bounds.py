@@ -11,6 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+#: The gains Theorem 2's bounds depend on.
+BOUND_GAINS = ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")
 
 
 def _check(alpha: float, beta: float, psi: float, phi: float) -> None:
@@ -104,3 +111,17 @@ def theorem2_bounds(
     t_r = _lemma(reach_table, controller, alpha2, beta2, psi2, phi2, as_printed)
     t_s = _lemma(_SURFACE_LEMMA, controller, alpha1, beta1, psi1, phi1, as_printed)
     return Bounds(reaching=t_r, sliding=t_s)
+
+
+def scenario_bounds(sc: "Scenario", controller: str = "nfntsmc", *, as_printed: bool | None = None) -> list[Bounds]:
+    """:func:`theorem2_bounds` for each channel of a scenario, from that channel's gains.
+
+    ``options.reaching_as_printed`` selects the reaching law's bound; ``as_printed`` (default
+    ``options.bounds_as_printed``) the printed log term of (42)/(45).
+    """
+    printed = sc.options.bounds_as_printed if as_printed is None else as_printed
+    return [
+        theorem2_bounds(**{k: sc.gain(k, c) for k in BOUND_GAINS}, controller=controller, as_printed=printed,
+                        reaching_as_printed=sc.options.reaching_as_printed)
+        for c in range(sc.channels)
+    ]

@@ -7,7 +7,8 @@ one-line :class:`~ftsmc.core.scenario.ScenarioError` a bad preset file gives. Na
 
 * a gain by the paper's symbol in ASCII: ``alpha1`` .. ``alpha4``, ``beta1`` .. ``beta4``,
   ``psi1`` .. ``psi4``, ``phi1`` .. ``phi4``, ``theta``, ``delta``, ``delta0``, ``v0``, ``vd``,
-  ``eps0``, ``eta0``, ``eta1``, ``lam``, ``mu``; a comma list gives one value per joint;
+  ``eps0``, ``eta0``, ``eta1``, ``lam``, ``mu``; a comma list gives one value per joint, and
+  ``alpha4[1]`` sets one joint's value (0-based, like ``runs[0]``) and keeps the other's;
 * ``x0``, ``controller``, ``observer``: the same value for every run;
 * ``disturbance.amp`` / ``.freq_hz`` / ``.phase`` / ``.rate`` set that field of every term,
   ``disturbance.scale`` multiplies every amplitude (a comma list: one per joint), and
@@ -40,7 +41,7 @@ OVERRIDE_HELP = """\
 NAME=VALUE overrides (repeatable; applied in order, then validated like a preset file):
   gains        alpha1..alpha4 beta1..beta4 psi1..psi4 phi1..phi4 theta delta delta0
                v0 vd eps0 eta0 eta1 lam mu   (a comma list gives one value per joint:
-               alpha4=7,1)
+               alpha4=7,1; one joint, 0-based: alpha4[1]=2)
   every run    x0=2,-1 (positions then velocities; the arm also takes q only: x0=2,1)
                controller=nfntsmc|fntsmc|ntsmc   observer=true|false
   one run      runs[0].x0=5,-2   runs[1].label=slow   runs[2].observer=true
@@ -60,6 +61,7 @@ NAME=VALUE overrides (repeatable; applied in order, then validated like a preset
   observer     init.D_hat=0 init.v=1 init.v1=0 init.chi=0
 VALUE is a number, true/false, none, a comma list of numbers, text, or JSON ([...] / {...})."""
 
+_JOINT_GAIN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")
 _TOKEN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)|\[(\d+)\]|(\d+)")
 
 
@@ -217,9 +219,25 @@ def _container(d: dict, key: str, kind: type, name: str) -> Any:
     return value
 
 
+def _set_joint_gain(d: dict, name: str, gain: str, joint: int, raw: str, nc: int) -> None:
+    if joint >= nc:
+        raise ScenarioError(f"{name}: no such joint; the plant has {nc} channel(s), numbered from 0")
+    gains = _container(d, "gains", dict, name)
+    value = parse_value(raw, name)
+    if isinstance(value, list):
+        raise ScenarioError(f"{name}: {raw!r} is not allowed; expected one number for one joint")
+    values = _per_channel(gain, gains.get(gain), nc)
+    values = list(values)
+    values[joint] = value
+    gains[gain] = values
+
+
 def _apply_one(d: dict, name: str, raw: str, nc: int) -> None:
+    joint = _JOINT_GAIN.match(name)
     if name in GAIN_NAMES:
         _container(d, "gains", dict, name)[name] = parse_value(raw, name)
+    elif joint is not None and joint.group(1) in GAIN_NAMES:
+        _set_joint_gain(d, name, joint.group(1), int(joint.group(2)), raw, nc)
     elif name in RUN_FIELDS:
         for run in _container(d, "runs", list, name):
             run[name] = raw if name == "controller" else parse_value(raw, name)

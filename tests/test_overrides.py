@@ -37,6 +37,18 @@ def test_gain_by_paper_symbol_scalar_and_per_joint(arm):
     assert sc.gains["beta4"] == arm.gains["beta4"]
 
 
+def test_one_joint_of_a_gain(arm, vdp):
+    sc = apply_overrides(arm, ["alpha4[1]=2.5"])
+    assert sc.gains["alpha4"] == (arm.gains["alpha4"][0], 2.5)
+    assert apply_overrides(arm, ["alpha2[0]=3", "alpha2[1]=4"]).gains["alpha2"] == (3.0, 4.0)
+    assert apply_overrides(vdp, ["beta1[0]=2"]).gains["beta1"] == (2.0,)
+    for bad, msg in (("alpha2[2]=1", "alpha2[2]: no such joint; the plant has 2 channel(s)"),
+                     ("alpha2[0]=1,2", "expected one number for one joint"),
+                     ("phi1[1]=1.5", "gains.phi1[1]: 1.5 is not allowed; expected 0 < phi1 < 1")):
+        with pytest.raises(ScenarioError, match=msg.replace("[", r"\[").replace("(", r"\(").replace(")", r"\)")):
+            apply_overrides(arm, [bad])
+
+
 def test_every_gain_name_is_accepted(vdp):
     for name in GAIN_NAMES:
         value = vdp.gain(name)

@@ -1,0 +1,543 @@
+"""The batch engine: many variants of one scenario, one metrics table.
+
+A *variant* is a list of ``NAME=VALUE`` assignments, spelled as for ``ftsmc run --set`` (see
+:mod:`ftsmc.core.overrides`): any gain (``alpha2``, one joint: ``alpha4[1]``), the initial state
+(``x0``), a plant parameter (``plant.params.m2``), the disturbance (``disturbance.amp``,
+``disturbance.freq_hz``), ``dt``, ... A mapping ``{NAME: value}`` is accepted too. Every variant goes
+through :func:`~ftsmc.core.overrides.apply_overrides`, i.e. through the same validator a preset
+file and ``--set`` go through: a variant it refuses is reported as ``refused`` with the
+validator's message and is never simulated.
+
+:func:`run_batch` simulates the chosen runs of every variant with :func:`~ftsmc.core.simulate.simulate`
+(the very function ``ftsmc run`` uses, so a variant's numbers equal ``ftsmc run --set ...`` bit for
+bit) and scores each trace with :func:`ftsmc.core.metrics.all_metrics` plus the Theorem 2 bounds
+(42), (45), (47) of that variant's gains. The work goes in chunks of variants:
+
+* locally, on a thread pool (the numba kernel releases the GIL, so every core is used);
+* with ``scheduler=ADDRESS`` (or a ``distributed.Client``), as Dask tasks of many variants each
+  on an existing Dask distributed cluster; the kernel is compiled once per worker (numba's
+  on-disk cache, warmed by a worker plugin). Results come back in the variants' order either way.
+
+``progress(done, total)`` is called from the calling thread as variants finish; ``cancel()`` is
+polled every :data:`POLL_S` s and, once true, stops the work (a running simulation stops within
+:data:`~ftsmc.core.simulate.CANCEL_CHUNK` steps) and raises :class:`~ftsmc.core.simulate.Cancelled`.
+
+Example::
+
+    from ftsmc.core import load_preset
+    from ftsmc.core.batch import run_batch
+    res = run_batch(load_preset("vdp-test1"), [["alpha2=1"], ["alpha2=2"], ["psi2=0.5"]], runs=["NFNTSMC"])
+    res.status[:, 0]            # array(['ok', 'ok', 'refused'], dtype=object)
+    res.value("reaching_time")  # (variants, runs, channels)
+    res.to_csv()                # one row per variant, run and channel
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+import os
+import threading
+import time
+import uuid
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor
+from concurrent.futures import wait as wait_futures
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterator, Mapping, Sequence
+
+import numpy as np
+
+from .bounds import scenario_bounds
+from .metrics import METRICS, all_metrics
+from .overrides import apply_overrides, parse_assignment
+from .scenario import Scenario, ScenarioError
+from .simulate import Cancelled, pack, simulate
+
+__all__ = [
+    "BATCH_STEP_BUDGET", "BOUND_NAMES", "BatchError", "BatchResult", "METRIC_NAMES", "POLL_S", "STATUSES",
+    "Variant", "assignments_of", "format_value", "run_batch",
+]
+
+#: Theorem 2's bounds for a variant's gains and a run's controller: T_r (42), T_s (45), T (47).
+BOUND_NAMES = ("bound_reaching", "bound_sliding", "bound_total")
+#: The columns of the table: every metric of :func:`ftsmc.core.metrics.all_metrics`, then the bounds.
+METRIC_NAMES: tuple[str, ...] = tuple(METRICS) + BOUND_NAMES
+#: A (variant, run) is ``ok``, ``diverged`` (the kernel stopped it: see the reason) or ``refused``
+#: (the validator rejected the variant, or a budget did: see the reason).
+STATUSES = ("ok", "diverged", "refused")
+#: Largest number of steps one batch may take, summed over its variants and runs (about ten
+#: minutes of arm simulation on two cores).
+BATCH_STEP_BUDGET = 2_000_000_000
+#: How often, in s, the calling thread reports progress and polls ``cancel``.
+POLL_S = 0.02
+#: How often, in s, a Dask task asks the scheduler whether the batch was cancelled.
+DASK_POLL_S = 0.1
+
+Variant = Sequence[str] | Mapping[str, Any]
+
+
+class BatchError(ScenarioError):
+    """A batch that cannot start (no variants, an unknown run, a step budget overrun): one line."""
+
+
+def format_value(value: Any) -> str:
+    """The ``VALUE`` text of an assignment: floats as their shortest round-trip repr (bit for bit)."""
+    if isinstance(value, (bool, np.bool_)):
+        return "true" if value else "false"
+    if value is None:
+        return "none"
+    if isinstance(value, (int, np.integer)):
+        return str(int(value))
+    if isinstance(value, (float, np.floating)):
+        return repr(float(value))
+    if isinstance(value, (list, tuple, np.ndarray)):
+        return ",".join(format_value(v) for v in value)
+    return str(value)
+
+
+def assignments_of(variant: Variant) -> tuple[str, ...]:
+    """A variant as ``NAME=VALUE`` strings (a mapping's values through :func:`format_value`)."""
+    if isinstance(variant, Mapping):
+        return tuple(f"{name}={format_value(v)}" for name, v in variant.items())
+    if isinstance(variant, str):
+        raise TypeError("a variant is a sequence of NAME=VALUE strings or a mapping, not one string")
+    return tuple(variant)
+
+
+@dataclass(frozen=True)
+class _Outcome:
+    """One (variant, run): status, reason, values[metric, channel] and steps simulated."""
+
+    status: str
+    reason: str
+    values: np.ndarray
+    steps: int = 0
+
+
+def _score(sc: Scenario, run_index: int, packed: Any, cancel: Callable[[], bool] | None) -> _Outcome:
+    run = sc.runs[run_index]
+    tr = simulate(sc, run, packed, cancel=cancel)
+    vals = np.full((len(METRIC_NAMES), sc.channels), np.nan)
+    if tr.ok:  # a diverged run is flagged, never scored
+        m = all_metrics(tr)
+        for i, name in enumerate(METRICS):
+            if m.get(name) is not None:
+                vals[i] = m[name]
+    for c, b in enumerate(scenario_bounds(sc, run.controller)):
+        vals[len(METRICS):, c] = (b.reaching, b.sliding, b.total)
+    return _Outcome(tr.status, tr.message, vals, int(tr.meta.get("steps", 0)))
+
+
+def _evaluate(sc: Scenario, runs: Sequence[int], cancel: Callable[[], bool] | None) -> list[_Outcome]:
+    pk = pack(sc)
+    return [_score(sc, r, pk, cancel) for r in runs]
+
+
+@dataclass(frozen=True)
+class BatchResult:
+    """The metrics table of a batch: one entry per variant, run and channel.
+
+    Attributes
+    ----------
+    base : Scenario
+        The scenario every variant starts from.
+    variants : tuple of tuple of str
+        Each variant's ``NAME=VALUE`` assignments, in the order given.
+    runs : tuple of str
+        Labels of the runs simulated (of ``base``).
+    status, reason : ndarray of str, shape (variants, runs)
+        ``ok`` / ``diverged`` / ``refused`` and why (empty when ok).
+    values : ndarray, shape (variants, runs, len(METRIC_NAMES), channels)
+        NaN where a metric does not exist (never settled, no observer, refused).
+    steps : int
+        Kernel steps simulated in all.
+    elapsed : float
+        Wall time of the batch, s.
+    scheduler : str
+        ``threads`` or the Dask scheduler's address.
+    """
+
+    base: Scenario
+    variants: tuple[tuple[str, ...], ...]
+    runs: tuple[str, ...]
+    status: np.ndarray
+    reason: np.ndarray
+    values: np.ndarray
+    steps: int
+    elapsed: float
+    scheduler: str = "threads"
+    metric_names: tuple[str, ...] = field(default=METRIC_NAMES)
+
+    def __len__(self) -> int:
+        return len(self.variants)
+
+    @property
+    def channels(self) -> int:
+        return self.values.shape[3]
+
+    def value(self, metric: str, run: int | str | None = None) -> np.ndarray:
+        """``metric`` per variant, run and channel, shape (variants, runs, channels); with ``run``
+        (index or label) shape (variants, channels)."""
+        if metric not in self.metric_names:
+            raise KeyError(f"{metric!r}; expected one of {', '.join(self.metric_names)}")
+        v = self.values[:, :, self.metric_names.index(metric), :]
+        return v if run is None else v[:, self.run_index(run)]
+
+    def run_index(self, run: int | str) -> int:
+        if isinstance(run, str):
+            return self.runs.index(run)
+        return int(run)
+
+    def variant_status(self) -> np.ndarray:
+        """Per variant: ``refused`` if refused, else ``diverged`` if any run diverged, else ``ok``."""
+        out = np.full(len(self.variants), "ok", dtype=object)
+        for i, row in enumerate(self.status):
+            if "refused" in row:
+                out[i] = "refused"
+            elif "diverged" in row:
+                out[i] = "diverged"
+        return out
+
+    def names(self) -> tuple[str, ...]:
+        """Every assigned NAME, in order of first appearance (the table's parameter columns)."""
+        seen: dict[str, None] = {}
+        for v in self.variants:
+            for a in v:
+                seen.setdefault(parse_assignment(a)[0], None)
+        return tuple(seen)
+
+    def rows(self) -> Iterator[dict[str, Any]]:
+        """Tidy records: variant, run, channel (1-based), each NAME's value text, status, reason, metrics."""
+        names = self.names()
+        for i, v in enumerate(self.variants):
+            given = dict(parse_assignment(a) for a in v)
+            for r, label in enumerate(self.runs):
+                for c in range(self.channels):
+                    row: dict[str, Any] = {"variant": i, "run": label, "channel": c + 1}
+                    row.update({n: given.get(n, "") for n in names})
+                    row["status"] = self.status[i, r]
+                    row["reason"] = self.reason[i, r]
+                    row.update({m: float(self.values[i, r, k, c]) for k, m in enumerate(self.metric_names)})
+                    yield row
+
+    def to_csv(self) -> str:
+        """:meth:`rows` as CSV; numbers as their round-trip repr, NaN as ``nan``."""
+        buf = io.StringIO()
+        w = None
+        for row in self.rows():
+            if w is None:
+                w = csv.DictWriter(buf, fieldnames=list(row), lineterminator="\n")
+                w.writeheader()
+            w.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+        return buf.getvalue()
+
+    def to_pandas(self):
+        """:meth:`rows` as a ``pandas.DataFrame`` (pandas is not a dependency of ftsmc)."""
+        import pandas as pd  # noqa: PLC0415
+
+        return pd.DataFrame.from_records(list(self.rows()))
+
+
+# ---------------------------------------------------------------------------------------------
+# Preparing: validation, run selection, the step budget
+
+
+def _run_indices(base: Scenario, runs: Sequence[int | str] | None) -> list[int]:
+    if runs is None:
+        return list(range(len(base.runs)))
+    labels = [r.label for r in base.runs]
+    out = []
+    for r in runs:
+        if isinstance(r, str):
+            if r not in labels:
+                raise BatchError(f"run: {r!r} is not a run of {base.name}; expected one of {', '.join(labels)}")
+            out.append(labels.index(r))
+        else:
+            if not 0 <= int(r) < len(labels):
+                raise BatchError(f"run: {r} is not a run index of {base.name}; expected 0 to {len(labels) - 1}")
+            out.append(int(r))
+    if not out:
+        raise BatchError("run: no runs chosen; expected at least one")
+    return out
+
+
+def prepare(base: Scenario, variants: Sequence[Variant]) -> tuple[tuple[tuple[str, ...], ...], list[Scenario | str]]:
+    """Each variant's assignments and its validated scenario, or the validator's message."""
+    texts = tuple(assignments_of(v) for v in variants)
+    out: list[Scenario | str] = []
+    for a in texts:
+        try:
+            out.append(apply_overrides(base, a))
+        except ScenarioError as exc:
+            out.append(str(exc))
+    return texts, out
+
+
+def batch_steps(scenarios: Sequence[Scenario | str], n_runs: int) -> int:
+    """Kernel steps a batch asks for (refused variants cost nothing)."""
+    return sum((sc.n_steps + 1) * n_runs for sc in scenarios if isinstance(sc, Scenario))
+
+
+# ---------------------------------------------------------------------------------------------
+# Executing: threads or Dask
+
+
+def _chunks(items: list, size: int) -> list[list]:
+    return [items[i:i + size] for i in range(0, len(items), size)]
+
+
+def _run_threads(jobs, runs, workers, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
+    stop = threading.Event()
+    lock = threading.Lock()
+    done = [0]
+
+    def task(items: list[tuple[int, Scenario]]) -> list[tuple[int, list[_Outcome]]]:
+        out = []
+        for i, sc in items:
+            if stop.is_set():
+                raise Cancelled("batch")
+            out.append((i, _evaluate(sc, runs, stop.is_set)))
+            with lock:
+                done[0] += 1
+        return out
+
+    results: dict[int, list[_Outcome]] = {}
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ftsmc-batch")
+    futures = [pool.submit(task, c) for c in _chunks(jobs, chunk)]
+    try:
+        pending = set(futures)
+        reported = -1
+        while pending:
+            finished, pending = wait_futures(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
+            for f in finished:
+                results.update(f.result())  # re-raises a worker's error here
+            if progress is not None and done[0] != reported:
+                reported = done[0]
+                progress(total - len(jobs) + reported, total)
+            if cancel is not None and cancel():
+                raise Cancelled("batch")
+    finally:
+        stop.set()
+        for f in futures:
+            f.cancel()
+        pool.shutdown(wait=True)  # the running simulations stop within CANCEL_CHUNK steps
+    return results
+
+
+def _throttled_event(name: str) -> Callable[[], bool]:
+    from distributed import Event  # noqa: PLC0415
+
+    ev = Event(name)
+    state = {"t": 0.0, "set": False}
+
+    def cancelled() -> bool:
+        now = time.monotonic()
+        if not state["set"] and now - state["t"] >= DASK_POLL_S:
+            state["t"] = now
+            state["set"] = bool(ev.is_set())
+        return state["set"]
+
+    return cancelled
+
+
+def _dask_task(items: list[tuple[int, Scenario]], runs: list[int], event: str) -> list[tuple[int, list[_Outcome]]]:
+    """One Dask task: a chunk of variants, evaluated in order on one worker thread."""
+    cancelled = _throttled_event(event)
+    out = []
+    for i, sc in items:
+        if cancelled():
+            raise Cancelled("batch")
+        out.append((i, _evaluate(sc, runs, cancelled)))
+    return out
+
+
+def warm_kernel() -> None:
+    """Compile (or load from numba's cache) the kernel for both plants with one tiny run each."""
+    from .presets import load_preset  # noqa: PLC0415
+
+    for name in ("vdp-test1", "arm-test1"):
+        sc = apply_overrides(load_preset(name), ["t_final=0.001"])
+        simulate(sc, sc.runs[0])
+
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
+except ImportError:  # the cluster extra is optional
+    _WorkerPlugin = object  # type: ignore[assignment,misc]
+
+
+class KernelWarmup(_WorkerPlugin):  # type: ignore[misc,valid-type]
+    """A Dask worker plugin: each worker compiles the kernel once, when it joins (numba cache)."""
+
+    name = "ftsmc-kernel-warmup"
+
+    def setup(self, worker: Any) -> None:
+        warm_kernel()
+
+
+def dask_client(address: str, *, timeout: float = 10.0):
+    """A ``distributed.Client`` for a scheduler address; one clear error if it cannot connect."""
+    try:
+        from distributed import Client  # noqa: PLC0415
+    except ImportError:
+        raise BatchError("--scheduler: Dask is not installed; install the extra: pip install 'ftsmc[cluster]'") from None
+    try:
+        return Client(address, timeout=timeout, set_as_default=False)
+    except (OSError, TimeoutError, ValueError) as exc:
+        msg = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+        raise BatchError(f"--scheduler: cannot connect to {address!r} ({msg})") from None
+
+
+def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
+    from distributed import Event  # noqa: PLC0415
+    from distributed import wait as dask_wait  # noqa: PLC0415
+
+    batch_id = uuid.uuid4().hex
+    event_name = f"ftsmc-cancel-{batch_id}"
+    client.register_plugin(KernelWarmup(), name=KernelWarmup.name)
+    chunks = _chunks(jobs, chunk)
+    futures = [client.submit(_dask_task, c, runs, event_name, key=f"ftsmc-batch-{batch_id}-{k}", pure=False)
+               for k, c in enumerate(chunks)]
+    size = {f.key: len(c) for f, c in zip(futures, chunks)}
+    results: dict[int, list[_Outcome]] = {}
+    pending = list(futures)
+    done = 0
+    try:
+        while pending:
+            try:
+                finished, not_done = dask_wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
+                pending = list(not_done)
+            except TimeoutError:
+                finished = set()
+            for f in finished:
+                results.update(f.result())  # re-raises a task's error here
+                done += size[f.key]
+            if finished and progress is not None:
+                progress(total - len(jobs) + done, total)
+            if cancel is not None and cancel():
+                raise Cancelled("batch")
+    except BaseException:
+        Event(event_name, client=client).set()  # running tasks stop at their next poll
+        client.cancel(futures)
+        raise
+    return results
+
+
+def _dask_threads(client: Any) -> int:
+    """Worker threads of the cluster (sizes the default chunk)."""
+    try:
+        return max(1, sum(w.get("nthreads", 1) for w in client.scheduler_info()["workers"].values()))
+    except Exception:  # noqa: BLE001 - a sizing hint only
+        return 1
+
+
+def default_workers() -> int:
+    return os.cpu_count() or 1
+
+
+def run_batch(
+    base: Scenario,
+    variants: Sequence[Variant],
+    *,
+    runs: Sequence[int | str] | None = None,
+    workers: int | None = None,
+    chunk: int | None = None,
+    scheduler: Any = None,
+    progress: Callable[[int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    max_steps: int = BATCH_STEP_BUDGET,
+) -> BatchResult:
+    """Simulate and score every variant of ``base``.
+
+    Parameters
+    ----------
+    base : Scenario
+        The scenario the variants modify.
+    variants : sequence of variants
+        Each a sequence of ``NAME=VALUE`` strings or a mapping ``{NAME: value}``.
+    runs : sequence of int or str, optional
+        The runs of ``base`` to simulate for every variant, by index or label; default all.
+    workers : int, optional
+        Threads of the local pool; default the number of cores.
+    chunk : int, optional
+        Variants per task; default a few tasks per thread (Dask: per worker thread).
+    scheduler : str or distributed.Client, optional
+        A Dask scheduler address (``tcp://host:8786``) or a connected client: run there.
+    progress : callable, optional
+        ``progress(done, total)`` in variants, from the calling thread.
+    cancel : callable, optional
+        Polled every :data:`POLL_S` s; once true the batch stops and raises ``Cancelled``.
+    max_steps : int
+        The largest total of kernel steps; more raises :class:`BatchError` before anything runs.
+
+    Returns
+    -------
+    BatchResult
+        In the variants' order, however the work was spread.
+
+    Raises
+    ------
+    BatchError
+        No variants, an unknown run, or a step budget overrun (nothing has run).
+    Cancelled
+        ``cancel()`` returned true.
+    """
+    if len(variants) == 0:
+        raise BatchError("variants: none given; expected at least one")
+    run_idx = _run_indices(base, runs)
+    texts, scenarios = prepare(base, variants)
+    steps = batch_steps(scenarios, len(run_idx))
+    if steps > max_steps:
+        raise BatchError(f"the batch asks for {steps:.3g} steps ({len(texts)} variants x {len(run_idx)} run(s)); "
+                         f"expected at most {max_steps:.3g}: fewer variants, a shorter t_final or a larger dt")
+    t0 = time.perf_counter()
+    jobs = [(i, sc) for i, sc in enumerate(scenarios) if isinstance(sc, Scenario)]
+    total = len(texts)
+    where = "threads"
+    results: dict[int, list[_Outcome]] = {}
+    if jobs:
+        if scheduler is not None:
+            own = isinstance(scheduler, str)
+            client = dask_client(scheduler) if own else scheduler
+            try:
+                where = str(client.scheduler.address)
+                size = chunk or max(1, math.ceil(len(jobs) / (4 * _dask_threads(client))))
+                results = _run_dask(jobs, run_idx, client, size, progress, cancel, total)
+            finally:
+                if own:
+                    client.close()
+        else:
+            n = max(1, workers or default_workers())
+            size = chunk or max(1, min(16, len(jobs) // (32 * n)))
+            if n == 1 and cancel is None and progress is None:
+                results = {i: _evaluate(sc, run_idx, None) for i, sc in jobs}
+            else:
+                results = _run_threads(jobs, run_idx, n, size, progress, cancel, total)
+    elif progress is not None:
+        progress(total, total)
+    nc = base.channels
+    nr = len(run_idx)
+    status = np.full((total, nr), "refused", dtype=object)
+    reason = np.full((total, nr), "", dtype=object)
+    values = np.full((total, nr, len(METRIC_NAMES), nc), np.nan)
+    done_steps = 0
+    for i, sc in enumerate(scenarios):
+        if not isinstance(sc, Scenario):
+            reason[i, :] = sc
+            continue
+        for r, o in enumerate(results[i]):
+            status[i, r], reason[i, r] = o.status, o.reason
+            values[i, r] = o.values
+            done_steps += o.steps
+    return BatchResult(
+        base=base,
+        variants=texts,
+        runs=tuple(base.runs[r].label for r in run_idx),
+        status=status,
+        reason=reason,
+        values=values,
+        steps=done_steps,
+        elapsed=time.perf_counter() - t0,
+        scheduler=where,
+    )
