@@ -15,7 +15,9 @@ import threading
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-from ftsmc.core.scenario import GAIN_NAMES, LoadChange, Options, Run, Scenario, Term, scenario_from_dict
+from ftsmc.core.scenario import (
+    GAIN_NAMES, LoadChange, Options, Run, Scenario, ScenarioError, Term, scenario_from_dict,
+)
 
 from ftsmc.app.dashboard.views.style import UI_MAX_SAMPLES
 
@@ -42,6 +44,23 @@ _VARIANT_BY_KEY = {(v.controller, v.observer): v for v in VARIANTS}
 AS_PRINTED_FLAGS: tuple[str, ...] = tuple(
     f.name for f in fields(Options) if f.type in ("bool", bool)
 )
+
+#: Steps one dashboard request may simulate, summed over its runs: four runs at the per-run cap
+#: (ftsmc.core.scenario.MAX_STEPS), about 25 s of kernel time on one core. Sixteen such runs (80 s)
+#: were accepted before, and however fairly the cores are shared, that is a minute of a 2-core
+#: server's time for one click.
+REQUEST_STEPS = 20_000_000
+
+
+def check_request(sc: Scenario) -> Scenario:
+    """``sc`` if the dashboard may simulate it (:data:`REQUEST_STEPS`); a one-line ScenarioError otherwise."""
+    total = len(sc.runs) * sc.n_steps
+    if total > REQUEST_STEPS:
+        raise ScenarioError(
+            f"steps: {len(sc.runs)} runs × {sc.n_steps:,} steps = {total:,} in one request; the dashboard "
+            f"simulates at most {REQUEST_STEPS:,} (fewer runs or initial states, a larger dt or a shorter duration)")
+    return sc
+
 
 #: Most disturbance terms per channel the panel shows.
 MAX_TERMS = 4
@@ -181,8 +200,10 @@ class EditableScenario:
             return d
 
     def to_scenario(self, *, for_ui: bool = False) -> Scenario:
-        """Validate the current state; raises ScenarioError (one line) if something is out of range."""
-        return scenario_from_dict(self.to_dict(for_ui=for_ui))
+        """Validate the current state; raises ScenarioError (one line) if something is out of range
+        (``for_ui``: also beyond the dashboard's step budget per request)."""
+        sc = scenario_from_dict(self.to_dict(for_ui=for_ui))
+        return check_request(sc) if for_ui else sc
 
     # Small setters, each under the lock, so concurrent callbacks never interleave a half edit.
 

@@ -15,6 +15,8 @@ from ftsmc.core.export import scenario_to_json, traces_to_csv, traces_to_json, t
 from ftsmc.core.scenario import MAX_FILE_BYTES, Scenario, ScenarioError, parse_scenario_json
 from ftsmc.core.trace import Trace
 
+from ftsmc.app.dashboard.model.state import check_request
+
 
 class Host(Protocol):
     def current_scenario(self) -> Scenario: ...
@@ -70,7 +72,7 @@ class ExportPanel:
     def _received(self) -> None:
         f = self.upload.value
         try:
-            sc = parse_scenario_json(f.content)
+            sc = check_request(parse_scenario_json(f.content))
         except ScenarioError as exc:
             self._host.notify(f"{f.name or 'upload'}: not loaded", str(exc), error=True)
             return

@@ -1,12 +1,15 @@
-"""The per-client simulation worker: latest request wins, stale work is dropped.
+"""The per-client simulation worker: latest request wins, stale work is dropped, tabs share fairly.
 
 GUI callbacks only call :meth:`SimWorker.request` (cheap, never blocks on a simulation). One
-thread per client takes the newest request and simulates its runs on a shared thread pool (the
-numba kernel releases the GIL, so runs go in parallel). Each run goes in chunks of
-:data:`ftsmc.core.simulate.CANCEL_CHUNK` steps and asks between chunks whether a newer request has
-arrived; if so it stops (:class:`ftsmc.core.simulate.Cancelled`), runs not started yet are dropped
-and the partial result is thrown away. A burst of slider events therefore collapses to the
-latest value, and stale work costs at most one chunk per run.
+thread per client takes the newest request and simulates its runs on the tab's own small thread
+pool (one thread per core; the numba kernel releases the GIL, so runs go in parallel). Each run
+goes in chunks of :data:`ftsmc.core.simulate.CANCEL_CHUNK` steps, and every chunk first takes a
+core from :data:`~ftsmc.app.dashboard.runtime.fairshare.FAIR_SHARE`, which serves the tabs
+round-robin: one tab's sixteen long runs no longer queue another tab's short one behind them.
+Between chunks a run asks whether a newer request has arrived; if so it stops
+(:class:`ftsmc.core.simulate.Cancelled`), runs not started yet are dropped and the partial result
+is thrown away. A burst of slider events therefore collapses to the latest value, and stale work
+costs at most one chunk per run.
 """
 
 from __future__ import annotations
@@ -15,15 +18,15 @@ import os
 import threading
 import time
 import traceback
-from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures import FIRST_COMPLETED, Executor, Future, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 from typing import Callable
 
-from ftsmc.core.scenario import Scenario
-from ftsmc.core.simulate import Cancelled, pack, simulate
+from ftsmc.core.scenario import Run, Scenario
+from ftsmc.core.simulate import Cancelled, Packed, pack, simulate
 from ftsmc.core.trace import Trace
 
-from ftsmc.app.dashboard.runtime.pools import shared_pool
+from ftsmc.app.dashboard.runtime.fairshare import FAIR_SHARE, FairShare
 
 #: Seconds of kernel time per step and run, measured on the arm (about 1 us); used for the estimate.
 SECONDS_PER_STEP = 1.2e-6
@@ -63,11 +66,16 @@ class SimWorker:
         on_error: Callable[[int, str], None] | None = None,
         pool: Executor | None = None,
         name: str = "ftsmc-worker",
+        share: FairShare | None = None,
     ) -> None:
         self._on_result = on_result
         self._on_progress = on_progress or (lambda p: None)
         self._on_error = on_error or (lambda rev, msg: None)
-        self._pool = pool or shared_pool()
+        self._share = share or FAIR_SHARE
+        # The tab's own threads: a run waiting for its turn at the cores blocks one of these, never
+        # a thread another tab needs.
+        self._own_pool = pool is None
+        self._pool = pool or ThreadPoolExecutor(max_workers=self._share.slots, thread_name_prefix=f"{name}-run")
         self._cond = threading.Condition()
         self._pending: tuple[int, Scenario] | None = None
         self._latest_rev = -1
@@ -117,6 +125,9 @@ class SimWorker:
                 while self._pending is None and not self._closed:
                     self._cond.wait()
                 if self._closed:
+                    if self._own_pool:  # here, so that no request is being submitted to it
+                        self._pool.shutdown(wait=False, cancel_futures=True)
+                    self._share.forget(self)
                     return
                 rev, sc = self._pending
                 self._pending = None
@@ -132,6 +143,28 @@ class SimWorker:
                 with self._cond:
                     self._busy = False
 
+    def _simulate_fairly(self, sc: Scenario, run: Run, packed: Packed, stale: Callable[[], bool]) -> Trace:
+        """One run, each chunk on a core granted by the fair share (released between chunks)."""
+        share = self._share
+        share.acquire(self)
+        held = True
+
+        def between_chunks() -> bool:
+            nonlocal held
+            share.release(self)
+            held = False
+            if stale():
+                return True
+            share.acquire(self)
+            held = True
+            return False
+
+        try:
+            return simulate(sc, run, packed, cancel=between_chunks)
+        finally:
+            if held:
+                share.release(self)
+
     def _run(self, rev: int, sc: Scenario) -> SimResult | None:
         t0 = time.perf_counter()
         self.simulations_started += 1
@@ -144,7 +177,7 @@ class SimWorker:
             return self.is_stale(rev)
 
         futures: dict[Future, int] = {
-            self._pool.submit(simulate, sc, r, packed, cancel=stale): i for i, r in enumerate(sc.runs)
+            self._pool.submit(self._simulate_fairly, sc, r, packed, stale): i for i, r in enumerate(sc.runs)
         }
         traces: list[Trace | None] = [None] * total
         remaining = set(futures)
