@@ -9,6 +9,7 @@ scenario loads to an equal one.
 
 from __future__ import annotations
 
+import itertools
 import json
 import math
 from dataclasses import asdict, dataclass, field, fields
@@ -19,6 +20,8 @@ from typing import Any, Mapping
 MAX_STEPS = 5_000_000
 #: Largest preset file the loader reads, in bytes.
 MAX_FILE_BYTES = 1_000_000
+#: Most runs one scenario compares.
+MAX_RUNS = 16
 
 CONTROLLERS = ("nfntsmc", "fntsmc", "ntsmc")
 PLANTS = ("vdp", "arm")
@@ -210,18 +213,43 @@ class Scenario:
 
 
 def _fail(key: str, value: Any, allowed: str) -> ScenarioError:
-    shown = json.dumps(value) if _jsonable(value) else repr(value)
+    shown = _preview(value)
     if len(shown) > 60:
         shown = shown[:57] + "..."
     return ScenarioError(f"{key}: {shown} is not allowed; expected {allowed}")
 
 
-def _jsonable(v: Any) -> bool:
+def _preview(v: Any, budget: int = 64, depth: int = 4) -> str:
+    """JSON-like text of ``v``, cut after about ``budget`` characters without ever serializing all of it
+    (a list of a million items must cost what a short one does: the message shows 60 characters)."""
+    if isinstance(v, (list, tuple)):
+        if depth == 0:
+            return "[...]"
+        parts, used = [], 2
+        for item in v[:8]:
+            if used > budget:
+                break
+            parts.append(_preview(item, budget - used, depth - 1))
+            used += len(parts[-1]) + 2
+        more = ", ..." if len(parts) < len(v) else ""
+        return "[" + ", ".join(parts) + more + "]"
+    if isinstance(v, Mapping):
+        if depth == 0:
+            return "{...}"
+        parts, used = [], 2
+        for k, item in itertools.islice(v.items(), 8):
+            if used > budget:
+                break
+            parts.append(f"{_preview(str(k), budget - used, 0)}: {_preview(item, budget - used, depth - 1)}")
+            used += len(parts[-1]) + 2
+        more = ", ..." if len(parts) < len(v) else ""
+        return "{" + ", ".join(parts) + more + "}"
+    if isinstance(v, str):
+        return json.dumps(v[:budget + 1])
     try:
-        json.dumps(v)
-        return True
+        return json.dumps(v)
     except (TypeError, ValueError):
-        return False
+        return repr(v)[:budget + 1]
 
 
 def _number(key: str, v: Any) -> float:
@@ -433,7 +461,7 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
             f"t_final/dt: {t_final:g}/{dt:g} = {steps:.0f} steps is over the budget; "
             f"expected at most {max_steps} steps per run"
         )
-    runs = _list("runs", m["runs"], 16)
+    runs = _list("runs", m["runs"], MAX_RUNS)
     if not runs:
         raise _fail("runs", m["runs"], "at least one run")
     figures = tuple(_figure(f"figures[{i}]", f) for i, f in enumerate(_list("figures", m.get("figures", []), 32)))

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import contextlib
 import time
+import uuid as uuid_mod
 from typing import Callable, Iterator, TypeVar
 
 from ftsmc.app.dashboard import Dashboard, warm_up
@@ -76,3 +77,12 @@ def tab(dash: Dashboard, timeout: float = WAIT) -> Iterator[tuple[ViserClient, C
         client.wait_for(lambda c: all(c.element(u) is not None for u in _input_uuids(app)), timeout=timeout,
                         what="the tab's widgets on the client")
         yield client, app
+
+
+def upload(client: ViserClient, button_uuid: str, filename: str, content: bytes, timeout: float = WAIT) -> None:
+    """Upload a file the way the browser does: a start message, then the content in one part."""
+    transfer = uuid_mod.uuid4().hex
+    client.send({"type": "FileTransferStartUpload", "source_component_uuid": button_uuid, "transfer_uuid": transfer,
+                 "filename": filename, "mime_type": "application/json", "part_count": 1, "size_bytes": len(content)})
+    client.send({"type": "FileTransferPart", "source_component_uuid": button_uuid, "transfer_uuid": transfer,
+                 "part_index": 0, "content": content}, timeout=timeout)

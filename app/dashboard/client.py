@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
+from collections import OrderedDict
 from typing import Callable, Iterator
 
 import plotly.graph_objects as go
@@ -37,6 +38,9 @@ from ftsmc.app.dashboard.runtime.worker import Progress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
+#: Uploaded presets a tab keeps in its preset list (the oldest goes first): 600 uploads of 0.93 MB
+#: once took a server to 862 MB, each one kept with its entry in the list.
+MAX_UPLOADS = 8
 #: Seconds between sending a result's plots and its 3D scene. The first scene of a tab waits
 #: longer: its first render compiles the WebGL shaders, which under software rendering stalls the
 #: page for seconds if it lands together with the first plots (measured with bench/latency.py).
@@ -57,7 +61,7 @@ class ClientApp:
         self._closed = False
         self.model = EditableScenario.from_scenario(load_preset(preset))
         self.preset_label = preset
-        self.uploaded: dict[str, Scenario] = {}
+        self.uploaded: OrderedDict[str, Scenario] = OrderedDict()  # oldest first, at most MAX_UPLOADS
         self.channel = 0
         self.last: SimResult | None = None
         self.requests = 0  # simulations asked of the worker (tests count these)
@@ -213,11 +217,16 @@ class ClientApp:
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name
-        self.uploaded[label] = sc
-        opts = list(self.scenario_panel.preset.options)
-        if label not in opts:
-            self.scenario_panel.preset.options = opts + [label]
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            self.uploaded[label] = sc
+            self.uploaded.move_to_end(label)
+            while len(self.uploaded) > MAX_UPLOADS:
+                self.uploaded.popitem(last=False)
+            opts = list(preset_names()) + list(self.uploaded)
+            if list(self.scenario_panel.preset.options) != opts:
+                with self.suppressed():  # a dropped label that was shown makes viser pick another
+                    self.scenario_panel.preset.options = opts
+            self._apply(EditableScenario.from_scenario(sc), label)
         self.notify("Preset loaded", f"{filename}: {sc.title or sc.name}")
 
     def show_scenario(self, sc: Scenario, label: str) -> None:

@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 from ftsmc.core.scenario import (
-    GAIN_NAMES, LoadChange, Options, Run, Scenario, ScenarioError, Term, scenario_from_dict,
+    GAIN_NAMES, MAX_RUNS, LoadChange, Options, Run, Scenario, ScenarioError, Term, scenario_from_dict,
 )
 
 from ftsmc.app.dashboard.views.style import UI_MAX_SAMPLES
@@ -81,28 +81,42 @@ def format_x0(x0: tuple[float, ...]) -> str:
     return "(" + ", ".join(f"{x:g}" for x in x0) + ")"
 
 
+#: Longest "more x(0)" text parsed (16 arm states of four long numbers fit in a quarter of it):
+#: a 1 MB entry took 6 - 20 s of the server's time before this cap, every tab waiting.
+MAX_X0_TEXT = 4000
+
+
+def _quoted(chunk: str, limit: int = 40) -> str:
+    return repr(chunk if len(chunk) <= limit else chunk[:limit] + "…")
+
+
 def parse_x0_list(text: str, channels: int) -> list[tuple[float, ...]]:
     """``"5, -2; 8, -1"`` -> [(5, -2), (8, -1)]; an arm state may give q only (then at rest).
 
-    Raises ValueError with a one-line message naming the bad entry.
+    Raises ValueError with a one-line message naming the bad entry (quoted, cut to 40 characters).
+    The length of the text and the number of states (:data:`ftsmc.core.scenario.MAX_RUNS`) are
+    checked before any state is parsed.
     """
+    if len(text) > MAX_X0_TEXT:
+        raise ValueError(f"initial states: {len(text):,} characters; at most {MAX_X0_TEXT:,}")
+    chunks = [c.strip().strip("()[]") for c in text.replace("\n", ";").split(";")]
+    chunks = [c for c in chunks if c]
+    if len(chunks) > MAX_RUNS:
+        raise ValueError(f"initial states: {len(chunks)} given; at most {MAX_RUNS} (runs per scenario)")
     out: list[tuple[float, ...]] = []
     n_full = 2 * channels
-    for k, chunk in enumerate(c for c in text.replace("\n", ";").split(";")):
-        chunk = chunk.strip().strip("()[]")
-        if not chunk:
-            continue
+    for k, chunk in enumerate(chunks):
         try:
             values = [float(v) for v in chunk.replace(" ", ",").split(",") if v.strip()]
         except ValueError:
-            raise ValueError(f"initial state {k + 1}: {chunk!r} is not a list of numbers") from None
+            raise ValueError(f"initial state {k + 1}: {_quoted(chunk)} is not a list of numbers") from None
         if channels == 2 and len(values) == 2:
             values += [0.0, 0.0]
         if len(values) != n_full:
             want = "x1, x2" if channels == 1 else "q1, q2 or q1, q2, dq1, dq2"
-            raise ValueError(f"initial state {k + 1}: {chunk!r} should be {want}")
+            raise ValueError(f"initial state {k + 1}: {_quoted(chunk)} should be {want}")
         if not all(abs(v) < 1e6 for v in values):
-            raise ValueError(f"initial state {k + 1}: {chunk!r} has a value beyond 1e6")
+            raise ValueError(f"initial state {k + 1}: {_quoted(chunk)} has a value beyond 1e6")
         out.append(tuple(values))
     return out
 
@@ -166,7 +180,13 @@ class EditableScenario:
         return known + [extra[k] for k in self.variants if k in extra and k not in {v.label for v in known}]
 
     def runs(self) -> list[Run]:
-        """Every chosen variant from every initial state; a preset's own label is kept where it matches."""
+        """Every chosen variant from every initial state; a preset's own label is kept where it matches.
+
+        Raises ScenarioError before building them if there would be more than MAX_RUNS."""
+        n_runs = len(self.variant_list()) * len(self.x0s)
+        if n_runs > MAX_RUNS:
+            raise ScenarioError(f"runs: {len(self.variant_list())} controllers × {len(self.x0s)} initial states = "
+                                f"{n_runs} runs; at most {MAX_RUNS}")
         named = {(r.controller, r.observer, r.x0): r.label for r in self.base.runs}
         out = []
         for v in self.variant_list():
