@@ -13,6 +13,8 @@ import math
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import numpy as np
+
 if TYPE_CHECKING:
     from .scenario import Scenario
 
@@ -136,3 +138,88 @@ def scenario_bounds(sc: "Scenario", controller: str = "nfntsmc", *, as_printed: 
                         reaching_as_printed=sc.options.reaching_as_printed)
         for c in range(sc.channels)
     ]
+
+
+# ---------------------------------------------------------------------------------------------
+# The Lyapunov view of the reaching phase: V = s^2 / 2 under the reaching law, once e_D = 0.
+
+
+@dataclass(frozen=True)
+class LyapunovRates:
+    """``V' = -a V^p - b V^q`` on one region of V = s^2/2 (the form of (41), scaled for V = s^2/2)."""
+
+    a: float
+    p: float
+    b: float
+    q: float
+
+    def rate(self, v: np.ndarray | float) -> np.ndarray | float:
+        """-V' at V (V >= 0)."""
+        return self.a * np.power(v, self.p) + self.b * np.power(v, self.q)
+
+
+#: V = s^2/2 at |s| = 1, where the switched exponents of Lemma 3 change.
+V_SWITCH = 0.5
+
+# The reaching law's two exponents (high-order term, low-order term) far from (|s| > 1) and near
+# (|s| <= 1) the surface: (37) for NFNTSMC, (53)/(55) as printed, (57) FNTSMC, (59) NTSMC.
+def _reaching_exponents(controller: str, psi2: float, phi2: float, reaching_as_printed: bool):
+    if controller == "nfntsmc" and not reaching_as_printed:
+        return (psi2, psi2), (1.0, phi2)
+    if controller in ("nfntsmc", "fntsmc"):
+        return (psi2, phi2), (1.0, phi2)
+    if controller == "ntsmc":
+        return (psi2, phi2), (psi2, phi2)
+    raise ValueError(f"no fixed-time reaching law for {controller!r}; expected one of {list(THEOREM2_CONTROLLERS)}")
+
+
+def reaching_lyapunov_rates(
+    alpha2: float, beta2: float, psi2: float, phi2: float, *, controller: str = "nfntsmc",
+    reaching_as_printed: bool = False,
+) -> tuple[LyapunovRates, LyapunovRates]:
+    """(far, near) rates of ``V' = -a V^p - b V^q`` for V = s^2/2 under the reaching law, e_D = 0.
+
+    From ``s' = -alpha2 sig(s)^k - beta2 sig(s)^g`` (40)-(41): ``V' = s s' = -alpha2 |s|^(k+1)
+    - beta2 |s|^(g+1)`` and ``|s| = (2V)^(1/2)``, so ``a = 2^p alpha2``, ``p = (k+1)/2``,
+    ``b = 2^q beta2``, ``q = (g+1)/2``. For (37): far from the surface (V > 1/2) p = q = (psi2+1)/2
+    (> 1: the fast approach from any distance), near it p = 1 and q = (phi2+1)/2 (< 1: finite time).
+    The paper's (41) writes the same with V3 = s^2 (then a = 2 alpha2, b = 2 beta2).
+    """
+    _check(alpha2, beta2, psi2, phi2)
+    out = []
+    for k, g in _reaching_exponents(controller, psi2, phi2, reaching_as_printed):
+        p, q = 0.5 * (k + 1.0), 0.5 * (g + 1.0)
+        out.append(LyapunovRates(a=2.0**p * alpha2, p=p, b=2.0**q * beta2, q=q))
+    return out[0], out[1]
+
+
+def lyapunov_envelope(
+    rates: tuple[LyapunovRates, LyapunovRates], v0: float, t: np.ndarray, *, v_floor: float = 1e-30
+) -> np.ndarray:
+    """V(t) of ``V' = -a V^p - b V^q`` from V(t[0]) = v0 (0 once it has reached ``v_floor``).
+
+    The time to go from v0 down to V is the integral of dV / (a V^p + b V^q); it is evaluated on a
+    logarithmic grid of V (in u = ln V the integrand V / rate(V) is smooth) with the switch at
+    V = 1/2 on a grid point, and inverted by interpolation. Comparison lemma: a V whose V' is at
+    most this right-hand side stays under the curve.
+    """
+    t = np.asarray(t, dtype=np.float64)
+    out = np.zeros_like(t)
+    if v0 <= v_floor:
+        return out
+    far, near = rates
+    lo = math.log(v_floor)
+    hi = math.log(v0)
+    pieces = [np.linspace(hi, max(lo, math.log(V_SWITCH)), 8000)] if v0 > V_SWITCH else []
+    start = min(hi, math.log(V_SWITCH))
+    pieces.append(np.linspace(start, lo, 16000))
+    u = np.concatenate(pieces)
+    v = np.exp(u)
+    rate = np.where(v > V_SWITCH, far.rate(v), near.rate(v))
+    f = v / rate  # dt/du with the sign flipped: t grows as u falls
+    du = -np.diff(u)
+    elapsed = np.concatenate([[0.0], np.cumsum(0.5 * (f[1:] + f[:-1]) * du)])
+    tau = t - t[0]
+    inside = tau < elapsed[-1]
+    out[inside] = np.exp(np.interp(tau[inside], elapsed, u))
+    return out

@@ -140,7 +140,7 @@ class ClientApp:
         with self.series_tab:
             self.joint_series = gui.add_dropdown("Joint", ["1", "2"], visible=False)
             gui.add_markdown(learn.timeseries_caption(self.model.base))
-            self.series = TimeSeriesPanel(gui, self.series_tab)
+            self.series = TimeSeriesPanel(gui, self.series_tab, on_log=self._redraw_series)
         with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
@@ -309,7 +309,7 @@ class ClientApp:
             t0 = time.perf_counter()
             # The uPlot series first (small binary arrays, drawn in a few ms), then the phase
             # plane (the default tab; plotly redraws slower), each in a frame of its own.
-            self.series.show(build_plots(sc, traces, c), self.client.atomic)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
             self.client.flush()
             self.phase_plot.figure = phase_figure(sc, traces, c, res.rev)
             self.client.flush()
@@ -385,6 +385,16 @@ class ClientApp:
         if self.last is not None:
             self._fig1_key = None
             self._publish(self.last, rev_check=False)
+
+    def _redraw_series(self) -> None:
+        """A log toggle changed: redraw the time series of the last result (no new simulation)."""
+        last = self.last
+        if last is None or self._closed:
+            return
+        with SCHEDULING.drawing(), self._publish_lock:
+            sc, traces = last.scenario, last.traces
+            c = min(self.channel, sc.channels - 1)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
 
     # -- playback ---------------------------------------------------------------------------
 

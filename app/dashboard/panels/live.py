@@ -323,7 +323,7 @@ class LivePanel:
                     self._pose(scene, e, recent)
         if plot_frame and window is not None:
             c = min(self._plot_channel, e.channels - 1)
-            specs = [sp for sp in build_plots(e.scenario, window, c, buckets=LIVE_BUCKETS) if sp.key in LIVE_CHARTS]
+            specs = build_plots(e.scenario, window, c, buckets=LIVE_BUCKETS, only=LIVE_CHARTS)
             self.series.show(specs, self._client.atomic)
         if n % STATUS_EVERY == 0 or not frame.running:
             self._status(frame)

@@ -1,4 +1,7 @@
-"""uPlot time series: the compared runs overlaid, min/max-decimated, with the Theorem 2 bound times marked.
+"""uPlot time series: the compared runs overlaid, min/max-decimated, with the phases and bounds marked.
+
+Every chart marks where each run arrives on s = 0 (the end of its reaching phase) and the bounds
+of Theorem 2 where they apply; the Lyapunov chart shows V = s²/2 under Lemma 3's envelope.
 
 :func:`build_plots` is pure (scenario and traces in, one :class:`UplotSpec` per chart out);
 :class:`TimeSeriesPanel` owns the viser handles and pushes new specs as binary arrays.
@@ -6,12 +9,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+from typing import Callable
 
 import numpy as np
 import viser
 import viser.uplot as U
 
+from ftsmc.core.bounds import has_theorem2_bounds, lyapunov_envelope, reaching_lyapunov_rates
+from ftsmc.core.metrics import entered_and_kept, reaching_time
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
 
@@ -27,6 +33,8 @@ class UplotSpec:
     title: str
     data: tuple[np.ndarray, ...]
     series: tuple[dict, ...]
+    scales: dict = field(default_factory=dict)  # x pinned to the data; y linear, log or clipped
+    axes: tuple[dict, ...] = ()  # "t (s)" and the y label with its unit
 
 
 def minmax_decimate(t: np.ndarray, ys: list[np.ndarray], buckets: int) -> tuple[np.ndarray, list[np.ndarray]]:
@@ -98,86 +106,281 @@ def _marker(x: np.ndarray, t_mark: float) -> np.ndarray | None:
     return m
 
 
-def _lines(sc: Scenario, traces: list[Trace], channel: int) -> list[tuple[str, str, list, list[tuple[str, float]]]]:
-    """(key, title, [(label, colour, width, dash, y)], [(marker label, time)]) for every chart."""
+#: Every chart's place, whatever order the signals first appear in (a preset change keeps it).
+CHART_ORDER = ("q", "x1", "e1", "x2", "e2", "s", "V", "u", "D", "D_err", "v")
+#: The log-scale toggles: name -> (label, the charts it turns to |y| on a log axis).
+LOG_TOGGLES: dict[str, tuple[str, tuple[str, ...]]] = {
+    "s": ("log |s|", ("s",)),
+    "x1": ("log |x1| (|ξ1| for the arm)", ("x1", "e1")),
+    "D_err": ("log |D̂ − D|", ("D_err",)),
+}
+#: |u| above this many times its 99th percentile counts as the start-up spike: the u chart is clipped there.
+U_CLIP_FACTOR = 1.5
+
+
+@dataclass(frozen=True)
+class _Chart:
+    key: str
+    title: str
+    unit: str  # the y axis label
+    lines: list  # (label, colour, width, dash, y)
+    marks: list  # (label, colour, dash, t)
+    log: bool = False
+    y_range: tuple[float, float] | None = None
+
+
+def _units(sc: Scenario, channel: int) -> dict[str, str]:
+    """Axis labels with units: rad, rad/s, N·m for the arm; the circuit's state in arbitrary units (a.u.)."""
+    if sc.plant.kind == "arm":
+        j = channel + 1
+        return {"q": f"q{j} (rad)", "e1": "ξ1 (rad)", "e2": "ξ2 (rad/s)", "s": "s (rad/s)", "V": "V (rad²/s²)",
+                "u": f"u{j} (N·m)", "D": "D (rad/s²)", "D_err": "D̂ − D (rad/s²)", "v": "v, |Ḋ| (rad/s³)"}
+    return {"x1": "x1 (a.u.)", "x2": "x2 (a.u./s)", "s": "s (a.u./s)", "V": "V (a.u.²/s²)", "u": "u (a.u./s²)",
+            "D": "D (a.u./s²)", "D_err": "D̂ − D (a.u./s²)", "v": "v, |Ḋ| (a.u./s³)"}
+
+
+def _log_unit(unit: str) -> str:
+    name, rest = unit.split(" (", 1)
+    return f"|{name}| ({rest[:-1]}, log)" if not name.startswith("V") else f"{name} ({rest[:-1]}, log)"
+
+
+def _fmt_t(t: float) -> str:
+    return f"{t:.3g} s"  # the Metrics tab's precision, so the two never disagree
+
+
+def observer_converged_time(tr: Trace, channel: int, *, rel_tol: float = 1e-3) -> float:
+    """When e_D = D̂ − D has become negligible (|e_D| <= rel_tol max|D|, kept): Theorem 2 counts from there.
+
+    A run without the observer qualifies from t = 0 only if D is zero (d = 0 and the plant is the
+    model); otherwise e_D = D never vanishes and NaN is returned.
+    """
+    d = tr["D"][:, channel]
+    scale = float(np.nanmax(np.abs(d))) if d.size else 0.0
+    if not tr.observer:
+        return float(tr.t[0]) if scale <= 1e-9 else float("nan")
+    err = np.abs(tr["D_hat"][:, channel] - d)
+    return float(entered_and_kept(tr.t, (err <= max(rel_tol * scale, 1e-9))[:, None])[0])
+
+
+def _envelope(sc: Scenario, tr: Trace, channel: int, t: np.ndarray, v_run: np.ndarray) -> tuple[float, np.ndarray] | None:
+    """Lemma 3's fixed-time envelope of V from the observer's convergence on; None where it does not apply."""
+    if not has_theorem2_bounds(tr.controller):
+        return None
+    t0 = observer_converged_time(tr, channel)
+    if not np.isfinite(t0):
+        return None
+    rates = reaching_lyapunov_rates(*(sc.gain(k, channel) for k in ("alpha2", "beta2", "psi2", "phi2")),
+                                    controller=tr.controller, reaching_as_printed=sc.options.reaching_as_printed)
+    k0 = int(np.searchsorted(t, t0))
+    if k0 >= t.size or not np.isfinite(v_run[k0]) or v_run[k0] <= 0.0:
+        return None
+    env = np.full(t.size, np.nan)
+    env[k0:] = lyapunov_envelope(rates, float(v_run[k0]), t[k0:])
+    return t0, _positive(env)
+
+
+def _u_range(lines: list, t: np.ndarray, traces: list[Trace]) -> tuple[tuple[float, float] | None, str]:
+    """A y range that keeps the start-up spike from flattening u, and the words stating the peak."""
+    ys = [ln[4] for ln in lines if np.isfinite(ln[4]).any()]
+    if not ys:
+        return None, ""
+    peak, where, who = -1.0, 0, 0
+    for i, y in enumerate(ys):
+        a = np.where(np.isfinite(y), np.abs(y), -1.0)
+        k = int(np.argmax(a))
+        if a[k] > peak:
+            peak, where, who = float(a[k]), k, i
+    lim = U_CLIP_FACTOR * max(float(np.quantile(np.abs(y[np.isfinite(y)]), 0.99)) for y in ys)
+    if not lim > 0.0 or peak <= lim:
+        return None, ""
+    lo = max(min(float(np.nanmin(y)) for y in ys), -lim)
+    hi = min(max(float(np.nanmax(y)) for y in ys), lim)
+    pad = 0.05 * (hi - lo)
+    words = (f": range clipped to the bulk of the samples; peak |u| = {peak:.4g} at t = {_fmt_t(float(t[where]))} "
+             f"({traces[who].label}); drag to zoom")
+    return (lo - pad, hi + pad), words
+
+
+def _positive(y: np.ndarray) -> np.ndarray:
+    """Zeros (and negatives) become gaps: a log axis cannot show them."""
+    out = np.array(y, dtype=np.float64)
+    out[~(out > 0.0)] = np.nan
+    return out
+
+
+def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] = frozenset(),
+           only: tuple[str, ...] | None = None) -> tuple[np.ndarray, list[_Chart]]:
+    """The time grid and every chart of one channel: its lines, markers and axis."""
     t, idx = _grid(traces)
     b = channel_bounds(sc, channel)
     arm = sc.plant.kind == "arm"
     j = channel + 1
+    units = _units(sc, channel)
     obs = [(i, tr) for i, tr in enumerate(traces) if tr.observer]
-    charts = []
+    logged = {key for name in log for key in LOG_TOGGLES[name][1]}
+    charts: list[_Chart] = []
 
     def per_run(name: str, fn=None):
         return [(tr.label, run_colour(i), 1.6, None, _take(tr, name, channel, idx[i], fn)) for i, tr in enumerate(traces)]
 
-    marks_total = [(f"T (47) = {b.total:.3g} s", b.total)]
+    # The two phases: each run's own arrival on s = 0 (the Metrics tab's number), on every chart.
+    reach = []
+    for i, tr in enumerate(traces):
+        t_r = float(reaching_time(tr)[channel])
+        if np.isfinite(t_r):
+            reach.append((f"{tr.label} on s = 0 at {_fmt_t(t_r)}", run_colour(i), (2, 2), t_r))
+    # Theorem 2's reaching bound of each controller in the runs (none for the classical baseline).
+    ctrls = list(dict.fromkeys(tr.controller for tr in traces))
+    bound_marks = []
+    for ctrl in ctrls:
+        cb = channel_bounds(sc, channel, ctrl)
+        if cb.applies:
+            colour = BOUND_COLOUR if len(ctrls) == 1 else run_colour(next(i for i, tr in enumerate(traces)
+                                                                          if tr.controller == ctrl))
+            name = "" if len(ctrls) == 1 else f" {ctrl.upper()}"
+            bound_marks.append((f"T_r (42){name} = {_fmt_t(cb.reaching)}", colour, (8, 4), cb.reaching))
+    marks_total = ([(f"T (47) = {_fmt_t(b.total)}", BOUND_COLOUR, (2, 3), b.total)] if b.applies else []) + reach
+
+    def chart(key: str, title: str, lines, marks: list, **kw) -> None:
+        if only is not None and key not in only:
+            return
+        lines = lines() if callable(lines) else lines
+        unit = kw.pop("unit", units[key])
+        if key in logged:
+            lines = [(lab, col, w, dash, _positive(np.abs(y))) for lab, col, w, dash, y in lines]
+            kw["log"], unit = True, _log_unit(unit)
+        charts.append(_Chart(key, title, unit, lines, marks, **kw))
+
     if arm:
         desired = [("q_d (desired)", BOUND_COLOUR, 1.4, (6, 4), _take(traces[0], "xd1", channel, idx[0]))]
-        charts.append(("q", f"q{j} against the desired q{j},d (Figs. 8, 17)", per_run("x1") + desired, []))
-        charts.append(("e1", f"Tracking error ξ1 = q{j} − q{j},d (Figs. 9, 13, 15, 18)", per_run("e1"), marks_total))
-        charts.append(("e2", f"Velocity error ξ2 = q̇{j} − q̇{j},d", per_run("e2"), marks_total))
+        chart("q", f"q{j} against the desired q{j},d (Figs. 8, 17)", lambda: per_run("x1") + desired, reach)
+        chart("e1", f"Tracking error ξ1 = q{j} − q{j},d (Figs. 9, 13, 15, 18)", lambda: per_run("e1"), marks_total)
+        chart("e2", f"Velocity error ξ2 = q̇{j} − q̇{j},d", lambda: per_run("e2"), marks_total)
     else:
-        charts.append(("x1", "x1 (Figs. 3a, 6a, 7a)", per_run("x1"), marks_total))
-        charts.append(("x2", "x2 (Figs. 3b, 6b, 7b)", per_run("x2"), marks_total))
+        chart("x1", "x1 (Figs. 3a, 6a, 7a)", lambda: per_run("x1"), marks_total)
+        chart("x2", "x2 (Figs. 3b, 6b, 7b)", lambda: per_run("x2"), marks_total)
     s_fig = "Figs. 10, 14, 16, 19" if arm else "Figs. 3c, 6c, 7c"
-    charts.append(("s", f"Sliding variable s ({s_fig})", per_run("s"), [(f"T_r (42) = {b.reaching:.3g} s", b.reaching)]))
-    charts.append(("u", f"Control input u{j if arm else ''}", per_run("u"), []))
+    chart("s", f"Sliding variable s ({s_fig}): the reaching phase, then sliding on s = 0", lambda: per_run("s"),
+          bound_marks + reach)
+
+    def lyapunov():
+        lines = []
+        for i, tr in enumerate(traces):
+            v_run = _take(tr, "s", channel, idx[i], lambda y: 0.5 * y * y)
+            lines.append((f"V = s²/2 ({tr.label})", run_colour(i), 1.6, None, _positive(v_run)))
+            env = _envelope(sc, tr, channel, t, v_run)
+            if env is not None:
+                lines.append((f"Lemma 3 envelope ({tr.label}) from t = {_fmt_t(env[0])}", run_colour(i), 1.2, (6, 3),
+                              env[1]))
+        return lines
+
+    chart("V", "Lyapunov view: V = s²/2 and the fixed-time envelope V̇ = −aV^p − bV^q of Lemma 3 (40)-(41), "
+          "from when D̂ has converged (sampling lets V trail it by a few steps near 0)",
+          lyapunov, bound_marks + reach, log=True, unit=_log_unit(units["V"]))
+    if only is None or "u" in only:
+        lines = per_run("u")
+        rng, words = _u_range(lines, t, traces)
+        chart("u", f"Control input u{j if arm else ''}{words}", lines, reach, y_range=rng)
     d_fig = "Fig. 11" if arm else "Fig. 4"
     if obs:
-        lines = []
-        for i, tr in obs:
-            lines.append((f"D ({tr.label})", run_colour(i), 1.2, None, _take(tr, "D", channel, idx[i])))
-            lines.append((f"D̂ ({tr.label})", run_colour(i), 2.0, (5, 3), _take(tr, "D_hat", channel, idx[i])))
-        charts.append(("D", f"Lumped disturbance D and the estimate D̂ (18) ({d_fig})", lines, []))
-        lines = []
-        for i, tr in obs:
-            lines.append((f"v ({tr.label})", run_colour(i), 2.0, None, _take(tr, "v", channel, idx[i])))
-            lines.append((f"|Ḋ| ({tr.label})", run_colour(i), 1.0, (3, 3), _take(tr, "D_dot", channel, idx[i], np.abs)))
+        def dist():
+            lines = []
+            for i, tr in obs:
+                # D a wide pale band, D̂ a thin dashed line on it: told apart even where they agree.
+                lines.append((f"D ({tr.label})", run_colour(i) + "55", 5.0, None, _take(tr, "D", channel, idx[i])))
+                lines.append((f"D̂ ({tr.label})", run_colour(i), 1.6, (5, 3), _take(tr, "D_hat", channel, idx[i])))
+            return lines
+
+        chart("D", f"Lumped disturbance D (wide, pale) and its estimate D̂ (18) (dashed) ({d_fig})", dist, reach)
+        chart("D_err", "Estimation error e_D = D̂ − D: the reaching bound (42) counts once it is 0",
+              lambda: [(f"D̂ − D ({tr.label})", run_colour(i), 1.6, None,
+                        _take(tr, "D_hat", channel, idx[i]) - _take(tr, "D", channel, idx[i])) for i, tr in obs], reach)
+
+        def gain():
+            lines = []
+            for i, tr in obs:
+                lines.append((f"v ({tr.label})", run_colour(i), 2.0, None, _take(tr, "v", channel, idx[i])))
+                lines.append((f"|Ḋ| ({tr.label})", run_colour(i), 1.0, (3, 3),
+                              _take(tr, "D_dot", channel, idx[i], np.abs)))
+            return lines
+
         v_fig = "Fig. 12" if arm else "Fig. 5"
-        charts.append(("v", f"Adaptive gain v (22) against |Ḋ|: Theorem 1 needs v > |Ḋ| ({v_fig})", lines, []))
+        chart("v", f"Adaptive gain v (22) against |Ḋ|: Theorem 1 needs v > |Ḋ| ({v_fig})", gain, reach)
     else:
-        lines = [("D", run_colour(0), 1.4, None, _take(traces[0], "D", channel, idx[0]))]
-        charts.append(("D", "Lumped disturbance D (no run uses the observer: tick NFNTSMC-ADO)", lines, []))
-    return [(key, title, lines, marks, t) for key, title, lines, marks in charts]
+        chart("D", "Lumped disturbance D (no run uses the observer: tick NFNTSMC-ADO)",
+              lambda: [("D", run_colour(0), 1.4, None, _take(traces[0], "D", channel, idx[0]))], reach)
+    return t, charts
 
 
-def build_plots(sc: Scenario, traces: list[Trace], channel: int = 0, buckets: int = SERIES_BUCKETS) -> list[UplotSpec]:
-    """One chart spec per signal group, for the given channel (joint)."""
+def build_plots(sc: Scenario, traces: list[Trace], channel: int = 0, buckets: int = SERIES_BUCKETS, *,
+                log: frozenset[str] | set[str] = frozenset(), only: tuple[str, ...] | None = None) -> list[UplotSpec]:
+    """One chart spec per signal group, for the given channel (joint).
+
+    ``log`` holds names of :data:`LOG_TOGGLES` whose charts show |y| on a log axis; ``only``
+    restricts the charts to these keys (the live view needs a few, often).
+    """
     specs = []
-    for key, title, lines, marks, t in _lines(sc, traces, channel):
-        x, ys = minmax_decimate(t, [ln[4] for ln in lines], buckets)
+    t, charts = _lines(sc, traces, channel, frozenset(log), only)
+    for ch in charts:
+        x, ys = minmax_decimate(t, [ln[4] for ln in ch.lines], buckets)
         series: list[dict] = [{"label": "t (s)"}]
         data: list[np.ndarray] = [x]
-        for (label, colour, width, dash, _), y in zip(lines, ys):
+        for (label, colour, width, dash, _), y in zip(ch.lines, ys):
             series.append(_series(label, colour, width, dash))
             data.append(y)
-        for label, t_mark in marks:
+        for label, colour, dash, t_mark in ch.marks:
             m = _marker(x, t_mark)
             if m is not None:
-                series.append({**_series(label, BOUND_COLOUR, 1.2, (2, 3)), "scale": _MARK_SCALE})
+                series.append({**_series(label, colour, 1.2, dash), "scale": _MARK_SCALE})
                 data.append(m)
-        specs.append(UplotSpec(key, title, tuple(data), tuple(series)))
+        if ch.log:
+            y_scale: dict = {"auto": True, "distr": 3, "log": 10}
+        elif ch.y_range is not None:
+            y_scale = {"auto": False, "range": ch.y_range}
+        else:
+            y_scale = {"auto": True}
+        # The time axis is pinned to this result's span, so it never keeps a previous preset's.
+        x_scale: dict = {"time": False, "auto": True}
+        if x.size > 1 and x[-1] > x[0]:
+            x_scale = {"time": False, "auto": False, "range": (float(x[0]), float(x[-1]))}
+        scales = {"x": x_scale, "y": y_scale, _MARK_SCALE: {"auto": False, "range": (0.0, 1.0)}}
+        axes = ({"scale": "x", "label": "t (s)"}, {"scale": "y", "label": ch.unit})
+        specs.append(UplotSpec(ch.key, ch.title, tuple(data), tuple(series), scales, axes))
     return specs
 
 
-def _scales() -> dict:
-    return {"x": U.Scale(time=False, auto=True), "y": U.Scale(auto=True),
-            _MARK_SCALE: U.Scale(auto=False, range=(0.0, 1.0))}
-
-
 class TimeSeriesPanel:
-    """The uPlot charts of one tab; charts are added or hidden as the set of signals changes."""
+    """The uPlot charts of one tab; charts are added or hidden as the set of signals changes.
 
-    def __init__(self, gui: viser.GuiApi, container: viser.GuiTabHandle, aspect: float = 2.4) -> None:
+    With ``on_log`` the panel offers the log-scale toggles of :data:`LOG_TOGGLES` (read them from
+    :attr:`log`); ``on_log()`` is called when one changes, to redraw the last result.
+    """
+
+    def __init__(self, gui: viser.GuiApi, container: viser.GuiTabHandle, aspect: float = 2.4,
+                 on_log: Callable[[], None] | None = None) -> None:
         self._gui = gui
         self._container = container  # charts are created later, from the worker thread
         self._aspect = aspect
         self._handles: dict[str, viser.GuiUplotHandle] = {}
-        self._order = 1000.0  # after the tab's caption and joint selector
+        self._base_order = 1000.0  # after the tab's caption, joint selector and toggles
+        self.toggles: dict[str, viser.GuiCheckboxHandle] = {}
+        if on_log is not None:
+            for name, (label, _) in LOG_TOGGLES.items():
+                box = gui.add_checkbox(label, False, hint=f"Show {label[4:]} on a logarithmic axis: "
+                                                          "the last decades of the convergence become visible.")
+                box.on_update(lambda _: on_log())
+                self.toggles[name] = box
 
     @property
     def handles(self) -> dict[str, viser.GuiUplotHandle]:
         return self._handles
+
+    @property
+    def log(self) -> frozenset[str]:
+        return frozenset(name for name, box in self.toggles.items() if box.value)
+
+    def _order(self, key: str) -> float:
+        return self._base_order + (CHART_ORDER.index(key) if key in CHART_ORDER else len(CHART_ORDER))
 
     def show(self, specs: list[UplotSpec], atomic) -> None:
         """Push the specs: existing charts get new data and series, new ones are created."""
@@ -186,15 +389,19 @@ class TimeSeriesPanel:
             for spec in specs:
                 h = self._handles.get(spec.key)
                 if h is None:
-                    self._order += 1.0
                     self._handles[spec.key] = self._gui.add_uplot(
-                        spec.data, spec.series, title=spec.title, scales=_scales(), aspect=self._aspect,
-                        legend=U.Legend(show=True, live=False), cursor=U.Cursor(drag=U.Cursor_Drag(x=True, y=False)),
-                        padding=(14, 20, 0, 4), order=self._order,
+                        spec.data, spec.series, title=spec.title, scales=spec.scales, axes=spec.axes,
+                        aspect=self._aspect, legend=U.Legend(show=True, live=False),
+                        cursor=U.Cursor(drag=U.Cursor_Drag(x=True, y=False)),
+                        padding=(14, 20, 0, 4), order=self._order(spec.key),
                     )
                     continue
                 if h.series != spec.series or len(h.data) != len(spec.data):
                     h.series = spec.series
+                if h.scales != spec.scales:
+                    h.scales = spec.scales
+                if h.axes != spec.axes:
+                    h.axes = spec.axes
                 h.data = spec.data
                 if h.title != spec.title:
                     h.title = spec.title
