@@ -1,4 +1,4 @@
-"""The ``ftsmc`` command line: presets, run, bounds, figures, sweep, serve.
+"""The ``ftsmc`` command line: presets, run, bounds, figures, sweep, map, serve.
 
 Exit codes: 0 success; 2 bad input (one line on stderr, never a traceback); 1 a run that
 diverged or a renderer that failed (the message says at what time and why). ``main(argv)``
@@ -11,6 +11,7 @@ import argparse
 import contextlib
 import json
 import math
+import re
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
@@ -23,12 +24,11 @@ from ftsmc.core.scenario import Scenario, ScenarioError, load_scenario
 from ftsmc.core.simulate import simulate_all
 
 from .progress import Progress
-from .summary import bounds_report, channel_bounds, run_summary
+from .summary import bounds_report, channel_bounds, run_summary, to_jsonable
 
 
-#: Largest sweep: runs, and steps summed over the runs (about 10 minutes on two cores).
+#: Largest sweep: runs (steps summed over the runs: ftsmc.core.batch.BATCH_STEP_BUDGET).
 SWEEP_MAX_RUNS = 100_000
-SWEEP_STEP_BUDGET = 2_000_000_000
 
 
 class UsageError(Exception):
@@ -256,13 +256,16 @@ def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if args.n > SWEEP_MAX_RUNS:
         raise UsageError(f"--n: {args.n}; expected at most {SWEEP_MAX_RUNS}")
     sc = _scenario(args)
-    if args.n * sc.n_steps > SWEEP_STEP_BUDGET:
-        raise UsageError(f"--n: {args.n} runs of {sc.n_steps} steps is over the budget of {SWEEP_STEP_BUDGET:.0e} "
+    from ftsmc.core.batch import BATCH_STEP_BUDGET
+
+    if args.n * sc.n_steps > BATCH_STEP_BUDGET:
+        raise UsageError(f"--n: {args.n} runs of {sc.n_steps} steps is over the budget of {BATCH_STEP_BUDGET:.0e} "
                          "steps; lower --n or --t-final")
+    with Progress(args.n, "sweep") as bar:
+        res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape,
+                        progress=lambda done, total: bar.step(done - bar.done), scheduler=args.scheduler)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    with Progress(args.n, "sweep") as bar:
-        res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape, on_done=bar.step)
     stem = f"sweep-{sc.name}"
     write_text_atomic(out_dir / f"{stem}.csv", sweep_csv(res))
     fig = sweep_figure(res)
@@ -274,6 +277,63 @@ def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         first = next(m for m, s in zip(res.messages, res.status) if s != "ok")
         err.write(f"ftsmc: {res.diverged} of {args.n} runs diverged; first: {first}\n")
         return 1
+    return 0
+
+
+def _safe_stem(name: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "scenario"
+
+
+def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from ftsmc.core.batch import METRIC_NAMES
+    from ftsmc.core.gainmap import parse_axis, run_map
+
+    from .figures import figure_html
+    from .gainmap import DEFAULT_METRICS, map_csv, map_figure, map_summary
+
+    x, y = parse_axis(args.x, "--x"), parse_axis(args.y, "--y")
+    for m in args.metric:
+        if m not in METRIC_NAMES:
+            raise UsageError(f"--metric: {m!r} is not a metric; expected one of {', '.join(METRIC_NAMES)}")
+    sc = _scenario(args)
+    labels = [r.label for r in sc.runs]
+    if args.run is not None and args.run not in labels:
+        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
+    run = labels.index(args.run) if args.run is not None else 0
+    observer = sc.runs[run].observer
+    metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if observer or m != "observer_rmse"]
+    if not observer and any(m in ("observer_rmse", "gain_condition_time") for m in metrics):
+        raise UsageError(f"--metric: run {labels[run]!r} has no observer, so observer_rmse and gain_condition_time "
+                         "do not exist; choose a run with the observer (--run)")
+    out_dir = Path(args.out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out: {args.out} is a file; expected a directory")
+    with Progress(x.n * y.n, "map") as bar:
+        res = run_map(sc, x, y, run=run, scheduler=args.scheduler,
+                      progress=lambda done, total: bar.step(done - bar.done))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"map-{_safe_stem(sc.name)}"
+    files = [out_dir / f"{stem}.csv"]
+    write_text_atomic(files[0], map_csv(res))
+    for m in metrics:
+        path = out_dir / f"{stem}-{m}.html"
+        write_text_atomic(path, figure_html(map_figure(res, m), f"{sc.name}: map of {m}"))
+        files.append(path)
+    summary = map_summary(res, metrics)
+    status = res.cell_status()
+    report = {"preset": sc.name, "run": labels[run], "x": x.text(), "y": y.text(), "cells": x.n * y.n,
+              "diverged": int((status == "diverged").sum()), "refused": int((status == "refused").sum()),
+              "steps": res.batch.steps, "elapsed_s": round(res.batch.elapsed, 3), "scheduler": res.batch.scheduler,
+              "metrics": summary, "files": [str(f) for f in files]}
+    if args.json:
+        _dump(to_jsonable(report), out)
+    else:
+        out.write(f"{sc.name}, run {labels[run]}: {x.n} x {y.n} map of {x.name} and {y.name}, "
+                  f"{res.batch.steps:,} steps in {res.batch.elapsed:.1f} s ({res.batch.scheduler})\n")
+        rows = [[m, str(v["scored"]), str(v["never"]), str(v["diverged"]), _fmt(v["min"]), _fmt(v["max"])]
+                for m, v in summary.items()]
+        out.write(_table(["metric", "scored", "never", "diverged", "min", "max"], rows) + "\n")
+        out.write(f"wrote {files[0]} and {len(files) - 1} heatmap(s) {out_dir / stem}-METRIC.html\n")
     return 0
 
 
@@ -337,6 +397,33 @@ Each run records 2000 samples; the runs share every core.
 """
 
 
+_MAP_HELP = f"""\
+--x and --y are NAME=LO:HI:N[:log], NAME spelled as in --set (a gain such as alpha2, one joint
+such as alpha4[1], x0 components are not axes, but plant.params.m2, disturbance.amp,
+disturbance.freq_hz, dt ... are): N values from LO to HI, evenly spaced or geometric (:log),
+2 <= N <= 200. Every value is checked against the gain's valid interval before anything runs.
+Cell (ix, iy) simulates the run (--run LABEL, default the first) with both values set.
+
+Writes DIR/map-NAME.csv (tidy: one row per cell, run and channel, with the status ok /
+diverged / refused and the reason, and every metric of 'ftsmc run --json') and one
+self-contained HTML heatmap DIR/map-NAME-METRIC.html per metric (default: {", ".join(
+    ("reaching_time", "settling_time", "bound_reaching", "bound_total", "max_abs_u", "chattering", "iae",
+     "control_energy", "observer_rmse"))}; observer_rmse only for a run with the observer). On the
+arm the heatmap shows the largest value over the joints. Diverged and never-settled cells are
+their own categories, never a colour of the scale; a star marks the preset's own values; the
+reaching / settling maps draw the level line where the measured time equals the Theorem 2 bound.
+Diverged cells are data, not a failure: the exit code is 0.
+
+--scheduler ADDRESS runs the cells on a Dask distributed cluster (see docs/batch.md).
+
+{OVERRIDE_HELP}
+
+examples:
+  ftsmc map arm-test1 --t-final 3 --x alpha2=0.5:4:40 --y beta2=0.5:4:40
+  ftsmc map vdp-test1 --x psi2=1.1:3:30 --y phi2=0.1:0.9:30 --metric settling_time --out maps
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ftsmc", description="Fixed-time NFNTSMC with an adaptive disturbance observer: "
                                           "the paper's scenarios, bounds and figures.")
@@ -371,6 +458,18 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--shape", choices=("ball", "box"), default="ball", help="ball (default) or box")
     q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
     q.add_argument("--out", default="sweep", metavar="DIR", help="output directory (default: sweep)")
+    q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
+
+    q = sub.add_parser("map", help="a metric over a grid of two gains (CSV + HTML heatmaps)", epilog=_MAP_HELP,
+                       formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--x", required=True, metavar="NAME=LO:HI:N[:log]", help="the horizontal axis")
+    q.add_argument("--y", required=True, metavar="NAME=LO:HI:N[:log]", help="the vertical axis")
+    q.add_argument("--metric", action="append", default=[], metavar="M", help="a metric to draw; repeatable")
+    q.add_argument("--run", metavar="LABEL", help="the run to simulate in every cell (default: the first)")
+    q.add_argument("--out", default="map", metavar="DIR", help="output directory (default: map)")
+    q.add_argument("--json", action="store_true", help="print the summary as JSON")
+    q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
 
     q = sub.add_parser("serve", help="start the browser dashboard")
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
@@ -403,6 +502,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
             return cmd_figures(args, out, err)
         if args.command == "sweep":
             return cmd_sweep(args, out, err)
+        if args.command == "map":
+            return cmd_map(args, out, err)
         return cmd_serve(args, err)
     except SystemExit as exc:  # --help
         return exc.code if isinstance(exc.code, int) else 0

@@ -6,28 +6,25 @@ the arm) or, with ``shape="box"``, from the box ``|xi_i(0)| <= radius``. Each st
 the scenario's first run (its controller and observer). If Theorem 2 holds, the reaching time
 stays below T_r (42) and the settling time below T (47) however large |xi(0)| is.
 
-The runs share one packed scenario and go through a thread pool: the kernel releases the GIL, so
-every core is used.
+The initial states are variants (``x0=...``) of one batch (:func:`ftsmc.core.batch.run_batch`): local
+threads over every core, or a Dask cluster with ``scheduler``.
 """
 
 from __future__ import annotations
 
 import csv
 import io
-import os
-import time
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
-from typing import Callable
+from typing import Any, Callable
 
 import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from ftsmc.core.batch import run_batch
 from ftsmc.core.kernel import signal
-from ftsmc.core.metrics import reaching_time, settling_time
-from ftsmc.core.scenario import Run, Scenario
-from ftsmc.core.simulate import pack, simulate
+from ftsmc.core.scenario import Scenario
+from ftsmc.core.simulate import pack
 
 from .summary import max_bounds
 
@@ -100,7 +97,9 @@ def run_sweep(
     shape: str = "ball",
     max_samples: int = SWEEP_MAX_SAMPLES,
     workers: int | None = None,
-    on_done: Callable[[], None] | None = None,
+    progress: Callable[[int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+    scheduler: Any = None,
 ) -> SweepResult:
     """Simulate ``n`` random initial states of ``sc`` (first run's controller) and time them.
 
@@ -112,48 +111,34 @@ def run_sweep(
         How many initial errors, drawn how (see the module docstring).
     max_samples : int
         Recorded samples per run; fewer make the sweep faster and time to t_final / max_samples.
-    workers : int, optional
-        Threads; default the number of cores.
-    on_done : callable, optional
-        Called after each run (progress display).
+    workers, progress, cancel, scheduler
+        As for :func:`ftsmc.core.batch.run_batch` (threads, ``progress(done, total)``, a cancel
+        poll, a Dask scheduler address or client).
     """
     if n < 1:
         raise ValueError(f"n: {n}; expected n >= 1")
     if not radius > 0:
         raise ValueError(f"radius: {radius}; expected radius > 0")
     sc = replace(sc, options=replace(sc.options, max_samples=min(max_samples, sc.options.max_samples)))
-    template = sc.runs[0]
     dim = 2 * sc.channels
     rng = np.random.default_rng(seed)
     xi0 = sample_errors(n, radius, dim, rng, shape)
     x0 = xi0 + desired_at_zero(sc)
-    packed = pack(sc)
-
-    def one(i: int) -> tuple[np.ndarray, np.ndarray, str, str]:
-        run = Run(label=f"sweep {i}", controller=template.controller, observer=template.observer,
-                  x0=tuple(float(v) for v in x0[i]))
-        tr = simulate(sc, run, packed)
-        if on_done is not None:
-            on_done()
-        return reaching_time(tr), settling_time(tr), tr.status, tr.message
-
-    t0 = time.perf_counter()
-    with ThreadPoolExecutor(max_workers=workers or os.cpu_count() or 1) as pool:
-        results = list(pool.map(one, range(n)))
-    elapsed = time.perf_counter() - t0
+    res = run_batch(sc, [{"x0": row} for row in x0], runs=[0], workers=workers, progress=progress, cancel=cancel,
+                    scheduler=scheduler)
     return SweepResult(
         scenario=sc,
         xi0=xi0,
         x0=x0,
-        reaching=np.array([r[0] for r in results]),
-        settling=np.array([r[1] for r in results]),
-        status=tuple(r[2] for r in results),
-        messages=tuple(r[3] for r in results),
-        bounds=max_bounds(sc, template.controller),
+        reaching=res.value("reaching_time", 0),
+        settling=res.value("settling_time", 0),
+        status=tuple(res.status[:, 0]),
+        messages=tuple(f"initial state {i}: {m}" if m else "" for i, m in enumerate(res.reason[:, 0])),
+        bounds=max_bounds(sc, sc.runs[0].controller),
         radius=radius,
         shape=shape,
         seed=seed,
-        elapsed=elapsed,
+        elapsed=res.elapsed,
     )
 
 

@@ -44,7 +44,7 @@ import uuid
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor
 from concurrent.futures import wait as wait_futures
 from dataclasses import dataclass, field
-from typing import Any, Callable, Iterator, Mapping, Sequence
+from typing import Any, Callable, Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 
@@ -56,7 +56,7 @@ from .simulate import Cancelled, pack, simulate
 
 __all__ = [
     "BATCH_STEP_BUDGET", "BOUND_NAMES", "BatchError", "BatchResult", "METRIC_NAMES", "POLL_S", "STATUSES",
-    "Variant", "assignments_of", "format_value", "run_batch",
+    "Variant", "assignments_of", "format_value", "rows_csv", "run_batch",
 ]
 
 #: Theorem 2's bounds for a variant's gains and a run's controller: T_r (42), T_s (45), T (47).
@@ -222,21 +222,26 @@ class BatchResult:
                     yield row
 
     def to_csv(self) -> str:
-        """:meth:`rows` as CSV; numbers as their round-trip repr, NaN as ``nan``."""
-        buf = io.StringIO()
-        w = None
-        for row in self.rows():
-            if w is None:
-                w = csv.DictWriter(buf, fieldnames=list(row), lineterminator="\n")
-                w.writeheader()
-            w.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
-        return buf.getvalue()
+        """:meth:`rows` as CSV (:func:`rows_csv`)."""
+        return rows_csv(self.rows())
 
     def to_pandas(self):
         """:meth:`rows` as a ``pandas.DataFrame`` (pandas is not a dependency of ftsmc)."""
         import pandas as pd  # noqa: PLC0415
 
         return pd.DataFrame.from_records(list(self.rows()))
+
+
+def rows_csv(rows: Iterable[Mapping[str, Any]]) -> str:
+    """Records as CSV, the first record's keys as the header; floats as their round-trip repr, NaN as ``nan``."""
+    buf = io.StringIO()
+    w = None
+    for row in rows:
+        if w is None:
+            w = csv.DictWriter(buf, fieldnames=list(row), lineterminator="\n")
+            w.writeheader()
+        w.writerow({k: repr(v) if isinstance(v, float) else v for k, v in row.items()})
+    return buf.getvalue()
 
 
 # ---------------------------------------------------------------------------------------------

@@ -40,3 +40,12 @@ def browser():
         b = pw.chromium.launch(executable_path=str(CHROMIUM), args=list(CHROMIUM_FLAGS))
         yield b
         b.close()
+
+
+@pytest.fixture(scope="session")
+def dask_cluster():
+    """A client of a real Dask cluster on loopback: a scheduler and 2 worker processes (one thread each)."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        yield client

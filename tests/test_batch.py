@@ -112,14 +112,6 @@ def test_cancel_stops_a_batch_promptly() -> None:
     assert stopped < 1.0, f"the batch took {stopped:.3f} s to stop (bench/batch.py measures the 0.2 s target)"
 
 
-@pytest.fixture(scope="module")
-def dask_cluster():
-    distributed = pytest.importorskip("distributed")
-    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-        yield client
-
-
 def test_dask_equals_threads_bit_for_bit(dask_cluster) -> None:
     sc = _short("arm-test2", 0.4)
     variants = [{"alpha2": a, "x0": [x, 0.5, 0.0, 0.0]} for a in (1.0, 2.5) for x in (-1.0, 2.0)]

@@ -18,20 +18,20 @@ import functools
 import json
 import math
 import threading
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, replace
 from typing import Callable
 
 import numpy as np
 
+from ftsmc.core.batch import run_batch
 from ftsmc.core.functions import omega0_coeffs, omega0_prime, omega1_prime, omega_coeffs
 from ftsmc.core.metrics import S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
 from ftsmc.core.metrics import reaching_time, settling_time
 from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.plants import free_swing_energy_drift
 from ftsmc.core.presets import load_preset
-from ftsmc.core.scenario import Run, Scenario, Signal
-from ftsmc.core.simulate import pack, simulate, simulate_all
+from ftsmc.core.scenario import Scenario, Signal
+from ftsmc.core.simulate import simulate_all
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.views.bounds import channel_bounds
@@ -198,21 +198,13 @@ def sweep(overrides: tuple[str, ...] = ()) -> Sweep:
     """The sweep's 24 initial states simulated with the preset's first run (NFNTSMC-ADO)."""
     sc = apply_overrides(load_preset(SWEEP_PRESET), ["t_final=6", "options.max_samples=3000", *overrides])
     states = [(r * a, r * b) for a, b in SWEEP_DIRECTIONS for r in SWEEP_RADII]
-    pk = pack(sc)
-    tmpl = sc.runs[0]
-
-    def one(x0):
-        tr = simulate(sc, Run("sweep", tmpl.controller, tmpl.observer, x0), pk)
-        return _reach(tr), float(settling_time(tr)[0]), tr.status
-
-    with ThreadPoolExecutor() as pool:
-        res = list(pool.map(one, states))
+    res = run_batch(sc, [{"x0": x0} for x0 in states], runs=[0])
     b = _bounds(sc)
     return Sweep(
         norm=np.array([math.hypot(*x) for x in states]),
-        reaching=np.array([r[0] for r in res]),
-        settling=np.array([r[1] for r in res]),
-        status=tuple(r[2] for r in res),
+        reaching=res.value("reaching_time", 0)[:, 0],
+        settling=res.value("settling_time", 0)[:, 0],
+        status=tuple(res.status[:, 0]),
         bound_reaching=b.reaching,
         bound_total=b.total,
     )

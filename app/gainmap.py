@@ -1,0 +1,145 @@
+"""Gain-map pictures and files: a plotly heatmap per metric and the tidy CSV (``ftsmc map``, Explore tab).
+
+Cells whose run diverged, was refused, or whose metric does not exist (never reached, never
+settled) are never given a colour of the metric's scale: they form their own categories, drawn
+in neutral colours outside the scale (with an x over diverged cells) and counted in the legend.
+The preset's own gains are marked with a star; on the reaching and settling maps (and on the maps
+of their bounds) the level line where the measured time equals Theorem 2's bound is drawn.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import plotly.graph_objects as go
+
+from ftsmc.core.batch import METRIC_NAMES, rows_csv
+from ftsmc.core.gainmap import MapResult, current_value
+
+#: What each metric is, for titles and colour bars.
+METRIC_LABELS: dict[str, str] = {
+    "reaching_time": "reaching time (s): |s| <= 1e-3 from then on",
+    "settling_time": "settling time (s): inside region R of Theorem 2 from then on",
+    "bound_reaching": "Theorem 2 bound T_r (42) (s)",
+    "bound_sliding": "Theorem 2 bound T_s (45) (s)",
+    "bound_total": "Theorem 2 bound T (47) (s)",
+    "max_abs_u": "max |u|",
+    "chattering": "chattering: total variation of u per second",
+    "iae": "IAE: integral of |xi1| dt",
+    "ise": "ISE: integral of xi1^2 dt",
+    "control_energy": "control energy: integral of u^2 dt",
+    "observer_rmse": "observer error: RMS of D_hat - D",
+    "gain_condition_time": "time after which v > |D'| (Theorem 1) holds",
+}
+assert set(METRIC_LABELS) <= set(METRIC_NAMES)
+#: The maps ``ftsmc map`` draws when no --metric is given.
+DEFAULT_METRICS = ("reaching_time", "settling_time", "bound_reaching", "bound_total", "max_abs_u", "chattering",
+                   "iae", "control_energy", "observer_rmse")
+#: Measured time and the Theorem 2 bound it is held against, for the level line.
+LEVEL_PAIRS = {"reaching_time": ("reaching_time", "bound_reaching"), "bound_reaching": ("reaching_time", "bound_reaching"),
+               "settling_time": ("settling_time", "bound_total"), "bound_total": ("settling_time", "bound_total")}
+#: Categories outside the colour scale: code, name, colour.
+CATEGORIES = ((1, "never (not by t_final)", "#bdbdbd"), (2, "diverged", "#262626"), (3, "refused", "#f2b8b5"))
+SCALE = "Viridis"
+
+
+def cell_categories(res: MapResult, metric: str, run: int | str = 0) -> np.ndarray:
+    """Per cell: 0 scored, 1 never (ok run, no value), 2 diverged, 3 refused."""
+    status = res.cell_status(run)
+    z = res.grid(metric, run)
+    cat = np.where(np.isfinite(z), 0, 1)
+    cat[status == "diverged"] = 2
+    cat[status == "refused"] = 3
+    return cat
+
+
+def _hover(res: MapResult, run: int | str) -> np.ndarray:
+    reason = res.batch.reason[:, res.batch.run_index(run)].reshape(res.shape)
+    status = res.cell_status(run)
+    return np.where(status == "ok", "", status + ": " + reason.astype(str))
+
+
+def map_figure(res: MapResult, metric: str, run: int | str = 0, *, height: int = 640) -> go.Figure:
+    """The heatmap of ``metric`` over the two axes, categories apart, with marker and level line."""
+    z = res.grid(metric, run)
+    cat = cell_categories(res, metric, run)
+    xs, ys = res.x.values, res.y.values
+    scored = np.where(cat == 0, z, np.nan)
+    label = METRIC_LABELS.get(metric, metric)
+    fig = go.Figure()
+    fig.add_trace(go.Heatmap(
+        x=xs, y=ys, z=scored, colorscale=SCALE, name=metric, hoverongaps=False,
+        colorbar={"title": {"text": metric, "side": "right"}, "x": 1.02},
+        customdata=_hover(res, run), hovertemplate=f"{res.x.name}=%{{x:.4g}}<br>{res.y.name}=%{{y:.4g}}<br>"
+                                                 f"{metric}=%{{z:.5g}}<extra></extra>",
+    ))
+    counts = {code: int((cat == code).sum()) for code, _, _ in CATEGORIES}
+    present = [c for c in CATEGORIES if counts[c[0]]]
+    if present:
+        codes = np.where(cat > 0, cat, np.nan).astype(float)
+        # A discrete scale of its own: each category one flat colour, none on the metric's scale.
+        scale = []
+        for code, _, colour in CATEGORIES:
+            lo, hi = (code - 1) / 3, code / 3
+            scale += [[lo, colour], [hi, colour]]
+        fig.add_trace(go.Heatmap(
+            x=xs, y=ys, z=codes, zmin=0.5, zmax=3.5, colorscale=scale, showscale=False, hoverongaps=False,
+            customdata=_hover(res, run), name="not scored",
+            hovertemplate=f"{res.x.name}=%{{x:.4g}}<br>{res.y.name}=%{{y:.4g}}<br>%{{customdata}}<extra></extra>",
+        ))
+        for code, name, colour in present:
+            fig.add_trace(go.Scatter(x=[None], y=[None], mode="markers", name=f"{name}: {counts[code]} cell(s)",
+                                     marker={"symbol": "square", "size": 12, "color": colour}))
+        if counts[2]:
+            iy, ix = np.nonzero(cat == 2)
+            # an x over each diverged cell: the map's hatching, legible in grey-scale print too
+            fig.add_trace(go.Scatter(x=xs[ix], y=ys[iy], mode="markers", showlegend=False, hoverinfo="skip",
+                                     marker={"symbol": "x-thin", "size": 7, "line": {"width": 1.5, "color": "#ffffff"}}))
+    if metric in LEVEL_PAIRS:
+        measured, bound = LEVEL_PAIRS[metric]
+        margin = (res.batch.value(measured, run) - res.batch.value(bound, run)).max(axis=1).reshape(res.shape)
+        finite = np.isfinite(margin)
+        if finite.any() and margin[finite].min() < 0 < margin[finite].max():
+            fig.add_trace(go.Contour(
+                x=xs, y=ys, z=margin, contours={"start": 0, "end": 0, "size": 1, "coloring": "none"},
+                line={"color": "#e31a1c", "width": 3, "dash": "dash"}, showscale=False, hoverinfo="skip",
+                name=f"{measured} = {bound}", showlegend=True,
+            ))
+        over = int((margin[finite] > 0).sum())
+        level_note = (f"; measured {measured.split('_')[0]} time above its bound in {over} of {int(finite.sum())} "
+                      "scored cells" + ("" if 0 < over < finite.sum() else " (no level line: one side only)"))
+    else:
+        level_note = ""
+    x0, y0 = current_value(res.batch.base, res.x.name), current_value(res.batch.base, res.y.name)
+    if x0 is not None and y0 is not None:
+        fig.add_trace(go.Scatter(x=[x0], y=[y0], mode="markers", name=f"{res.batch.base.name}'s own gains",
+                                 marker={"symbol": "star", "size": 16, "color": "#ff7f0e", "line": {"width": 1.5, "color": "#000"}},
+                                 hovertemplate=f"preset: {res.x.name}={x0:g}, {res.y.name}={y0:g}<extra></extra>"))
+    run_label = res.batch.runs[res.batch.run_index(run)]
+    joint = " (largest over the joints)" if res.batch.channels > 1 else ""
+    fig.update_layout(
+        title={"text": f"{res.batch.base.name}, {run_label}: {label}{joint}<br><sup>{res.x.n} x {res.y.n} cells"
+                       f"{level_note}</sup>", "x": 0.01},
+        xaxis={"title": res.x.name, "type": "log" if res.x.log else "linear"},
+        yaxis={"title": res.y.name, "type": "log" if res.y.log else "linear"},
+        template="plotly_white", height=height, legend={"orientation": "h", "y": -0.15},
+    )
+    return fig
+
+
+def map_csv(res: MapResult) -> str:
+    """Tidy: one row per cell, run and channel (ix, iy, the two values, status, reason, every metric)."""
+    return rows_csv(res.rows())
+
+
+def map_summary(res: MapResult, metrics: Any, run: int | str = 0) -> dict[str, Any]:
+    """Counts per metric: scored, never, diverged, refused cells, and the scored range."""
+    out: dict[str, Any] = {}
+    for m in metrics:
+        cat = cell_categories(res, m, run)
+        z = res.grid(m, run)[cat == 0]
+        out[m] = {"scored": int((cat == 0).sum()), "never": int((cat == 1).sum()),
+                  "diverged": int((cat == 2).sum()), "refused": int((cat == 3).sum()),
+                  "min": float(z.min()) if z.size else None, "max": float(z.max()) if z.size else None}
+    return out

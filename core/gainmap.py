@@ -1,0 +1,166 @@
+"""Gain maps: a metric over a grid of two parameters, one batch (:mod:`ftsmc.core.batch`).
+
+An axis is ``NAME=LO:HI:N[:log]`` with NAME spelled as for ``--set`` (``alpha2``, ``alpha4[1]``,
+``plant.params.m2``, ``disturbance.amp``, ...): N values from LO to HI, evenly spaced or, with
+``:log``, geometrically. Every value of both axes is checked against the validator before anything
+runs (:func:`check_axis`), so a range that leaves a gain's valid interval is refused up front.
+
+The grid's variants are ordered row by row: cell (iy, ix) is variant ``iy * nx + ix``.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from .batch import BATCH_STEP_BUDGET, BatchError, BatchResult, format_value, run_batch
+from .overrides import _tokens, apply_overrides
+from .scenario import GAIN_NAMES, Scenario, ScenarioError, scenario_to_dict
+
+__all__ = ["MAX_AXIS_POINTS", "Axis", "MapResult", "check_axis", "current_value", "parse_axis", "run_map"]
+
+#: Largest number of values on one axis.
+MAX_AXIS_POINTS = 200
+
+_AXIS = re.compile(r"^\s*([^=\s]+)\s*=\s*([^:]+):([^:]+):([^:]+)(?::(\w+))?\s*$")
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One axis of a map: ``n`` values of ``name`` from ``lo`` to ``hi`` (geometric if ``log``)."""
+
+    name: str
+    lo: float
+    hi: float
+    n: int
+    log: bool = False
+
+    @property
+    def values(self) -> np.ndarray:
+        if self.log:
+            return np.geomspace(self.lo, self.hi, self.n)
+        return np.linspace(self.lo, self.hi, self.n)
+
+    def text(self) -> str:
+        return f"{self.name}={format_value(self.lo)}:{format_value(self.hi)}:{self.n}" + (":log" if self.log else "")
+
+
+def parse_axis(text: str, flag: str = "--x") -> Axis:
+    """Read ``NAME=LO:HI:N[:log]``; one-line :class:`ScenarioError` on anything else."""
+    m = _AXIS.match(text)
+    if m is None:
+        raise ScenarioError(f"{flag}: {text!r}; expected NAME=LO:HI:N[:log], e.g. alpha2=0.5:4:40 or beta2=0.1:10:30:log")
+    name, lo_s, hi_s, n_s, scale = m.groups()
+    try:
+        lo, hi = float(lo_s), float(hi_s)
+    except ValueError:
+        raise ScenarioError(f"{flag}: {text!r}; LO and HI must be numbers") from None
+    try:
+        n = int(n_s)
+    except ValueError:
+        raise ScenarioError(f"{flag}: {text!r}; N must be a whole number") from None
+    if not (math.isfinite(lo) and math.isfinite(hi)):
+        raise ScenarioError(f"{flag}: {text!r}; LO and HI must be finite")
+    if not lo < hi:
+        raise ScenarioError(f"{flag}: {text!r}; expected LO < HI")
+    if not 2 <= n <= MAX_AXIS_POINTS:
+        raise ScenarioError(f"{flag}: {text!r}; expected 2 <= N <= {MAX_AXIS_POINTS}")
+    if scale not in (None, "log"):
+        raise ScenarioError(f"{flag}: {text!r}; the optional fourth part is 'log'")
+    if scale == "log" and lo <= 0:
+        raise ScenarioError(f"{flag}: {text!r}; a log axis needs LO > 0")
+    return Axis(name, lo, hi, n, scale == "log")
+
+
+def check_axis(sc: Scenario, axis: Axis, flag: str = "--x") -> list[Scenario]:
+    """Every value of ``axis`` through the validator; the first refused one is a one-line error."""
+    out = []
+    for v in axis.values:
+        try:
+            out.append(apply_overrides(sc, [f"{axis.name}={format_value(v)}"]))
+        except ScenarioError as exc:
+            raise ScenarioError(f"{flag} {axis.text()}: {exc}") from None
+    return out
+
+
+def map_steps(sc: Scenario, xs: list[Scenario], ys: list[Scenario]) -> int:
+    """Kernel steps of one run over the grid, from each axis value's dt and t_final (no grid built)."""
+    total = 0
+    for y in ys:
+        for x in xs:
+            dt = x.dt if x.dt != sc.dt else y.dt
+            t_final = x.t_final if x.t_final != sc.t_final else y.t_final
+            total += int(round(t_final / dt)) + 1
+    return total
+
+
+def current_value(sc: Scenario, name: str) -> float | None:
+    """The number ``name`` has in ``sc`` (a gain: its first joint unless indexed), or None."""
+    joint = re.fullmatch(r"([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]", name)
+    if name in GAIN_NAMES:
+        return float(sc.gains[name][0])
+    if joint and joint.group(1) in GAIN_NAMES and int(joint.group(2)) < sc.channels:
+        return float(sc.gains[joint.group(1)][int(joint.group(2))])
+    d: Any = scenario_to_dict(sc)
+    head, _, field = name.partition(".")
+    if head in ("disturbance", "desired") and field in ("amp", "freq_hz", "phase", "rate"):
+        terms = [t for ch in d[head] for t in ch]
+        return float(terms[0].get(field, 0.0)) if terms else None
+    try:
+        for tok in _tokens(name):
+            d = d[tok]
+    except (ScenarioError, KeyError, IndexError, TypeError):
+        return None
+    return float(d) if isinstance(d, (int, float)) and not isinstance(d, bool) else None
+
+
+@dataclass(frozen=True)
+class MapResult:
+    """A batch over the grid of ``x`` by ``y`` (cell (iy, ix) is variant iy * nx + ix)."""
+
+    x: Axis
+    y: Axis
+    batch: BatchResult
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return self.y.n, self.x.n
+
+    def grid(self, metric: str, run: int | str = 0, channel: int | None = None) -> np.ndarray:
+        """``metric`` on the grid, (ny, nx); ``channel`` None gives the largest over the channels
+        (NaN if any channel is NaN: the slowest joint decides whether a cell settled)."""
+        v = self.batch.value(metric, run)
+        v = v.max(axis=1) if channel is None else v[:, channel]
+        return v.reshape(self.shape)
+
+    def cell_status(self, run: int | str = 0) -> np.ndarray:
+        """``ok`` / ``diverged`` / ``refused`` per cell, (ny, nx)."""
+        return self.batch.status[:, self.batch.run_index(run)].reshape(self.shape)
+
+    def rows(self):
+        """The batch's tidy rows with the cell's ``ix``, ``iy`` in front."""
+        nx = self.x.n
+        for row in self.batch.rows():
+            i = row["variant"]
+            yield {"ix": i % nx, "iy": i // nx, **row}
+
+
+def map_variants(x: Axis, y: Axis) -> list[dict[str, float]]:
+    return [{x.name: float(vx), y.name: float(vy)} for vy in y.values for vx in x.values]
+
+
+def run_map(sc: Scenario, x: Axis, y: Axis, *, run: int | str = 0, **batch_kwargs: Any) -> MapResult:
+    """Check both axes, then simulate every cell's ``run`` (keywords go to :func:`run_batch`)."""
+    if x.name == y.name:
+        raise ScenarioError(f"--y: {y.name} is already the x axis; expected two different names")
+    steps = map_steps(sc, check_axis(sc, x, "--x"), check_axis(sc, y, "--y"))
+    budget = batch_kwargs.get("max_steps", BATCH_STEP_BUDGET)
+    if steps > budget:
+        # checked here too, before run_batch validates every cell: a huge grid fails at once
+        raise BatchError(f"the map asks for {steps:.3g} steps ({x.n} x {y.n} cells); expected at most {budget:.3g}: "
+                         "fewer cells, a shorter t_final or a larger dt")
+    return MapResult(x, y, run_batch(sc, map_variants(x, y), runs=[run], **batch_kwargs))
