@@ -47,6 +47,14 @@ MAX_UPLOADS = 8
 SCENE_DELAY = 0.4
 FIRST_SCENE_DELAY = 1.2
 
+#: Screen layouts: the standard side-by-side one, and two for a projector with one view enlarged.
+LAYOUTS = ("Standard", "Lecture: 3D view large", "Lecture: plots large")
+#: Panel widths in CSS pixels: standard (a 1600 px wide screen leaves the 3D view 560 px) and lecture.
+CONTROLS_WIDTH, PLOTS_WIDTH = 380, 660
+LECTURE_CONTROLS_WIDTH, LECTURE_PLOTS_WIDTH = 300, 700
+#: Larger type for a projector: the UI's rem-based sizes follow the root font size.
+LECTURE_STYLE = "<style>html { font-size: 18px; } .uplot, .u-legend { font-size: 14px; }</style>"
+
 
 class ClientApp:
     """The dashboard of one connected browser tab."""
@@ -99,7 +107,13 @@ class ClientApp:
     def _build_controls(self, preset: str) -> None:
         gui = self.gui
         gui.main_panel.dock_left()
-        gui.main_panel.set_width(380)
+        gui.main_panel.set_width(CONTROLS_WIDTH)
+        self.layout = gui.add_dropdown(
+            "Screen", LAYOUTS, initial_value=LAYOUTS[0],
+            hint="Standard: controls, 3D view and plots side by side (wide screens). For a projector "
+                 "(1280×720, 1024×768): larger type, narrower controls and one view enlarged at a time.")
+        self.layout.on_update(lambda _: self.set_layout(self.layout.value))
+        self._layout_style = gui.add_html("", visible=False)
         self.status = gui.add_markdown("Starting…")
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
         with gui.add_folder("Playback (3D)"):
@@ -127,6 +141,27 @@ class ClientApp:
         with self.live_tab:
             self.live = LivePanel(gui, self.client, self, self.live_plots_tab)
 
+    def set_layout(self, name: str) -> None:
+        """Apply one of :data:`LAYOUTS` to this tab: panel widths, collapsed panels and type size."""
+        main, plots = self.gui.main_panel, self.plots
+        if name == LAYOUTS[1]:  # the 3D view large: narrow controls, plots collapsed to a rail
+            main.expand()
+            main.set_width(LECTURE_CONTROLS_WIDTH)
+            plots.minimize()
+        elif name == LAYOUTS[2]:  # the plots large: narrow controls, the 3D view gives way
+            main.expand()
+            main.set_width(LECTURE_CONTROLS_WIDTH)
+            plots.expand()
+            plots.set_width(LECTURE_PLOTS_WIDTH)
+        else:
+            main.expand()
+            main.set_width(CONTROLS_WIDTH)
+            plots.expand()
+            plots.set_width(PLOTS_WIDTH)
+        lecture = name != LAYOUTS[0]
+        self._layout_style.content = LECTURE_STYLE if lecture else ""
+        self._layout_style.visible = lecture
+
     def _build_plots(self) -> None:
         gui = self.gui
         self.plots = gui.add_panel()
@@ -149,7 +184,7 @@ class ClientApp:
             self.learn_md = gui.add_markdown("")
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
         self.plots.dock_right()
-        self.plots.set_width(660)
+        self.plots.set_width(PLOTS_WIDTH)
         self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
         self.joint_series.on_update(lambda _: self._joint_chosen(self.joint_series.value))
 
@@ -271,7 +306,7 @@ class ClientApp:
             params = sc.plant.params if isinstance(sc.plant.params, ArmParams) else ArmParams()
             self._scene = ArmScene(self.client.scene, params)
         else:
-            self._scene = VdpScene(self.client.scene)
+            self._scene = VdpScene(self.client.scene, on_pick=self.start_from)
         self._scene.prepare(sc)
         self._scene_kind = kind
         self._camera_set = False
@@ -385,6 +420,17 @@ class ClientApp:
         if self.last is not None:
             self._fig1_key = None
             self._publish(self.last, rev_check=False)
+
+    def start_from(self, x0: tuple[float, ...]) -> None:
+        """A click on the 3D valley: the runs start from the clicked state (rounded to 3 digits)."""
+        m = self.model
+        if m.plant != "vdp":
+            return
+        new = tuple(float(f"{v:.3g}") for v in x0)
+        old = m.x0s[0]
+        if self.edit(lambda: m.set_primary_x0(new), lambda: m.set_primary_x0(old)):
+            with self.suppressed():
+                self.scenario_panel.show_x0(m)
 
     def _redraw_series(self) -> None:
         """A log toggle changed: redraw the time series of the last result (no new simulation)."""

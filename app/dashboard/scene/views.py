@@ -1,5 +1,5 @@
 """The 3D views: the two-link arm (one lane per compared run, the desired motion as a ghost) and,
-for the Van der Pol circuit, the trajectory in (x1, x2, s) on the sliding-variable sheet.
+for the Van der Pol circuit, the Lyapunov valley V = s²/2 over the phase plane with the runs on it.
 
 ``set_traces`` rebuilds what depends on the simulation; ``show(t)`` only moves things and is
 called by the playback loop many times a second, so it does no more than index arrays.
@@ -135,6 +135,21 @@ class ArmScene:
             self._lanes.append({"frame": frame, "arm": arm, "ghost": ghost, "rgb": rgb})
         self._scene.add_grid("/arm/floor", width=len(labels) * self.LANE + 1.0, height=4.0, cell_size=0.5,
                              position=((len(labels) - 1) * self.LANE / 2, 0.0, 0.0))
+        self._ticks(len(labels))
+
+    def _ticks(self, n_lanes: int) -> None:
+        """A metre scale: heights above the floor beside the first lane, reach along each lane's x."""
+        self._scene.add_frame("/arm/ticks", show_axes=False)
+        x_left = -(self._p.l1 + self._p.l2) - 0.3
+        for z in np.arange(0.0, 2 * self.BASE_Z + 0.01, 0.5):
+            self._scene.add_label(f"/arm/ticks/z{z:.1f}", f"{z:g} m", position=(x_left, 0.0, float(z)),
+                                  anchor="center-right", font_screen_scale=0.8)
+        reach = self._p.l1 + self._p.l2
+        for i in range(n_lanes):
+            for x in (-reach, -1.0, 0.0, 1.0, reach):
+                self._scene.add_label(f"/arm/ticks/lane{i}_x{x:+.2f}", f"{x:+.3g} m" if x else "0",
+                                      position=(i * self.LANE + x, -2.0, 0.0), anchor="top-center",
+                                      font_screen_scale=0.7)
 
     def set_traces(self, sc: Scenario, traces: list[Trace]) -> None:
         key = tuple(tr.label for tr in traces)
@@ -194,17 +209,74 @@ class ArmScene:
         self._root.remove()
 
 
+def nice_ticks(lo: float, hi: float, n: int = 5) -> np.ndarray:
+    """About ``n`` round tick values (1, 2 or 5 times a power of ten apart) inside [lo, hi]."""
+    if not hi > lo:
+        return np.array([lo])
+    raw = (hi - lo) / max(n - 1, 1)
+    mag = 10.0 ** math.floor(math.log10(raw))
+    count = lambda st: math.floor(hi / st) - math.ceil(lo / st) + 1  # noqa: E731
+    step = min((m * mag for m in (0.5, 1.0, 2.0, 5.0, 10.0)), key=lambda st: (abs(count(st) - n), -st))
+    ticks = np.arange(math.ceil(lo / step) * step, hi + 1e-9 * step, step)
+    return np.round(ticks, 12)
+
+
+def _tick(x: float) -> str:
+    return f"{x:.3g}"
+
+
+def pick_on_valley(origin, direction, height, half: float, z_top: float, n: int = 2000) -> tuple[float, float] | None:
+    """Where a click ray first meets the surface z = height(x, y) inside the box |x|, |y| <= half.
+
+    ``height`` takes display coordinates (arrays) and returns display heights. The ray is
+    sampled at ``n`` points and its first crossing of the sheet inside the box (from above, or from
+    below after passing under a clipped rim, as the renderer's own hit test would report) refined
+    by bisection.
+    Returns display (x, y), or None when the ray misses.
+    """
+    o = np.asarray(origin, dtype=np.float64)
+    d = np.asarray(direction, dtype=np.float64)
+    d = d / max(float(np.linalg.norm(d)), 1e-300)
+    reach = float(np.linalg.norm(o)) + 4.0 * max(half, z_top)
+    ts = np.linspace(0.0, reach, n)
+    pts = o[None, :] + ts[:, None] * d[None, :]
+    inside = np.flatnonzero((np.abs(pts[:, 0]) <= half) & (np.abs(pts[:, 1]) <= half))
+    if inside.size < 2:
+        return None
+    above = pts[inside, 2] - height(pts[inside, 0], pts[inside, 1]) > 0.0
+    cross = np.flatnonzero(above[:-1] != above[1:])  # the first crossing of the sheet, from either side
+    if cross.size == 0 or inside[cross[0] + 1] != inside[cross[0]] + 1:
+        return None
+    k = int(inside[cross[0] + 1])
+    side = bool(above[cross[0]])
+    a, b = ts[k - 1], ts[k]
+    for _ in range(50):
+        m = 0.5 * (a + b)
+        p = o + m * d
+        if (p[2] - float(height(np.array([p[0]]), np.array([p[1]]))[0]) > 0.0) != side:
+            b = m
+        else:
+            a = m
+    p = o + b * d
+    return float(p[0]), float(p[1])
+
+
 class VdpScene:
-    """(x1, x2, s) space: the sheet s = x2 + f(x1) coloured by region, its zero line and the runs on it."""
+    """The Lyapunov valley V = s²/2 over the phase plane (x1, x2): reaching is rolling down into it,
+    sliding is moving along its floor s = 0 to the origin. Clicking the valley starts the runs from
+    the state clicked."""
 
     HALF = 2.0  # half-size of the display box; each axis is scaled into it
+    TOP = 1.6  # display height of the highest V drawn
 
-    def __init__(self, scene: viser.SceneApi) -> None:
+    def __init__(self, scene: viser.SceneApi, on_pick=None) -> None:
         self._scene = scene
         self._root = scene.add_frame("/vdp", show_axes=False)
         self._runs: list[dict] = []
         self._sheets: dict[int, viser.MeshHandle] = {}
         self._key: tuple = ()
+        self._on_pick = on_pick  # on_pick((x1, x2)): a click on the valley
+        self._labels: list = []
 
     @property
     def lane_count(self) -> int:
@@ -216,59 +288,107 @@ class VdpScene:
                                     point_shape="circle", precision="float32")
 
     def _scale(self, traces: list[Trace]) -> np.ndarray:
-        e = np.vstack([np.column_stack([tr["e1"][:, 0], tr["e2"][:, 0], tr["s"][:, 0]]) for tr in traces])
+        """Half-spans of x1 and x2 and the top V drawn (the largest V(0), so every start is on the valley)."""
+        e = np.vstack([np.column_stack([tr["e1"][:, 0], tr["e2"][:, 0], 0.5 * tr["s"][:, 0] ** 2]) for tr in traces])
         e = e[np.all(np.isfinite(e), axis=1)]
         span = np.maximum(np.abs(e).max(axis=0) if e.size else np.ones(3), [1.2, 0.5, 0.5])
-        return span * 1.05
+        return span * np.array([1.05, 1.05, 1.1])
 
-    def _sheet(self, sc: Scenario, span: np.ndarray) -> None:
+    def _height(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
+        """Display height of the valley at display coordinates (x, y)."""
+        k, f = self._k, self._f
+        x1, x2 = x / k[0], y / k[1]
+        s = x2 + np.interp(x1, f[0], f[1])
+        return np.minimum(0.5 * s * s, self._v_top) * k[2]
+
+    def _sheet(self, sc: Scenario, span: np.ndarray, controller: str) -> None:
         delta = sc.gain("delta", 0)
-        k = self.HALF / span
-        x2 = np.linspace(-span[1], span[1], 40)
+        self._v_top = span[2]
+        k = np.array([self.HALF / span[0], self.HALF / span[1], self.TOP / span[2]])
+        self._k = k
+        x_all = np.linspace(-span[0], span[0], 801)
+        self._f = (x_all, -surface_x2(sc, controller, x_all))  # s(x1, 0), for picking
+        x2 = np.linspace(-span[1], span[1], 48)
+        # The three regions of (17) in their colours; another controller's valley in one piece.
+        pieces = region_bounds(delta, -span[0], span[0]) if controller == "nfntsmc" else [(0, -span[0], span[0])]
         for region in range(3):
             verts, faces = [], []
-            for reg, lo, hi in region_bounds(delta, -span[0], span[0]):
+            for reg, lo, hi in pieces:
                 if reg != region:
                     continue
-                x1 = np.linspace(lo, hi, max(6, int(80 * (hi - lo) / (2 * span[0]))))
-                f = -surface_x2(sc, "nfntsmc", x1)  # s(x1, 0)
+                x1 = np.linspace(lo, hi, max(6, int(90 * (hi - lo) / (2 * span[0]))))
+                f = -surface_x2(sc, controller, x1)  # s(x1, 0)
                 X1, X2 = np.meshgrid(x1, x2, indexing="ij")
-                S = X2 + f[:, None]
+                V = np.minimum(0.5 * (X2 + f[:, None]) ** 2, span[2])
                 base = sum(v.shape[0] for v in verts)
-                verts.append(np.column_stack([X1.ravel() * k[0], X2.ravel() * k[1], np.clip(S.ravel(), -span[2], span[2]) * k[2]]))
+                verts.append(np.column_stack([X1.ravel() * k[0], X2.ravel() * k[1], V.ravel() * k[2]]))
                 ni, nj = X1.shape
-                ok = np.abs(S) <= span[2]
-                for i in range(ni - 1):
-                    for j in range(nj - 1):
-                        if ok[i, j] and ok[i + 1, j] and ok[i, j + 1] and ok[i + 1, j + 1]:
-                            a, b, c, d = (base + i * nj + j, base + (i + 1) * nj + j, base + i * nj + j + 1,
-                                          base + (i + 1) * nj + j + 1)
-                            faces += [(a, b, d), (a, d, c)]
+                ii, jj = np.meshgrid(np.arange(ni - 1), np.arange(nj - 1), indexing="ij")
+                a = (base + ii * nj + jj).ravel()
+                faces.append(np.column_stack([a, a + nj, a + nj + 1]))
+                faces.append(np.column_stack([a, a + nj + 1, a + 1]))
             old = self._sheets.pop(region, None)
             if old is not None:
                 old.remove()
             if faces:
-                self._sheets[region] = self._scene.add_mesh_simple(
-                    f"/vdp/sheet{region}", np.vstack(verts).astype(np.float32), np.array(faces, dtype=np.uint32),
-                    color=hex_to_rgb(REGION_LINE_COLOURS[region]), opacity=0.35, side="double", material=MATERIAL,
+                colour = REGION_LINE_COLOURS[region] if controller == "nfntsmc" else "#4d4d4d"
+                mesh = self._scene.add_mesh_simple(
+                    f"/vdp/sheet{region}", np.vstack(verts).astype(np.float32), np.vstack(faces).astype(np.uint32),
+                    color=hex_to_rgb(colour), opacity=0.45, side="double", material=MATERIAL,
                     cast_shadow=False, receive_shadow=False)
-        x1 = np.linspace(-span[0], span[0], 400)
-        x2s = surface_x2(sc, "nfntsmc", x1)
+                if self._on_pick is not None:
+                    mesh.on_click(self._clicked)
+                self._sheets[region] = mesh
+        x2s = surface_x2(sc, controller, x_all)
         keep = np.abs(x2s) <= span[1]
-        pts = np.column_stack([x1 * k[0], x2s * k[1], np.zeros_like(x1)])[keep]
-        self._scene.add_point_cloud("/vdp/zero_line", _dense(pts), (20, 20, 20), point_size=0.03,
+        pts = np.column_stack([x_all * k[0], x2s * k[1], np.zeros_like(x_all)])[keep]
+        self._scene.add_point_cloud("/vdp/zero_line", _dense(pts), (20, 20, 20), point_size=0.035,
                                     point_shape="circle", precision="float32")
-        self._scene.add_grid("/vdp/s0", width=2 * self.HALF, height=2 * self.HALF, cell_size=self.HALF / 4,
-                             plane="xy", cell_color=(210, 210, 210), section_color=(170, 170, 170))
-        for name, pos, text in (("x1", (self.HALF + 0.15, 0, 0), f"x1 (±{span[0]:.3g})"),
-                                ("x2", (0, self.HALF + 0.15, 0), f"x2 (±{span[1]:.3g})"),
-                                ("s", (0, 0, self.HALF + 0.15), f"s (±{span[2]:.3g})")):
-            self._scene.add_label(f"/vdp/axis_{name}", text, position=pos, anchor="center-center")
-        self._k = k
+        self._scene.add_grid("/vdp/floor", width=2 * self.HALF, height=2 * self.HALF, cell_size=self.HALF / 4,
+                             plane="xy", cell_color=(220, 220, 220), section_color=(180, 180, 180),
+                             position=(0.0, 0.0, -0.005))
+        self._axes(span, k, controller)
+
+    def _axes(self, span: np.ndarray, k: np.ndarray, controller: str) -> None:
+        """Axis names and tick values in the state's own units, on the box's edges."""
+        for h in self._labels:
+            h.remove()
+        self._labels = []
+        h, add = self.HALF, self._scene.add_label
+        name = "NFNTSMC (15)" if controller == "nfntsmc" else controller.upper().replace("_", "-")
+        self._labels += [
+            add("/vdp/axis_x1", "x1", position=(h + 0.3, -h, 0.0), anchor="center-center"),
+            add("/vdp/axis_x2", "x2", position=(-h, h + 0.3, 0.0), anchor="center-center"),
+            add("/vdp/axis_v", f"V = s²/2 ({name} surface)", position=(-h, h, self.TOP + 0.3), anchor="bottom-center"),
+        ]
+        for i, v in enumerate(nice_ticks(-span[0], span[0])):
+            self._labels.append(add(f"/vdp/tick_x1_{i}", _tick(v), position=(v * k[0], -h - 0.15, 0.0),
+                                    anchor="top-center", font_size_mode="screen", font_screen_scale=0.8))
+        for i, v in enumerate(nice_ticks(-span[1], span[1])):
+            self._labels.append(add(f"/vdp/tick_x2_{i}", _tick(v), position=(-h - 0.15, v * k[1], 0.0),
+                                    anchor="center-right", font_size_mode="screen", font_screen_scale=0.8))
+        for i, v in enumerate(nice_ticks(0.0, span[2], 4)):
+            self._labels.append(add(f"/vdp/tick_v_{i}", _tick(v), position=(-h, h, v * k[2]),
+                                    anchor="center-right", font_size_mode="screen", font_screen_scale=0.8))
+        z = np.linspace(0.0, self.TOP, 60)
+        self._scene.add_point_cloud("/vdp/v_axis", np.column_stack([np.full(60, -h), np.full(60, h), z]).astype(np.float32),
+                                    (90, 90, 90), point_size=0.02, point_shape="circle", precision="float32")
+
+    def _clicked(self, event) -> None:
+        hit = pick_on_valley(event.ray_origin, event.ray_direction, self._height, self.HALF, self.TOP)
+        if hit is None or self._on_pick is None:
+            return
+        self._on_pick((hit[0] / self._k[0], hit[1] / self._k[1]))
+
+    def _points(self, e1: np.ndarray, e2: np.ndarray, s: np.ndarray) -> np.ndarray:
+        v = np.minimum(0.5 * s * s, self._v_top)
+        return np.column_stack([e1, e2, v]) * self._k
 
     def set_traces(self, sc: Scenario, traces: list[Trace]) -> None:
         span = self._scale(traces)
-        self._sheet(sc, span)
+        ctrls = [tr.controller for tr in traces]
+        controller = "nfntsmc" if "nfntsmc" in ctrls or not ctrls else ctrls[0]
+        self._sheet(sc, span, controller)
         key = tuple(tr.label for tr in traces)
         if key != self._key:
             for r in self._runs:
@@ -284,10 +404,11 @@ class VdpScene:
                 })
             self._key = key
         for r, tr in zip(self._runs, traces):
-            p = np.column_stack([tr["e1"][:, 0], tr["e2"][:, 0], np.clip(tr["s"][:, 0], -span[2], span[2])]) * self._k
+            # Each run at the height of its own V = s²/2 (on the valley for the surface drawn).
+            p = self._points(tr["e1"][:, 0], tr["e2"][:, 0], tr["s"][:, 0])
             n = int(np.argmin(np.all(np.isfinite(p), axis=1))) if not np.all(np.isfinite(p)) else p.shape[0]
             p = p[:max(n, 1)]
-            r["path"] = self._scene.add_point_cloud(r["path"].name, _dense(p), r["rgb"], point_size=0.02,
+            r["path"] = self._scene.add_point_cloud(r["path"].name, _dense(p), r["rgb"], point_size=0.025,
                                                     point_shape="circle", precision="float32")
             r.update(t=tr.t[: p.shape[0]], p=p)
 
@@ -305,17 +426,17 @@ class VdpScene:
         k = getattr(self, "_k", None)
         if k is None or len(points) > len(self._runs):
             return False
-        span = self.HALF / k
-        if any(np.any(np.abs(p[-1, :2]) > 1.5 * span[:2]) for p in points):
+        span = np.array([self.HALF, self.HALF]) / k[:2]
+        if any(np.any(np.abs(p[-1, :2]) > 1.5 * span) for p in points):
             return False
         for r, p in zip(self._runs, points):
-            scaled = np.column_stack([p[:, 0], p[:, 1], np.clip(p[:, 2], -span[2], span[2])]) * k
+            scaled = self._points(p[:, 0], p[:, 1], p[:, 2])
             r["dot"].position = scaled[-1]
             r["path"].points = scaled.astype(np.float32)
         return True
 
     def camera_pose(self, n_lanes: int) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
-        return (4.5, -5.0, 3.5), (0.0, 0.0, 0.0)
+        return (4.2, -5.4, 4.2), (0.0, 0.0, 0.4)
 
     def remove(self) -> None:
         self._root.remove()

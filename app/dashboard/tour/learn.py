@@ -163,8 +163,10 @@ def phase_caption(sc: Scenario, channel: int = 0) -> str:
 
 def timeseries_caption(sc: Scenario) -> str:
     return (
-        "Compared runs are overlaid in their colours. Dashed vertical lines mark Theorem 2's bounds: "
-        "T_r (42) on s, T (47) on the errors. Drag horizontally to zoom, double-click to reset. "
+        "Compared runs are overlaid in their colours. A dotted line in a run's colour marks where it arrives "
+        "on s = 0 (the end of its reaching phase; sliding follows); dashed lines mark Theorem 2's bounds: each "
+        "controller's T_r (42) on s and V, T (47) on the errors. The V chart is the Lyapunov view of the proof. "
+        "Drag horizontally to zoom, double-click to reset. "
         "A fast-switching signal (chattering) shows as a band: each point pair is the min and max of "
         "the samples it covers."
     )
