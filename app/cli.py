@@ -16,6 +16,7 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Sequence, TextIO
 
+from ftsmc.core.metrics import DWELL, F_CUT, S_TOL
 from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
 from ftsmc.core.presets import load_preset, preset_names
@@ -23,7 +24,7 @@ from ftsmc.core.scenario import Scenario, ScenarioError, load_scenario
 from ftsmc.core.simulate import simulate_all
 
 from .progress import Progress
-from .summary import bounds_report, channel_bounds, run_summary
+from .summary import METRIC_DEFINITIONS, bounds_report, channel_bounds, run_summary
 
 
 #: Largest sweep: runs, and steps summed over the runs (about 10 minutes on two cores).
@@ -105,6 +106,12 @@ def _fmt(x: Any, digits: int = 4, none: str = "-") -> str:
     return f"{x:.{digits}g}" if isinstance(x, float) else str(x)
 
 
+def _time(x: list, last: list) -> str:
+    """A per-channel time, "never" for null, with the last entry (before the dwell rule) in brackets."""
+    return " / ".join("never" if v is None and e is None else f"never ({_fmt(e)})" if v is None else _fmt(v)
+                      for v, e in zip(x, last))
+
+
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
     line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
@@ -139,7 +146,7 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         write_traces(args.out, traces)
     runs = [run_summary(sc, tr) for tr in traces]
     if args.json:
-        _dump({"preset": sc.name, "runs": runs}, out)
+        _dump({"preset": sc.name, "definitions": METRIC_DEFINITIONS, "runs": runs}, out)
     else:
         out.write(f"{sc.name}: {sc.title}\n  dt = {sc.dt:g} s, t_final = {sc.t_final:g} s, "
                   f"{sc.channels} channel(s); per-channel values are joined by ' / '\n\n")
@@ -148,12 +155,21 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         rows = []
         for r in runs:
             m = r["metrics"]
-            rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no", _fmt(m["reaching_time"], none="never"),
-                         _fmt(m["settling_time"], none="never"), _fmt(m["bound_reaching"]), _fmt(m["bound_total"]), _fmt(m["iae"]),
-                         _fmt(m["chattering"]), _fmt(m["max_abs_u"]), _fmt(m["observer_rmse"])])
+            if r["status"] != "ok":  # never scored: the message on stderr says when and why
+                rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no", "diverged", "-",
+                             _fmt(m["bound_reaching"]), _fmt(m["bound_total"]), "-", "-", "-", "-"])
+                continue
+            rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no",
+                         _time(m["reaching_time"], m["reaching_last_entry"]),
+                         _time(m["settling_time"], m["settling_last_entry"]), _fmt(m["bound_reaching"]),
+                         _fmt(m["bound_total"]), _fmt(m["iae"]), _fmt(m["chattering"]), _fmt(m["max_abs_u"]),
+                         _fmt(m["observer_rmse"])])
         out.write(_table(header, rows) + "\n")
-        out.write("\nT_reach: |s| <= 1e-3 from then on; T_settle: inside R of Theorem 2 from then on (s); "
-                  "never: not by t_final.\n")
+        out.write(f"\nT_reach: |s| <= {S_TOL:g} from then on; T_settle: inside R of Theorem 2 from then on (s);\n"
+                  f"a time counts only if at least {DWELL:g} s of the run follow it, else never (the last entry, "
+                  "if any, in brackets).\n"
+                  f"chattering: RMS of u above {F_CUT:g} Hz over the second half of the run. "
+                  "Every metric from every integration step.\n")
     failed = [tr.message for tr in traces if not tr.ok]
     for msg in failed:
         err.write(f"ftsmc: {_one_line(msg)}\n")
@@ -296,11 +312,17 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
 
 
 _RUN_HELP = f"""\
---json prints {{"preset": NAME, "runs": [{{"label", "controller", "observer", "x0", "metrics"}}]}}
+--json prints {{"preset": NAME, "definitions": {{...}}, "runs": [{{"label", "controller", "observer", "x0",
+"status", "message", "metrics"}}]}}
 (NAME: the preset's name, or the "name" field of a preset file).
+Every run carries "status" ("ok" or "diverged") and "message" (why it stopped; "" if ok).
 metrics holds per-channel lists (reaching_time, settling_time, iae, ise, control_energy,
-chattering, observer_rmse, gain_condition_time, max_abs_u; null for NaN = never settled, and
-observer_rmse / gain_condition_time are null for a run without the observer) and the numbers
+chattering, observer_rmse, gain_condition_time, max_abs_u, reaching_last_entry,
+settling_last_entry), all computed from every integration step. The JSON is strict (no NaN or
+Infinity): null stands for "never" (the signal does not enter and stay, or fewer than the dwell's
+seconds of the run follow the entry), for observer_rmse / gain_condition_time of a run without the
+observer, and for every measured metric of a diverged run (never scored). "definitions" states
+each rule and threshold. The numbers
 bound_reaching (42), bound_sliding (45), bound_total (47) of Theorem 2 for that run's controller
 (FNTSMC / NTSMC: the same argument with Lemma 2 / Lemma 1); where the joints' gains differ each
 bound is the largest over the joints.

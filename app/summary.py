@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from ftsmc.core.bounds import theorem2_bounds
-from ftsmc.core.metrics import all_metrics
+from ftsmc.core.metrics import CHATTER_FROM, DWELL, F_CUT, S_TOL, all_metrics
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
 
@@ -21,7 +21,23 @@ from ftsmc.core.trace import Trace
 METRIC_KEYS = (
     "reaching_time", "settling_time", "bound_reaching", "bound_sliding", "bound_total", "iae", "ise",
     "control_energy", "chattering", "observer_rmse", "gain_condition_time", "max_abs_u",
+    "reaching_last_entry", "settling_last_entry",
 )
+
+#: How the metrics are defined, as ``ftsmc run --json`` states them beside the runs.
+METRIC_DEFINITIONS = {
+    "source": "every integration step (not the thinned trace)",
+    "reaching_time": f"last entry into |s| <= {S_TOL:g} kept to the end of the run, counted only if at least "
+                     f"{DWELL:g} s of the run follow it; null = never",
+    "settling_time": "the same for region R = {|xi1| <= delta, |xi2| <= alpha1 delta + beta1 delta^phi1} "
+                     "of Theorem 2; null = never",
+    "reaching_last_entry": "the last entry kept to the end, before the dwell rule (null: the run ends outside)",
+    "dwell_s": DWELL,
+    "chattering": f"RMS of u above {F_CUT:g} Hz (second-order high-pass) over t >= {CHATTER_FROM:g} t_final, "
+                  "units of u",
+    "iae": "integral of |xi1| dt", "ise": "integral of xi1^2 dt", "control_energy": "integral of u^2 dt",
+    "diverged": "a run with status 'diverged' is not scored: its measured metrics are null",
+}
 
 
 def channel_bounds(
@@ -92,13 +108,19 @@ def to_jsonable(x: Any) -> Any:
 
 
 def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
-    """One run of ``ftsmc run --json``: label, controller, observer, x0 and the metrics object."""
-    m = all_metrics(tr)
+    """One run of ``ftsmc run --json``: label, controller, observer, x0, status, message and metrics.
+
+    A diverged run's measured metrics are null (its ``message`` says when and why it stopped);
+    the bounds depend on the gains alone and are given either way.
+    """
+    m = all_metrics(tr)  # NaN (null) for every measured metric of a diverged run
     metrics = {**m, **max_bounds(sc, tr.controller)}
     return {
         "label": tr.label,
         "controller": tr.controller,
         "observer": bool(tr.observer),
         "x0": list(tr.x0),
+        "status": tr.status,
+        "message": tr.message,
         "metrics": {k: to_jsonable(metrics[k]) for k in METRIC_KEYS},
     }

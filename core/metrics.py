@@ -1,39 +1,247 @@
-"""Performance metrics of a :class:`~ftsmc.core.trace.Trace`, one value per channel.
+"""Performance metrics of a run, one value per channel, from every integration step.
 
-Thresholds are keyword arguments with the defaults named below. A time that a signal never
-settles by returns NaN, never the end of the run: "entered and kept" means the condition holds
-from that sample to the last one.
+:func:`~ftsmc.core.simulate.simulate` folds each chunk of full-resolution kernel output into the
+streaming accumulators of :func:`fold` before the trace is thinned, so the metrics of a
+:class:`~ftsmc.core.trace.Trace` do not depend on ``options.max_samples``. A trace without them (a
+live window, a synthetic test trace) or a call with other thresholds is folded from its samples:
+at the trace's resolution, which is every step only when the trace kept every step.
+
+Rules, stated once:
+
+* **Times** (reaching, settling, gain condition): the *last entry* is the first sample after
+  which the condition holds to the end of the run. It counts as the time only when the run then
+  goes on for at least ``dwell`` seconds (default :data:`DWELL`); otherwise the time is NaN,
+  written "never" (``null`` in JSON), and :func:`reaching_entry` / :func:`settling_entry` give the
+  last entry apart. An entry at 9.9 s of a 10 s run proves nothing: python-control's
+  ``step_info`` has the same trap (its settling time is the last entry into the band, however
+  close to the end of the simulated horizon).
+* **Chattering**: the RMS of the high-frequency part of u, ``u - smooth(u)``, where the smooth
+  part is removed by a second-order high-pass (two cascaded first-order sections with corner
+  ``f_cut``, default :data:`F_CUT` Hz) run from t = 0 with its state started on u(0); taken over
+  the second half of the run (t >= :data:`CHATTER_FROM` x t_final) unless ``t_start`` says
+  otherwise. A smooth u that only cancels a slow disturbance scores ~0; a u that switches scores
+  about the switching amplitude. Units: those of u.
+* **A diverged run is never scored**: every metric is NaN and the trace's ``message`` says why.
 """
 
 from __future__ import annotations
 
-import functools
-from typing import Callable, TypeVar
+import math
+from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
+from .layout import N_SIGNALS, S_D, S_D_DOT, S_D_HAT, S_E1, S_E2, S_S, S_U, S_V, SIGNALS
 from .trace import Trace
+
+__all__ = [
+    "CHATTER_FROM", "DWELL", "F_CUT", "METRICS", "S_TOL", "MetricSettings", "StepMetrics", "all_metrics",
+    "chattering", "control_energy", "entered_and_kept", "fold", "gain_condition_time", "iae", "ise",
+    "max_abs_u", "observer_rmse", "reaching_entry", "reaching_time", "settling_entry", "settling_time",
+    "step_metrics",
+]
 
 #: Default |s| tolerance that counts as "on the surface".
 S_TOL = 1e-3
-
-F = TypeVar("F", bound=Callable)
-
-
-def _overflow_is_inf(f: F) -> F:
-    """A run that blew up (u ~ 1e300 before the kernel stopped it) has an infinite cost: say so
-    with inf / NaN, without numpy printing an overflow warning on the command line's stderr."""
-
-    @functools.wraps(f)
-    def quiet(*args, **kwargs):
-        with np.errstate(over="ignore", invalid="ignore"):  # a fresh context per call: thread-safe
-            return f(*args, **kwargs)
-
-    return quiet  # type: ignore[return-value]
+#: Default dwell (s): a reaching / settling time counts only if the run goes on this long after it.
+DWELL = 1.0
+#: Default corner frequency (Hz) above which u's content counts as chattering. The paper's
+#: disturbances are at most 1 Hz (their residual above 20 Hz is under 5e-4 of their RMS), and the
+#: step's Nyquist frequency is 500 Hz or more for every dt the validator accepts below 1e-3 s.
+F_CUT = 20.0
+#: Chattering is measured from this fraction of t_final on: the same window for every run of a
+#: scenario, so controllers are compared over the same time, after the transient.
+CHATTER_FROM = 0.5
 
 
-def entered_and_kept(t: np.ndarray, inside: np.ndarray) -> np.ndarray:
-    """Per channel, the first time after which ``inside`` holds to the end; NaN if it never does.
+@dataclass(frozen=True)
+class MetricSettings:
+    """The thresholds that must be known before a run is folded (the dwell is applied after)."""
+
+    s_tol: float = S_TOL  # |s| <= s_tol: reached
+    margin: float = 1.0  # scales both limits of region R (settling)
+    gain_margin: float = 0.0  # v > |D_dot| + gain_margin (Theorem 1)
+    f_cut: float = F_CUT  # Hz
+    t_start: float | None = None  # chattering from; None: CHATTER_FROM x t_final
+
+    def chatter_from(self, t_final: float) -> float:
+        return CHATTER_FROM * t_final if self.t_start is None else self.t_start
+
+
+# Rows of the accumulator acc[row, channel].
+(A_N, A_T0, A_T_PREV, A_AE1, A_Q1, A_UU, A_IAE, A_ISE, A_ENERGY, A_UMAX, A_LP1, A_LP2, A_H, A_ALPHA,
+ A_HF_SUM, A_HF_N, A_REACH, A_SETTLE, A_GAIN, A_V0, A_OBS_SUM, A_OBS_N) = range(22)
+N_ACC = 22
+# Rows of the limits lim[row, channel].
+L_S_TOL, L_R1, L_R2, L_GAIN, L_CHATTER_FROM, L_TAU = range(6)
+N_LIM = 6
+
+
+def new_accumulator(channels: int) -> np.ndarray:
+    acc = np.zeros((N_ACC, channels))
+    acc[[A_REACH, A_SETTLE, A_GAIN, A_H]] = np.nan  # outside until seen inside; no step size yet
+    return acc
+
+
+def limits(settings: MetricSettings, gains: dict, channels: int, t_final: float) -> np.ndarray:
+    """lim[row, channel] for :func:`fold` from the run's gains (region R of Theorem 2)."""
+    lim = np.zeros((N_LIM, channels))
+    for c in range(channels):
+        delta, a1, b1, phi1 = (float(gains[n][c]) for n in ("delta", "alpha1", "beta1", "phi1"))
+        lim[L_S_TOL, c] = settings.s_tol
+        lim[L_R1, c] = settings.margin * delta
+        lim[L_R2, c] = settings.margin * (a1 * delta + b1 * delta**phi1)
+        lim[L_GAIN, c] = settings.gain_margin
+        lim[L_CHATTER_FROM, c] = settings.chatter_from(t_final)
+        lim[L_TAU, c] = 1.0 / (2.0 * math.pi * settings.f_cut)
+    return lim
+
+
+@njit(cache=True, nogil=True)
+def _entry(acc: np.ndarray, row: int, c: int, inside: bool, t: float) -> None:
+    if not inside:
+        acc[row, c] = np.nan
+    elif math.isnan(acc[row, c]):
+        acc[row, c] = t
+
+
+@njit(cache=True, nogil=True)
+def fold(acc: np.ndarray, lim: np.ndarray, t: np.ndarray, sig: np.ndarray, rows: int) -> None:
+    """Fold ``rows`` consecutive samples ``sig[row, signal, channel]`` at times ``t`` into ``acc``.
+
+    Chunks folded one after another give the same numbers as one fold of the whole run. Integrals
+    use the trapezoid rule between consecutive samples; the high-pass runs sample by sample with
+    the exact discretization of a first-order section for the sample spacing.
+    """
+    nc = acc.shape[1]
+    for i in range(rows):
+        ti = t[i]
+        for c in range(nc):
+            e1 = sig[i, S_E1, c]
+            e2 = sig[i, S_E2, c]
+            u = sig[i, S_U, c]
+            v = sig[i, S_V, c]
+            ae1 = abs(e1)
+            q1 = e1 * e1
+            uu = u * u
+            n = acc[A_N, c]
+            hf = 0.0
+            if n == 0:
+                acc[A_T0, c] = ti
+                acc[A_LP1, c] = u  # the filter starts in steady state on u(0)
+                acc[A_LP2, c] = 0.0
+                acc[A_V0, c] = v
+            else:
+                h = ti - acc[A_T_PREV, c]
+                acc[A_IAE, c] += 0.5 * h * (ae1 + acc[A_AE1, c])
+                acc[A_ISE, c] += 0.5 * h * (q1 + acc[A_Q1, c])
+                acc[A_ENERGY, c] += 0.5 * h * (uu + acc[A_UU, c])
+                if h != acc[A_H, c]:
+                    acc[A_H, c] = h
+                    acc[A_ALPHA, c] = -math.expm1(-h / lim[L_TAU, c])
+                a = acc[A_ALPHA, c]
+                acc[A_LP1, c] += a * (u - acc[A_LP1, c])
+                h1 = u - acc[A_LP1, c]
+                acc[A_LP2, c] += a * (h1 - acc[A_LP2, c])
+                hf = h1 - acc[A_LP2, c]
+            if ti >= lim[L_CHATTER_FROM, c]:
+                acc[A_HF_SUM, c] += hf * hf
+                acc[A_HF_N, c] += 1.0
+            if abs(u) > acc[A_UMAX, c] or math.isnan(u):
+                acc[A_UMAX, c] = abs(u)
+            _entry(acc, A_REACH, c, abs(sig[i, S_S, c]) <= lim[L_S_TOL, c], ti)
+            _entry(acc, A_SETTLE, c, ae1 <= lim[L_R1, c] and abs(e2) <= lim[L_R2, c], ti)
+            err = sig[i, S_D_HAT, c] - sig[i, S_D, c]
+            acc[A_OBS_SUM, c] += err * err
+            acc[A_OBS_N, c] += 1.0
+            # No backward difference D_dot exists at the first sample: it takes the second's.
+            d_dot = abs(sig[i, S_D_DOT, c]) + lim[L_GAIN, c]
+            if n == 1:
+                _entry(acc, A_GAIN, c, acc[A_V0, c] > d_dot, acc[A_T0, c])
+            if n >= 1:
+                _entry(acc, A_GAIN, c, v > d_dot, ti)
+            acc[A_N, c] = n + 1.0
+            acc[A_T_PREV, c] = ti
+            acc[A_AE1, c] = ae1
+            acc[A_Q1, c] = q1
+            acc[A_UU, c] = uu
+
+
+@dataclass(frozen=True, eq=False)
+class StepMetrics:
+    """What :func:`fold` accumulated over a run, per channel, with the settings it used.
+
+    The ``*_entry`` arrays are last entries kept to the end of the run (NaN when the run ends
+    outside), before the dwell rule; ``t_end`` is the time of the last sample folded.
+    """
+
+    settings: MetricSettings
+    samples: int
+    t_end: float
+    iae: np.ndarray
+    ise: np.ndarray
+    control_energy: np.ndarray
+    max_abs_u: np.ndarray
+    chattering: np.ndarray
+    chattering_from: float
+    reaching_entry: np.ndarray
+    settling_entry: np.ndarray
+    gain_entry: np.ndarray
+    observer_rmse: np.ndarray
+
+    @classmethod
+    def from_accumulator(cls, acc: np.ndarray, lim: np.ndarray, settings: MetricSettings) -> StepMetrics:
+        n = int(acc[A_N, 0])
+        gain = acc[A_GAIN].copy()
+        if n == 1:  # a single sample: D_dot = 0 there
+            gain = np.where(acc[A_V0] > lim[L_GAIN], acc[A_T0], np.nan)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            chatter = np.where(acc[A_HF_N] > 0, np.sqrt(acc[A_HF_SUM] / np.maximum(acc[A_HF_N], 1.0)), np.nan)
+            obs = np.where(acc[A_OBS_N] > 0, np.sqrt(acc[A_OBS_SUM] / np.maximum(acc[A_OBS_N], 1.0)), np.nan)
+        return cls(
+            settings=settings, samples=n, t_end=float(acc[A_T_PREV, 0]),
+            iae=acc[A_IAE].copy(), ise=acc[A_ISE].copy(), control_energy=acc[A_ENERGY].copy(),
+            max_abs_u=acc[A_UMAX].copy(), chattering=chatter, chattering_from=float(lim[L_CHATTER_FROM, 0]),
+            reaching_entry=acc[A_REACH].copy(), settling_entry=acc[A_SETTLE].copy(), gain_entry=gain,
+            observer_rmse=obs,
+        )
+
+
+def _fold_trace(tr: Trace, settings: MetricSettings) -> StepMetrics:
+    nc = tr.channels
+    sig = np.zeros((tr.t.size, N_SIGNALS, nc))
+    for i, name in enumerate(SIGNALS):
+        sig[:, i, :] = tr[name]
+    acc = new_accumulator(nc)
+    lim = limits(settings, dict(tr.gains), nc, float(tr.t[-1]) if tr.t.size else 0.0)
+    with np.errstate(over="ignore", invalid="ignore"):
+        fold(acc, lim, np.ascontiguousarray(tr.t, dtype=np.float64), sig, tr.t.size)
+    return StepMetrics.from_accumulator(acc, lim, settings)
+
+
+def step_metrics(tr: Trace, settings: MetricSettings | None = None) -> StepMetrics:
+    """The run's metrics from every step when the trace carries them for these settings, else
+    folded from the trace's samples."""
+    settings = settings or MetricSettings()
+    sm = tr.step_metrics
+    if isinstance(sm, StepMetrics) and sm.settings == settings:
+        return sm
+    return _fold_trace(tr, settings)
+
+
+def _nan(tr: Trace) -> np.ndarray:
+    return np.full(tr.channels, np.nan)
+
+
+def _dwelled(entry: np.ndarray, t_end: float, dwell: float) -> np.ndarray:
+    with np.errstate(invalid="ignore"):
+        return np.where(t_end - entry >= dwell, entry, np.nan)
+
+
+def entered_and_kept(t: np.ndarray, inside: np.ndarray, *, dwell: float = 0.0) -> np.ndarray:
+    """Per channel, the first time after which ``inside`` holds to the end; NaN if it never does,
+    or if fewer than ``dwell`` seconds of the run follow it.
 
     ``inside`` has shape (n, channels). A condition that holds from the first sample gives t[0].
     """
@@ -44,91 +252,92 @@ def entered_and_kept(t: np.ndarray, inside: np.ndarray) -> np.ndarray:
             continue
         outside = np.flatnonzero(~col)
         out[c] = t[0] if outside.size == 0 else t[outside[-1] + 1]
-    return out
+    return _dwelled(out, float(t[-1]), dwell)
 
 
-def _kept(tr: Trace, inside: np.ndarray) -> np.ndarray:
-    # A run that diverged has no "end" to keep a condition to.
+def reaching_entry(tr: Trace, *, s_tol: float = S_TOL) -> np.ndarray:
+    """Last entry into |s| <= s_tol kept to the end, whatever time follows it (NaN: ends outside)."""
+    return _nan(tr) if not tr.ok else step_metrics(tr, MetricSettings(s_tol=s_tol)).reaching_entry
+
+
+def reaching_time(tr: Trace, *, s_tol: float = S_TOL, dwell: float = DWELL) -> np.ndarray:
+    """Time after which |s| <= s_tol to the end of the run, if at least ``dwell`` s follow it; else NaN."""
     if not tr.ok:
-        return np.full(tr.channels, np.nan)
-    return entered_and_kept(tr.t, inside)
+        return _nan(tr)
+    sm = step_metrics(tr, MetricSettings(s_tol=s_tol))
+    return _dwelled(sm.reaching_entry, sm.t_end, dwell)
 
 
-def reaching_time(tr: Trace, *, s_tol: float = S_TOL) -> np.ndarray:
-    """Time after which |s| <= s_tol to the end of the run."""
-    return _kept(tr, np.abs(tr["s"]) <= s_tol)
+def settling_entry(tr: Trace, *, margin: float = 1.0) -> np.ndarray:
+    """Last entry into region R kept to the end, whatever time follows it (NaN: ends outside)."""
+    return _nan(tr) if not tr.ok else step_metrics(tr, MetricSettings(margin=margin)).settling_entry
 
 
-def settling_time(tr: Trace, *, margin: float = 1.0) -> np.ndarray:
-    """Time after which the error stays in region R of Theorem 2.
+def settling_time(tr: Trace, *, margin: float = 1.0, dwell: float = DWELL) -> np.ndarray:
+    """Time after which the error stays in region R of Theorem 2, if at least ``dwell`` s follow it.
 
     R = {|xi1| <= delta, |xi2| <= alpha1 delta + beta1 delta^phi1}; ``margin`` scales both limits.
     """
-    inside = np.zeros(tr["e1"].shape, dtype=bool)
-    for c in range(tr.channels):
-        delta, a1, b1, phi1 = (tr.gain(n, c) for n in ("delta", "alpha1", "beta1", "phi1"))
-        lim1 = margin * delta
-        lim2 = margin * (a1 * delta + b1 * delta**phi1)
-        inside[:, c] = (np.abs(tr["e1"][:, c]) <= lim1) & (np.abs(tr["e2"][:, c]) <= lim2)
-    return _kept(tr, inside)
+    if not tr.ok:
+        return _nan(tr)
+    sm = step_metrics(tr, MetricSettings(margin=margin))
+    return _dwelled(sm.settling_entry, sm.t_end, dwell)
 
 
-def _integral(t: np.ndarray, y: np.ndarray) -> np.ndarray:
-    if t.size < 2:
-        return np.zeros(y.shape[1])
-    return np.trapezoid(y, t, axis=0)
-
-
-@_overflow_is_inf
 def iae(tr: Trace) -> np.ndarray:
-    """Integral of |xi1| dt."""
-    return _integral(tr.t, np.abs(tr["e1"]))
+    """Integral of |xi1| dt (trapezoid over every step)."""
+    return _nan(tr) if not tr.ok else step_metrics(tr).iae
 
 
-@_overflow_is_inf
 def ise(tr: Trace) -> np.ndarray:
     """Integral of xi1^2 dt."""
-    return _integral(tr.t, tr["e1"] ** 2)
+    return _nan(tr) if not tr.ok else step_metrics(tr).ise
 
 
-@_overflow_is_inf
 def control_energy(tr: Trace) -> np.ndarray:
     """Integral of u^2 dt."""
-    return _integral(tr.t, tr["u"] ** 2)
+    return _nan(tr) if not tr.ok else step_metrics(tr).control_energy
 
 
-@_overflow_is_inf
-def chattering(tr: Trace, *, t_start: float = 0.0) -> np.ndarray:
-    """Total variation of u per second over t >= t_start (on the recorded samples)."""
-    keep = tr.t >= t_start
-    t, u = tr.t[keep], tr["u"][keep]
-    if t.size < 2 or t[-1] <= t[0]:
-        return np.full(tr.channels, np.nan)
-    return np.abs(np.diff(u, axis=0)).sum(axis=0) / (t[-1] - t[0])
+def chattering(tr: Trace, *, f_cut: float = F_CUT, t_start: float | None = None) -> np.ndarray:
+    """RMS of u above ``f_cut`` Hz over t >= t_start (default: the second half of the run).
+
+    See the module docstring for the filter; units are those of u.
+    """
+    if not tr.ok:
+        return _nan(tr)
+    return step_metrics(tr, MetricSettings(f_cut=f_cut, t_start=t_start)).chattering
 
 
-@_overflow_is_inf
 def observer_rmse(tr: Trace, *, t_start: float = 0.0) -> np.ndarray | None:
     """RMS of D_hat - D over t >= t_start; None for a run without the observer."""
     if not tr.observer:
         return None
-    keep = tr.t >= t_start
+    if not tr.ok:
+        return _nan(tr)
+    if t_start <= (tr.t[0] if tr.t.size else 0.0):
+        return step_metrics(tr).observer_rmse
+    keep = tr.t >= t_start  # a window: at the trace's resolution
     err = tr["D_hat"][keep] - tr["D"][keep]
     if err.shape[0] == 0:
-        return np.full(tr.channels, np.nan)
+        return _nan(tr)
     return np.sqrt(np.mean(err**2, axis=0))
 
 
-def gain_condition_time(tr: Trace, *, margin: float = 0.0) -> np.ndarray | None:
-    """Time after which v(t) > |D_dot(t)| + margin holds to the end (Theorem 1); None without observer."""
+def gain_condition_time(tr: Trace, *, margin: float = 0.0, dwell: float = DWELL) -> np.ndarray | None:
+    """Time after which v(t) > |D_dot(t)| + margin holds to the end (Theorem 1), with the dwell
+    rule of :func:`reaching_time`; None without the observer."""
     if not tr.observer:
         return None
-    return _kept(tr, tr["v"] > np.abs(tr["D_dot"]) + margin)
+    if not tr.ok:
+        return _nan(tr)
+    sm = step_metrics(tr, MetricSettings(gain_margin=margin))
+    return _dwelled(sm.gain_entry, sm.t_end, dwell)
 
 
 def max_abs_u(tr: Trace) -> np.ndarray:
-    """Largest |u|."""
-    return np.abs(tr["u"]).max(axis=0)
+    """Largest |u| over every step."""
+    return _nan(tr) if not tr.ok else step_metrics(tr).max_abs_u
 
 
 METRICS = (
@@ -137,16 +346,36 @@ METRICS = (
 )
 
 
-def all_metrics(tr: Trace, *, s_tol: float = S_TOL) -> dict[str, np.ndarray | None]:
-    """Every metric with its default thresholds (``s_tol`` for the reaching time)."""
+def all_metrics(
+    tr: Trace, *, s_tol: float = S_TOL, dwell: float = DWELL
+) -> dict[str, np.ndarray | None]:
+    """Every metric with its default thresholds (``s_tol`` and ``dwell`` for the times), plus
+    ``reaching_last_entry`` / ``settling_last_entry`` (the entries before the dwell rule).
+
+    A diverged run gets NaN everywhere (None for the observer's metrics of a run without it).
+    """
+    settings = MetricSettings(s_tol=s_tol)
+    if not tr.ok:
+        nan = _nan(tr)
+        obs = nan if tr.observer else None
+        return {"reaching_time": nan, "settling_time": nan, "iae": nan, "ise": nan, "control_energy": nan,
+                "chattering": nan, "observer_rmse": obs, "gain_condition_time": obs, "max_abs_u": nan,
+                "reaching_last_entry": nan, "settling_last_entry": nan}
+    sm = step_metrics(tr, settings)
+    if s_tol != S_TOL:
+        default = step_metrics(tr)
+    else:
+        default = sm
     return {
-        "reaching_time": reaching_time(tr, s_tol=s_tol),
-        "settling_time": settling_time(tr),
-        "iae": iae(tr),
-        "ise": ise(tr),
-        "control_energy": control_energy(tr),
-        "chattering": chattering(tr),
-        "observer_rmse": observer_rmse(tr),
-        "gain_condition_time": gain_condition_time(tr),
-        "max_abs_u": max_abs_u(tr),
+        "reaching_time": _dwelled(sm.reaching_entry, sm.t_end, dwell),
+        "settling_time": _dwelled(default.settling_entry, sm.t_end, dwell),
+        "iae": default.iae,
+        "ise": default.ise,
+        "control_energy": default.control_energy,
+        "chattering": default.chattering,
+        "observer_rmse": default.observer_rmse if tr.observer else None,
+        "gain_condition_time": _dwelled(default.gain_entry, sm.t_end, dwell) if tr.observer else None,
+        "max_abs_u": default.max_abs_u,
+        "reaching_last_entry": sm.reaching_entry,
+        "settling_last_entry": default.settling_entry,
     }

@@ -16,6 +16,7 @@ import numpy as np
 
 from .functions import omega0_coeffs, omega_coeffs
 from .kernel import run_kernel
+from .metrics import MetricSettings, StepMetrics, fold, limits, new_accumulator
 from .layout import (
     CONTROLLER_IDS, DELTA, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED,
     F_GRAVITY_PRINTED, F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED,
@@ -142,6 +143,9 @@ class Cancelled(Exception):
     """Raised by :func:`simulate` when its ``cancel`` callback asks it to stop."""
 
 
+#: Steps per kernel call otherwise: the chunk buffer (every signal of every step) stays in cache.
+METRIC_CHUNK = 2_048
+
 #: Steps per kernel call when a run can be cancelled: about 3 ms of arm simulation, so a newer
 #: request waits at most that long for the stale run to stop (the calls cost under 1 % more).
 CANCEL_CHUNK = 5_000
@@ -164,7 +168,14 @@ def simulate(
     tout = np.zeros(n_rows)
     X = initial_state(run, pk)
     flags = pack_flags(sc, run)
-    chunk = n_eval if cancel is None else CANCEL_CHUNK
+    # The kernel records every step into a chunk buffer; each chunk is folded into the metrics
+    # (from every step, whatever max_samples is) and then thinned into the trace.
+    chunk = min(n_eval, METRIC_CHUNK if cancel is None else CANCEL_CHUNK)
+    buf = np.zeros((chunk, N_SIGNALS, nc))
+    tbuf = np.zeros(chunk)
+    settings = MetricSettings()
+    acc = new_accumulator(nc)
+    lim = limits(settings, sc.gains, nc, sc.t_final)
     done = rows = 0
     status = OK
     while done < n_eval:
@@ -173,18 +184,24 @@ def simulate(
         noise = pk.noise[done:] if flags[F_NOISE] else pk.noise
         status, evals, r = run_kernel(
             pk.plant, CONTROLLER_IDS[run.controller], flags, pk.G, pk.K, pk.p_true, pk.p_load,
-            pk.t_load, pk.p_nom, pk.dist, pk.des, X, done, sc.dt, n, not last, pk.stride, noise,
-            out[rows:], tout[rows:],
+            pk.t_load, pk.p_nom, pk.dist, pk.des, X, done, sc.dt, n, not last, 1, noise, buf, tbuf,
         )
+        fold(acc, lim, tbuf, buf, r)
+        # The rows the kernel would have kept at this stride: every stride-th step and the final one.
+        keep = np.flatnonzero((np.arange(done, done + r) % pk.stride) == 0)
+        if last and status == OK and (keep.size == 0 or keep[-1] != r - 1):
+            keep = np.append(keep, r - 1)
+        out[rows:rows + keep.size] = buf[keep]
+        tout[rows:rows + keep.size] = tbuf[keep]
         done += evals
-        rows += r
+        rows += keep.size
         if status != OK:
             break
         if not last and cancel is not None and cancel():
             # The exception's traceback keeps this frame alive for as long as anyone holds the
             # exception (a Future does); drop the run's buffers first, so that a cancelled run
             # pins no memory until the garbage collector happens to run.
-            del out, tout, X, noise
+            del out, tout, X, noise, buf, tbuf
             raise Cancelled(run.label)
     k_end = done
     out = out[:rows]
@@ -205,6 +222,7 @@ def simulate(
         message="" if t_fail is None else divergence_message(run.label, status, t_fail),
         meta={"plant": sc.plant.kind, "stride": pk.stride, "steps": int(k_end), "t_fail": t_fail,
               "status_code": int(status)},
+        step_metrics=StepMetrics.from_accumulator(acc, lim, settings),
     )
 
 

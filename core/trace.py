@@ -3,11 +3,14 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Mapping
+from typing import TYPE_CHECKING, Mapping
 
 import numpy as np
 
 from .layout import SIGNALS
+
+if TYPE_CHECKING:
+    from .metrics import StepMetrics
 
 #: What each recorded signal is, for plot labels and exported column headers.
 SIGNAL_DOC: Mapping[str, str] = {
@@ -38,6 +41,8 @@ class Trace:
 
     ``signals[name]`` has shape (n_samples, n_channels); ``t`` has shape (n_samples,). ``status``
     is ``"ok"`` or ``"diverged"``; ``message`` says when and why a run stopped early.
+    ``step_metrics`` holds the metrics folded from every integration step by
+    :func:`~ftsmc.core.simulate.simulate` (None for a trace made otherwise, e.g. a live window).
     """
 
     label: str
@@ -51,6 +56,7 @@ class Trace:
     status: str = "ok"
     message: str = ""
     meta: Mapping[str, object] = field(default_factory=dict)
+    step_metrics: "StepMetrics | None" = None
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.signals[name]

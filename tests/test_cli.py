@@ -24,6 +24,7 @@ from ftsmc.core.overrides import apply_overrides
 METRIC_KEYS = [
     "reaching_time", "settling_time", "bound_reaching", "bound_sliding", "bound_total", "iae", "ise",
     "control_energy", "chattering", "observer_rmse", "gain_condition_time", "max_abs_u",
+    "reaching_last_entry", "settling_last_entry",
 ]
 
 
@@ -57,11 +58,13 @@ def test_nfntsmc_reaches_sooner_than_fntsmc_and_ntsmc_on_every_channel(preset):
 
 def test_run_json_has_exactly_the_documented_shape():
     data = run_json("arm-test2")
-    assert list(data) == ["preset", "runs"]
+    assert list(data) == ["preset", "definitions", "runs"]
+    assert data["definitions"]["dwell_s"] == 1.0
     sc = load_preset("arm-test2")
     assert [r["label"] for r in data["runs"]] == [r.label for r in sc.runs]
     for r, run in zip(data["runs"], sc.runs):
-        assert list(r) == ["label", "controller", "observer", "x0", "metrics"]
+        assert list(r) == ["label", "controller", "observer", "x0", "status", "message", "metrics"]
+        assert (r["status"], r["message"]) == ("ok", "")
         assert (r["controller"], r["observer"], r["x0"]) == (run.controller, run.observer, list(run.x0))
         m = r["metrics"]
         assert list(m) == METRIC_KEYS
@@ -252,6 +255,39 @@ def test_diverging_gains_are_exit_1_saying_when(tmp_path):
     data = json.loads(out)
     assert all(r["metrics"]["reaching_time"] == [None] for r in data["runs"])
     assert out_path.exists()
+
+
+def test_a_diverged_run_is_never_scored_in_json():
+    """Issue 14 item 13: it had no status and iae = ise = control_energy = 0.0 (max |u| 2.25e8)."""
+    code, out, err = cli("run", "vdp-test1", "--set", "alpha2=1e6", "--dt", "0.001", "--json")
+    assert code == 1
+    data = json.loads(out, parse_constant=lambda tok: pytest.fail(f"non-strict JSON token {tok}"))
+    for r in data["runs"]:
+        assert r["status"] == "diverged" and "diverged at t = " in r["message"]
+        m = r["metrics"]
+        for key in METRIC_KEYS:
+            if not key.startswith("bound_"):
+                assert m[key] == [None] or (m[key] is None and not r["observer"]), key
+        assert m["bound_total"] > 0  # bounds come from the gains alone
+
+
+def test_the_table_says_diverged_instead_of_scores():
+    code, out, _ = cli("run", "vdp-test1", "--set", "alpha2=1e6", "--dt", "0.001")
+    assert code == 1
+    rows = [line for line in out.splitlines() if line.startswith(("NFNTSMC", "FNTSMC", "NTSMC"))]
+    assert len(rows) == 3 and all("diverged" in line and " 0 " not in line for line in rows)
+
+
+@pytest.mark.parametrize("preset,label,channel,last", [("vdp-test2", "NFNTSMC", 0, 9.899),
+                                                      ("arm-load", "NFNTSMC", 1, 9.858)])
+def test_a_last_moment_entry_is_never_settled(preset, label, channel, last):
+    """Issue 14 item 11: inside R only for 0.4-0.7 s stretches every 2-4 s, the last from 9.9 s."""
+    data = run_json(preset)
+    m = next(r for r in data["runs"] if r["label"] == label)["metrics"]
+    assert m["settling_time"][channel] is None and m["reaching_time"][channel] is None
+    assert m["settling_last_entry"][channel] == pytest.approx(last, abs=2e-3)
+    code, out, _ = cli("run", preset)
+    assert code == 0 and f"never ({last:.4g})" in out
 
 
 # ---------------------------------------------------------------------------------------------

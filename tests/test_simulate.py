@@ -68,7 +68,8 @@ def test_every_test3_initial_state_converges_within_the_bounds(preset, preset_tr
 def _reaching_at(preset: str, dt: float) -> list[np.ndarray]:
     sc = load_preset(preset)
     sc = replace(sc, t_final=2.0, dt=dt, options=replace(sc.options, max_samples=200_000))
-    return [reaching_time(tr) for tr in simulate_all(sc)]
+    # 2 s runs (for speed): the arm reaches at about 1.1 s, so a shorter dwell than the default 1 s.
+    return [reaching_time(tr, dwell=0.5) for tr in simulate_all(sc)]
 
 
 @pytest.mark.parametrize("preset", ["vdp-test1", "vdp-test3", "arm-test1"])

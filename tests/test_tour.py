@@ -91,7 +91,8 @@ def test_numbers_agree_with_the_metrics_and_the_notes() -> None:
     cg = tour_steps.facts_coriolis_gravity()
     assert float(cg["drift_ok"]) < 1e-8 and int(cg["drift_c"]) > 10 and int(cg["drift_g"]) > 10
     ch = tour_steps.facts_chattering()
-    assert 0 < int(ch["cv_less"]) < 20  # "small": the honest chattering claim
+    assert float(ch["share"]) < 1.0  # neither chatters: under 1 % of u above 20 Hz (the honest claim)
+    assert float(ch["cv_ado"]) < 1e-2 * float(ch["uv"])
     assert float(ch["sv_no"]) > 1000 * float(ch["sv_ado"])  # the clear difference is the offset
 
 

@@ -25,7 +25,7 @@ from typing import Callable
 import numpy as np
 
 from ftsmc.core.functions import omega0_coeffs, omega0_prime, omega1_prime, omega_coeffs
-from ftsmc.core.metrics import S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
+from ftsmc.core.metrics import F_CUT, S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
 from ftsmc.core.metrics import reaching_time, settling_time
 from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.plants import free_swing_energy_drift
@@ -105,6 +105,11 @@ def _by_label(traces: tuple[Trace, ...]) -> dict[str, Trace]:
 def f3(x: float) -> str:
     """Three decimals (times in s)."""
     return "n/a" if not math.isfinite(x) else f"{x:.3f}"
+
+
+def t3(x: float) -> str:
+    """A measured time in s: "never" when the signal does not enter and stay (the dwell rule)."""
+    return "never" if math.isnan(x) else f"{f3(x)} s"
 
 
 def g3(x: float) -> str:
@@ -327,15 +332,19 @@ def facts_chattering() -> Facts:
     _, vdp = run("vdp-test2")
     _, arm = run("arm-test2")
     v, a = _by_label(vdp), _by_label(arm)
-    cv = {k: float(chattering(tr, t_start=STEADY_FROM)[0]) for k, tr in v.items()}
-    ca = {k: chattering(tr, t_start=STEADY_FROM) for k, tr in a.items()}
+    cv = {k: float(chattering(tr)[0]) for k, tr in v.items()}  # the Metrics tab's definition
+    ca = {k: chattering(tr) for k, tr in a.items()}
+    half = {k: tr.t >= 0.5 * tr.t[-1] for k, tr in a.items()}
+    ua = {k: np.sqrt(np.mean(tr["u"][half[k]] ** 2, axis=0)) for k, tr in a.items()}  # u's own RMS there
+    uv = {k: float(np.sqrt(np.mean(tr["u"][tr.t >= 0.5 * tr.t[-1], 0] ** 2))) for k, tr in v.items()}
+    share = max([cv[k] / uv[k] for k in cv] + [float(x) for k in ca for x in ca[k] / ua[k]])
     sv = {k: _max_after(tr, "s", STEADY_FROM) for k, tr in v.items()}
     sa = {k: [_max_after(tr, "s", STEADY_FROM, c) for c in (0, 1)] for k, tr in a.items()}
     ado, no = "NFNTSMC-ADO", "NFNTSMC"
-    return {"from": g3(STEADY_FROM),
-        "cv_ado": g3(cv[ado]), "cv_no": g3(cv[no]), "cv_less": pct(1 - cv[ado] / cv[no]),
+    return {"from": g3(STEADY_FROM), "f_cut": g3(F_CUT), "share": f"{100 * share:.2g}",
+        "cv_ado": g3(cv[ado]), "cv_no": g3(cv[no]), "uv": g3(uv[ado]),
         "ca1_ado": g3(ca[ado][0]), "ca1_no": g3(ca[no][0]), "ca2_ado": g3(ca[ado][1]), "ca2_no": g3(ca[no][1]),
-        "ca1_less": pct(1 - ca[ado][0] / ca[no][0]), "ca2_less": pct(1 - ca[ado][1] / ca[no][1]),
+        "ua1": g3(ua[ado][0]), "ua2": g3(ua[ado][1]),
         "sv_ado": g3(sv[ado]), "sv_no": g3(sv[no]),
         "sa1_ado": g3(sa[ado][0]), "sa1_no": g3(sa[no][0]), "sa2_ado": g3(sa[ado][1]), "sa2_no": g3(sa[no][1]),
     }
@@ -420,7 +429,7 @@ def facts_reaching_exponent() -> Facts:
 def facts_feedforward() -> Facts:
     sc, d, p = _reaching_pair("arm-test1", (), ("options.feedforward_as_printed=true",))
     rd, rp = reaching_time(d[0]), reaching_time(p[0])
-    return {"Tr": f3(_bounds(sc).reaching), "d1": f3(rd[0]), "d2": f3(rd[1]), "p1": f3(rp[0]), "p2": f3(rp[1])}
+    return {"Tr": f3(_bounds(sc).reaching), "d1": t3(rd[0]), "d2": t3(rd[1]), "p1": t3(rp[0]), "p2": t3(rp[1])}
 
 
 CG_PRINTED = ("options.coriolis_as_printed=true", "options.gravity_as_printed=true")
@@ -604,13 +613,18 @@ against joint 1's {a4_1}.""",
         facts=facts_chattering,
         notes="Modelling choices: chattering; NFNTSMC without the observer",
         text="""The paper says NFNTSMC-ADO "substantially" reduces chattering. With the continuous reaching laws
-simulated here, neither run chatters much. Total variation of u per second for t ≥ {from} s:
+simulated here, neither run chatters: chattering, as the Metrics tab measures it, is the RMS of u above
+{f_cut} Hz over the second half of the run (u's own RMS there in brackets):
 
-| | NFNTSMC-ADO | NFNTSMC | less |
-| --- | --- | --- | --- |
-| Van der Pol | {cv_ado} | {cv_no} | {cv_less} % |
-| arm, joint 1 | {ca1_ado} | {ca1_no} | {ca1_less} % |
-| arm, joint 2 | {ca2_ado} | {ca2_no} | {ca2_less} % |
+| | NFNTSMC-ADO | NFNTSMC |
+| --- | --- | --- |
+| Van der Pol | {cv_ado} ({uv}) | {cv_no} |
+| arm, joint 1 | {ca1_ado} ({ua1}) | {ca1_no} |
+| arm, joint 2 | {ca2_ado} ({ua2}) | {ca2_no} |
+
+At most {share} % of u: (38) has no discontinuous term, and the only sign() is inside the observer (18),
+whose output is integrated into D̂. (The total variation of u per second would measure d itself: u
+cancels d.)
 
 The clear difference is **accuracy**: without the observer (55) has no term that rejects d, so s does
 not converge. Largest |s| for t ≥ {from} s: {sv_ado} with the observer against {sv_no} without (Van der
@@ -693,8 +707,8 @@ Test 3's three runs reach s = 0 at {d_list} s with γ2 (all below {Tr} s) and at
         text="""For tracking, (63) writes the error dynamics with F(ξ) = f(x) − q̇d. But ξ̇2 = q̈ − q̈d, so the
 feed-forward must be **f(x) − q̈d** (units of acceleration).
 
-NFNTSMC reaching times, joint 1 / joint 2: {d1} / {d2} s with q̈d, {p1} / {p2} s as printed (bound
-T_r = {Tr} s).""",
+NFNTSMC reaching times, joint 1 / joint 2: {d1} / {d2} with q̈d, {p1} / {p2} as printed (bound
+T_r = {Tr} s; "never": |s| does not stay within the tolerance for the last second of the run).""",
         look="**Time series**: ξ1 and s of both joints; tick **as printed** to load the printed F.",
     ),
     TourStep(

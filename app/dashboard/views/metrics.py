@@ -11,7 +11,7 @@ import math
 
 import numpy as np
 
-from ftsmc.core.metrics import all_metrics, chattering
+from ftsmc.core.metrics import DWELL, F_CUT, S_TOL, all_metrics
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
 
@@ -62,16 +62,24 @@ def _verdict(measured: float | None, bound: float) -> str:
     return PASS if measured <= bound else FAIL
 
 
+def _never(x: float | None, last: float | None) -> str:
+    """A measured time, or "never" with the last entry (before the dwell rule) when there is one."""
+    if x is None or math.isfinite(x):
+        return _fmt(x, " s")
+    return f"never (entered {last:.3g} s)" if last is not None and math.isfinite(last) else "never"
+
+
 def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
-    """Per run and joint: the measured times, their bounds and the costs (for the table and tests)."""
+    """Per run and joint: the measured times, their bounds and the costs (for the table and tests).
+
+    Every measured value comes from :func:`ftsmc.core.metrics.all_metrics` (every integration step);
+    a diverged run's are all NaN.
+    """
     out = []
     for i, tr in enumerate(traces):
         m = all_metrics(tr)
         for c in range(tr.channels):
             b = channel_bounds(sc, c, tr.controller)
-            # Chattering after the transient: the initial swing of u would swamp the switching.
-            t_after = min(b.total, 0.5 * float(tr.t[-1]))
-            chatter = float(chattering(tr, t_start=t_after)[c])
 
             def at(name: str) -> float | None:
                 v = m[name]
@@ -79,33 +87,39 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
 
             out.append({
                 "run": i, "label": tr.label, "joint": c, "status": tr.status, "message": tr.message,
-                "reaching": at("reaching_time"), "T_r": b.reaching,
-                "settling": at("settling_time"), "T": b.total,
-                "iae": at("iae"), "chattering": chatter, "chatter_from": t_after, "observer_rmse": at("observer_rmse"),
+                "reaching": at("reaching_time"), "reaching_last": at("reaching_last_entry"), "T_r": b.reaching,
+                "settling": at("settling_time"), "settling_last": at("settling_last_entry"), "T": b.total,
+                "iae": at("iae"), "chattering": at("chattering"), "observer_rmse": at("observer_rmse"),
                 "gain_condition": at("gain_condition_time"), "max_u": at("max_abs_u"),
             })
     return out
 
 
 def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
-    rows = [_row(["run", "joint" if sc.channels > 1 else "", "reach |s| ≤ 1e-3", "≤ T_r?", "settle in R", "≤ T?",
-                  "IAE", "chatter after T", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
+    rows = [_row(["run", "joint" if sc.channels > 1 else "", f"reach |s| ≤ {S_TOL:g}", "≤ T_r?", "settle in R", "≤ T?",
+                  "IAE", f"chatter > {F_CUT:g} Hz", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
     for r in run_metrics(sc, traces):
         dot = f"<span style='color:{run_colour(r['run'])}'>■</span> "
-        rows.append(_row([
-            dot + html.escape(r["label"]), str(r["joint"] + 1) if sc.channels > 1 else "",
-            _fmt(r["reaching"], " s"), _verdict(r["reaching"], r["T_r"]),
-            _fmt(r["settling"], " s"), _verdict(r["settling"], r["T"]),
+        label = [dot + html.escape(r["label"]), str(r["joint"] + 1) if sc.channels > 1 else ""]
+        if r["status"] != "ok":  # never scored: the message below says when and why
+            rows.append(_row(label + ["<span style='color:#cf222e'>diverged</span>"] + ["—"] * 8))
+            continue
+        rows.append(_row(label + [
+            _never(r["reaching"], r["reaching_last"]), _verdict(r["reaching"], r["T_r"]),
+            _never(r["settling"], r["settling_last"]), _verdict(r["settling"], r["T"]),
             _fmt(r["iae"], "", 3), _fmt(r["chattering"], "", 3), _fmt(r["observer_rmse"], "", 2),
             _fmt(r["gain_condition"], " s"), _fmt(r["max_u"], "", 3),
         ]))
     diverged = [html.escape(tr.message) for tr in traces if not tr.ok]
     warn = "".join(f"<p style='color:#cf222e;font-size:12px;margin:2px 0'>{m}</p>" for m in diverged)
     notes = (
-        "<p style='font-size:11px;color:#555;margin:4px 0'>reach: last entry into |s| ≤ 1e-3 kept to the end; "
+        f"<p style='font-size:11px;color:#555;margin:4px 0'>Every value from every integration step. "
+        f"reach: last entry into |s| ≤ {S_TOL:g} kept to the end; "
         "settle: last entry into region R = {|ξ1| ≤ δ, |ξ2| ≤ α1δ + β1δ^φ1} kept to the end; "
-        "'never' means the run ends outside. IAE = ∫|ξ1|dt; chatter = total variation of u per second "
-        "after the bound T (47), once the transient is over; "
+        f"a time counts only if at least {DWELL:g} s of the run follow it, else 'never' (with the last entry, "
+        "if any). IAE = ∫|ξ1|dt; "
+        f"chatter = RMS of u above {F_CUT:g} Hz over the second half of the run (a smooth u that cancels d scores ~0); "
+        "a diverged run is not scored. "
         "D̂ RMSE and v > |Ḋ| (Theorem 1) only for runs with the observer. The reaching bound assumes the "
         "observer has converged (e_D = 0), so without the observer under a disturbance s only reaches a band "
         "around 0.</p>"
