@@ -622,9 +622,9 @@ simulated here, neither run chatters: chattering, as the Metrics tab measures it
 | arm, joint 1 | {ca1_ado} ({ua1}) | {ca1_no} |
 | arm, joint 2 | {ca2_ado} ({ua2}) | {ca2_no} |
 
-At most {share} % of u: (38) has no discontinuous term, and the only sign() is inside the observer (18),
-whose output is integrated into D̂. (The total variation of u per second would measure d itself: u
-cancels d.)
+At most {share} % of u: (38) has no discontinuous term, and the only sign() terms are inside the
+observer ((18), (22)), in rates that are integrated into D̂. (The total variation of u per second would
+measure d itself: u cancels d.)
 
 The clear difference is **accuracy**: without the observer (55) has no term that rejects d, so s does
 not converge. Largest |s| for t ≥ {from} s: {sv_ado} with the observer against {sv_no} without (Van der
