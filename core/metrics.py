@@ -27,7 +27,7 @@ Rules, stated once:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
@@ -225,8 +225,10 @@ def step_metrics(tr: Trace, settings: MetricSettings | None = None) -> StepMetri
     folded from the trace's samples."""
     settings = settings or MetricSettings()
     sm = tr.step_metrics
-    if isinstance(sm, StepMetrics) and sm.settings == settings:
-        return sm
+    if isinstance(sm, StepMetrics):
+        same_start = settings.t_start is None or settings.t_start == sm.chattering_from
+        if same_start and replace(sm.settings, t_start=settings.t_start) == settings or sm.settings == settings:
+            return sm
     return _fold_trace(tr, settings)
 
 

@@ -73,7 +73,7 @@ def test_the_switched_law_chatters_and_the_boundary_layer_removes_it(preset, cla
     t_start = 0.5 * sc.t_final
     c_smc, c_bl = chattering(smc, t_start=t_start), chattering(bl, t_start=t_start)
     ratio = c_smc / c_bl
-    assert np.all(ratio > 100.0), ratio  # measured: vdp ~1400, arm ~7000 (total variation of u)
+    assert np.all(ratio > 100.0), ratio  # measured (RMS of u above 20 Hz): vdp ~4600, arm ~19000 / 34000
     # sign(s) flips while sliding: a real switching signal, not one spike
     s = smc["s"][smc.t > t_start]
     flips = np.count_nonzero(np.diff(np.sign(s), axis=0), axis=0)
