@@ -22,7 +22,7 @@ from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import Scenario, ScenarioError, load_scenario
 from ftsmc.core.simulate import simulate_all
 
-from .progress import Progress
+from .progress import progress_bar, stepper
 from .summary import bounds_report, channel_bounds, run_summary
 
 
@@ -126,6 +126,13 @@ def cmd_presets(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
+def cmd_schema(args: argparse.Namespace, out: TextIO) -> int:
+    from ftsmc.core.scenario import scenario_json_schema
+
+    _dump(scenario_json_schema(), out)
+    return 0
+
+
 def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if args.out:
         trace_format(_output_path(args.out, "--out"))
@@ -213,7 +220,7 @@ def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if not args.no_png and backend is None:
         err.write("ftsmc: note: no PNG renderer (kaleido or a Chromium); writing HTML only\n")
     built = []
-    with Progress(len(nums), "figures") as bar:
+    with progress_bar(len(nums), "figures") as bar:
         for n in nums:
             try:
                 fig = F.build_figure(n, data)
@@ -223,7 +230,7 @@ def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             html_path = out_dir / f"{F.file_stem(n)}.html"
             write_text_atomic(html_path, F.figure_html(fig, F.title(n)))
             built.append((n, fig, html_path))
-            bar.step()
+            bar.update(1)
     failures = []
     if backend is not None:
         def png(item: tuple[int, Any, Path]) -> str | None:
@@ -233,11 +240,12 @@ def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             except (RuntimeError, OSError) as exc:
                 return f"figure {n}: {exc}"
             finally:
-                bar.step()
+                step()
             return None
 
         # Each Chromium mostly waits on its own start-up; two at a time keep both cores busy.
-        with Progress(len(built), f"PNG ({backend})") as bar, ThreadPoolExecutor(max_workers=2) as pool:
+        with progress_bar(len(built), f"PNG ({backend})") as bar, ThreadPoolExecutor(max_workers=2) as pool:
+            step = stepper(bar)
             failures = [f for f in pool.map(png, built) if f]
     for f in failures:
         err.write(f"ftsmc: PNG failed for {f}\n")
@@ -261,8 +269,8 @@ def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                          "steps; lower --n or --t-final")
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
-    with Progress(args.n, "sweep") as bar:
-        res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape, on_done=bar.step)
+    with progress_bar(args.n, "sweep") as bar:
+        res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape, on_done=stepper(bar))
     stem = f"sweep-{sc.name}"
     write_text_atomic(out_dir / f"{stem}.csv", sweep_csv(res))
     fig = sweep_figure(res)
@@ -346,6 +354,12 @@ def build_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("presets", help="list the presets: name, figures, title")
     q.add_argument("--json", action="store_true", help="print JSON")
 
+    sub.add_parser("schema", help="print the JSON Schema of a preset file (for editors)",
+                   description="Print the JSON Schema (2020-12) of a preset file, from the same declaration "
+                               "that validates presets. Point an editor at it to check and complete files, "
+                               "e.g. add \"$schema\": \"./ftsmc-preset.schema.json\" after "
+                               "'ftsmc schema > ftsmc-preset.schema.json'.")
+
     q = sub.add_parser("run", help="run a scenario and print its metrics", epilog=_RUN_HELP, formatter_class=_Help)
     _add_scenario_args(q)
     q.add_argument("--out", metavar="PATH", help="write the traces (.csv, .npz or .json)")
@@ -395,6 +409,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
             args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
         if args.command == "presets":
             return cmd_presets(args, out)
+        if args.command == "schema":
+            return cmd_schema(args, out)
         if args.command == "run":
             return cmd_run(args, out, err)
         if args.command == "bounds":

@@ -5,15 +5,44 @@ compare (controller, observer on or off, initial state). ``scenario_from_dict`` 
 mapping (a parsed preset file) and raises :class:`ScenarioError` with one message naming the key,
 the value and the allowed range; ``Scenario.to_dict`` writes the same mapping back, so a saved
 scenario loads to an equal one.
+
+The schema is declared once, as typed fields: the annotations of the dataclasses below carry the
+constraints (``NonNeg``, ``Literal[...]``, ``Annotated[int, Meta(ge=.., le=..)]``), and
+:class:`ScenarioFile` declares the file shapes that differ from the dataclasses (the plant by its
+``kind``, gains as one number or one per joint, runs with a default label). msgspec validates
+against that declaration (:mod:`ftsmc.core.schema` turns its first error into our one-line
+message) and publishes it as a JSON Schema (:func:`scenario_json_schema`, ``ftsmc schema``).
+
+How to add a field
+------------------
+- An option, an observer initial state, a plant parameter or a signal term: add the field, with
+  its type, constraint and default, to the dataclass (``Options``, ``ObserverInit``,
+  ``VdpParams``/``ArmParams``, ``Term``), e.g.
+  ``actuator_limit: Annotated[float, Meta(ge=0, description="|u| limit in N m; 0 is none")] = 0.0``.
+  Validation, the error message, the JSON Schema and ``scenario_to_dict`` (``asdict``) follow.
+  Give it a default that reproduces today's behaviour, so every preset stays valid and equal.
+- A choice among names (a controller, a lambda form): add it to the tuple (``CONTROLLERS``, ...);
+  the ``Literal[...]`` annotation reads the tuple.
+- A new top-level key or a new nested object: add it to :class:`ScenarioFile` (file shape) and to
+  :class:`Scenario` (the dataclass), build it in :func:`scenario_from_dict` and write it back in
+  :func:`scenario_to_dict`. A check across fields (e.g. per-channel lengths) goes in
+  :func:`scenario_from_dict` and raises with :func:`_fail`.
+- ``tests/test_scenario.py`` round-trips every preset and ``tests/test_schema.py`` checks the
+  JSON Schema against the files.
 """
 
 from __future__ import annotations
 
 import json
 import math
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any, Mapping
+from typing import Annotated, Any, Literal, Mapping, Optional, Union
+
+import msgspec
+from msgspec import Meta
+
+from .schema import SchemaError, convert, fail, first_non_finite, json_schema, struct_of, to_dataclass
 
 #: Largest number of steps one run may take (t_final / dt); caps the work any request can ask for.
 MAX_STEPS = 5_000_000
@@ -25,6 +54,10 @@ PLANTS = ("vdp", "arm")
 LAMBDA_FORMS = ("ideal", "difference")
 DISTURBANCE_INPUTS = ("torque", "acceleration")
 TERM_KINDS = ("sin", "cos", "exp", "const")
+
+#: Constrained numbers of the schema (msgspec checks them; the names read in the messages).
+NonNeg = Annotated[float, Meta(ge=0)]
+Positive = Annotated[float, Meta(gt=0)]
 
 
 class ScenarioError(ValueError):
@@ -87,9 +120,9 @@ _GAIN_SPEC = {g.name: g for g in GAIN_SPECS}
 class Term:
     """One term of a signal: ``amp sin(2 pi f t + phase)``, ``amp cos(...)``, ``amp exp(-rate t)`` or ``amp``."""
 
-    kind: str
+    kind: Literal[TERM_KINDS]  # type: ignore[valid-type]
     amp: float
-    freq_hz: float = 0.0
+    freq_hz: NonNeg = 0.0
     phase: float = 0.0
     rate: float = 0.0
 
@@ -101,29 +134,29 @@ Signal = tuple[tuple[Term, ...], ...]  # one tuple of terms per channel
 class VdpParams:
     """Van der Pol circuit (50): ``x2' = -a x1 + b x2 (1 - x1^2) + u + d``."""
 
-    a: float = 2.0
-    b: float = 3.0
+    a: Positive = 2.0
+    b: Positive = 3.0
 
 
 @dataclass(frozen=True)
 class ArmParams:
     """Two-link manipulator (60), Section IV.B values. Masses kg, lengths m, inertias kg m^2, g m/s^2."""
 
-    m1: float = 0.5
-    m2: float = 1.5
-    l1: float = 1.0
-    l2: float = 0.8
-    J1: float = 5.0
-    J2: float = 5.0
-    g: float = 9.8
+    m1: Positive = 0.5
+    m2: Positive = 1.5
+    l1: Positive = 1.0
+    l2: Positive = 0.8
+    J1: Positive = 5.0
+    J2: Positive = 5.0
+    g: Positive = 9.8
 
 
 @dataclass(frozen=True)
 class LoadChange:
     """The paper's load change: the true m2 becomes ``m2`` for t >= ``t`` (the controller is not told)."""
 
-    t: float = 2.0
-    m2: float = 2.5
+    t: NonNeg = 2.0
+    m2: Positive = 2.5
 
 
 @dataclass(frozen=True)
@@ -150,17 +183,17 @@ class Run:
 class Options:
     """Switches between the theory-consistent default and the printed paper, and simulation knobs."""
 
-    lambda_form: str = "ideal"  # (18): exact e_dot, or a backward difference of the measured e
+    lambda_form: Literal[LAMBDA_FORMS] = "ideal"  # type: ignore[valid-type]  # (18): exact e_dot, or a backward difference of the measured e
     reaching_as_printed: bool = False  # (53)/(55): beta2 sig(s)^phi2 instead of sig(s)^gamma2
     omega_dot_as_printed: bool = False  # (35)/(36): omega_dot already holds x2, multiplied by x2 again
     feedforward_as_printed: bool = False  # (63): F = f - dq_d instead of f - ddq_d
     coriolis_as_printed: bool = False  # (60): C(q, dq) as printed (not energy-consistent)
     gravity_as_printed: bool = False  # (60): G1 with cos(q2) as printed instead of cos(q1)
     bounds_as_printed: bool = False  # (6), (8), (42), (45), (47): the printed log term
-    disturbance_input: str = "torque"  # arm: d enters as a torque (60) or as an acceleration (1)
-    noise_std: float = 0.0  # std of white noise on the measured velocity x2
-    seed: int = 0
-    max_samples: int = 20_000  # the trace keeps at most this many samples per run
+    disturbance_input: Literal[DISTURBANCE_INPUTS] = "torque"  # type: ignore[valid-type]  # arm: d enters as a torque (60) or as an acceleration (1)
+    noise_std: Annotated[float, Meta(ge=0, description="std of white noise on the measured velocity x2")] = 0.0
+    seed: Annotated[int, Meta(ge=0, le=2**32 - 1)] = 0
+    max_samples: Annotated[int, Meta(ge=2, le=1_000_000, description="the trace keeps at most this many samples per run")] = 20_000
 
 
 @dataclass(frozen=True)
@@ -168,8 +201,8 @@ class ObserverInit:
     """Initial states of the observer (18) and adaptive law (22)-(24); ``v`` None means eta1."""
 
     D_hat: float = 0.0
-    v: float | None = None
-    v1: float = 0.0
+    v: Optional[NonNeg] = None
+    v1: NonNeg = 0.0
     chi: float = 0.0
 
 
@@ -206,256 +239,170 @@ class Scenario:
 
 
 # ---------------------------------------------------------------------------------------------
-# Validation
+# The preset file: the leaf dataclasses above are read as they are (their annotations carry the
+# constraints); plant, gains and runs have a file shape of their own, declared here.
+
+_VdpParamsFile = struct_of(VdpParams)
+_ArmParamsFile = struct_of(ArmParams)
+_TermFile = struct_of(Term)
+_OptionsFile = struct_of(Options)
+_InitFile = struct_of(ObserverInit)
 
 
-def _fail(key: str, value: Any, allowed: str) -> ScenarioError:
-    shown = json.dumps(value) if _jsonable(value) else repr(value)
-    if len(shown) > 60:
-        shown = shown[:57] + "..."
-    return ScenarioError(f"{key}: {shown} is not allowed; expected {allowed}")
+class VdpPlantFile(msgspec.Struct, tag="vdp", tag_field="kind", forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """Van der Pol circuit (50); ``nominal`` (the controller's model) defaults to ``params``."""
+
+    params: _VdpParamsFile = msgspec.field(default_factory=_VdpParamsFile)
+    nominal: Optional[_VdpParamsFile] = None
+    load_change: Annotated[None, Meta(extra={"expected": "null: the load change applies to the arm only"})] = None
 
 
-def _jsonable(v: Any) -> bool:
-    try:
-        json.dumps(v)
-        return True
-    except (TypeError, ValueError):
-        return False
+class ArmPlantFile(msgspec.Struct, tag="arm", tag_field="kind", forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """Two-link arm (60); ``nominal`` (the controller's model) defaults to ``params``."""
+
+    params: _ArmParamsFile = msgspec.field(default_factory=_ArmParamsFile)
+    nominal: Optional[_ArmParamsFile] = None
+    load_change: Optional[struct_of(LoadChange)] = None  # type: ignore[valid-type]
 
 
-def _number(key: str, v: Any) -> float:
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
-        raise _fail(key, v, "a number")
-    try:
-        x = float(v)
-    except OverflowError:
-        raise _fail(key, v, "a finite number") from None
-    if not math.isfinite(x):
-        raise _fail(key, v, "a finite number")
-    return x
+def _gain_type(g: GainSpec) -> Any:
+    bounds = {"gt": g.lo} | ({} if math.isinf(g.hi) else {"lt": g.hi})
+    one = Annotated[float, Meta(**bounds, description=f"{g.symbol} {g.equation}: {g.meaning}")]
+    # the list's length (one per channel) depends on the plant: checked in scenario_from_dict
+    return Annotated[Union[one, list[one]], Meta(description=f"{g.symbol} {g.equation}: one value, or one per joint")]
 
 
-def _positive(key: str, v: Any) -> float:
-    x = _number(key, v)
-    if x <= 0:
-        raise _fail(key, v, f"{key.rsplit('.', 1)[-1]} > 0")
-    return x
+_GainsFile = msgspec.defstruct(
+    "Gains", [(g.name, _gain_type(g)) for g in GAIN_SPECS], forbid_unknown_fields=True, frozen=True, module=__name__
+)
 
 
-def _nonneg(key: str, v: Any) -> float:
-    x = _number(key, v)
-    if x < 0:
-        raise _fail(key, v, f"{key.rsplit('.', 1)[-1]} >= 0")
-    return x
+class RunFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """One run: a controller, the observer on or off, an initial state (positions then velocities)."""
+
+    label: Optional[Annotated[str, Meta(max_length=80)]] = None
+    controller: Literal[CONTROLLERS]  # type: ignore[valid-type]
+    observer: bool = False
+    x0: Annotated[list[float], Meta(max_length=4, description="positions then velocities; the arm also takes q only")]
 
 
-def _string(key: str, v: Any, choices: tuple[str, ...] | None = None, max_len: int = 10_000) -> str:
-    if not isinstance(v, str) or len(v) > max_len:
-        raise _fail(key, v, f"a string of at most {max_len} characters")
-    if choices is not None and v not in choices:
-        raise _fail(key, v, "one of " + ", ".join(choices))
-    return v
+_SignalFile = Optional[
+    Annotated[
+        list[Annotated[list[_TermFile], Meta(max_length=32)]],  # type: ignore[valid-type]
+        Meta(max_length=1000, description="one list of terms per channel"),
+    ]
+]
 
 
-def _bool(key: str, v: Any) -> bool:
-    if not isinstance(v, bool):
-        raise _fail(key, v, "true or false")
-    return v
+class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """A preset file: one plant, one set of gains, the signals and the runs to compare."""
 
-
-def _mapping(key: str, v: Any, allowed: tuple[str, ...], required: tuple[str, ...] = ()) -> Mapping[str, Any]:
-    if not isinstance(v, Mapping):
-        raise _fail(key, v, "an object")
-    for k in v:
-        if k not in allowed:
-            shown = json.dumps(str(k))[1:-1][:40]  # escaped, so a key cannot break the one-line message
-            raise ScenarioError(f"{key}.{shown}: unknown key; allowed keys: {', '.join(allowed)}")
-    for k in required:
-        if k not in v:
-            raise ScenarioError(f"{key}.{k}: missing")
-    return v
-
-
-def _list(key: str, v: Any, max_len: int = 1000) -> list:
-    if not isinstance(v, list) or len(v) > max_len:
-        raise _fail(key, v, f"a list of at most {max_len} items")
-    return v
-
-
-def _dataclass_from(cls: type, key: str, v: Any, check: Any) -> Any:
-    names = tuple(f.name for f in fields(cls))
-    m = _mapping(key, v, names)
-    return cls(**{k: check(f"{key}.{k}", m[k]) for k in m})
-
-
-def _plant_params(kind: str, key: str, v: Any) -> VdpParams | ArmParams:
-    cls = VdpParams if kind == "vdp" else ArmParams
-    return _dataclass_from(cls, key, v, _positive)
-
-
-def _plant(v: Any) -> Plant:
-    m = _mapping("plant", v, ("kind", "params", "nominal", "load_change"), ("kind",))
-    kind = _string("plant.kind", m["kind"], PLANTS)
-    params = _plant_params(kind, "plant.params", m.get("params", {}))
-    nominal = _plant_params(kind, "plant.nominal", m["nominal"]) if "nominal" in m else params
-    load = None
-    if m.get("load_change") is not None:
-        if kind != "arm":
-            raise _fail("plant.load_change", m["load_change"], "null: the load change applies to the arm only")
-        lm = _mapping("plant.load_change", m["load_change"], ("t", "m2"))
-        load = LoadChange(
-            t=_nonneg("plant.load_change.t", lm.get("t", 2.0)),
-            m2=_positive("plant.load_change.m2", lm.get("m2", 2.5)),
-        )
-    return Plant(kind=kind, params=params, nominal=nominal, load_change=load)
-
-
-def _gains(v: Any, nc: int) -> dict[str, tuple[float, ...]]:
-    m = _mapping("gains", v, GAIN_NAMES, GAIN_NAMES)
-    out: dict[str, tuple[float, ...]] = {}
-    for name in GAIN_NAMES:
-        spec = _GAIN_SPEC[name]
-        raw = m[name]
-        key = f"gains.{name}"
-        if isinstance(raw, list):
-            if len(raw) != nc:
-                raise _fail(key, raw, f"one number or a list of {nc} (one per channel)")
-            values = tuple(_number(f"{key}[{i}]", x) for i, x in enumerate(raw))
-        else:
-            values = (_number(key, raw),) * nc
-        for i, x in enumerate(values):
-            if not spec.contains(x):
-                where = key if nc == 1 or not isinstance(raw, list) else f"{key}[{i}]"
-                raise _fail(where, x, spec.allowed())
-        out[name] = values
-    return out
-
-
-def _term(key: str, v: Any) -> Term:
-    m = _mapping(key, v, ("kind", "amp", "freq_hz", "phase", "rate"), ("kind", "amp"))
-    kind = _string(f"{key}.kind", m["kind"], TERM_KINDS)
-    return Term(
-        kind=kind,
-        amp=_number(f"{key}.amp", m["amp"]),
-        freq_hz=_nonneg(f"{key}.freq_hz", m.get("freq_hz", 0.0)),
-        phase=_number(f"{key}.phase", m.get("phase", 0.0)),
-        rate=_number(f"{key}.rate", m.get("rate", 0.0)),
-    )
-
-
-def _signal(key: str, v: Any, nc: int) -> Signal:
-    if v is None:
-        return tuple(() for _ in range(nc))
-    chans = _list(key, v)
-    if len(chans) != nc:
-        raise _fail(key, v, f"a list of {nc} channel(s), each a list of terms")
-    return tuple(
-        tuple(_term(f"{key}[{c}][{k}]", t) for k, t in enumerate(_list(f"{key}[{c}]", ch, 32)))
-        for c, ch in enumerate(chans)
-    )
-
-
-def _figure(key: str, v: Any) -> int:
-    if isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= 99:
-        raise _fail(key, v, "a figure number from 1 to 99")
-    return v
-
-
-def _run(key: str, v: Any, nc: int) -> Run:
-    m = _mapping(key, v, ("label", "controller", "observer", "x0"), ("controller", "x0"))
-    controller = _string(f"{key}.controller", m["controller"], CONTROLLERS)
-    observer = _bool(f"{key}.observer", m.get("observer", False))
-    x0 = _list(f"{key}.x0", m["x0"], 4)
-    if len(x0) == nc and nc == 2:
-        x0 = list(x0) + [0.0, 0.0]  # joint positions only: start at rest
-    if len(x0) != 2 * nc:
-        raise _fail(f"{key}.x0", m["x0"], f"{2 * nc} numbers (positions then velocities)")
-    x0t = tuple(_number(f"{key}.x0[{i}]", x) for i, x in enumerate(x0))
-    default_label = controller.upper() + ("-ADO" if observer else "")
-    label = _string(f"{key}.label", m.get("label", default_label), max_len=80)
-    return Run(label=label, controller=controller, observer=observer, x0=x0t)
-
-
-def _options(v: Any) -> Options:
-    names = tuple(f.name for f in fields(Options))
-    m = _mapping("options", v, names)
-    kw: dict[str, Any] = {}
-    for k, raw in m.items():
-        key = f"options.{k}"
-        if k == "lambda_form":
-            kw[k] = _string(key, raw, LAMBDA_FORMS)
-        elif k == "disturbance_input":
-            kw[k] = _string(key, raw, DISTURBANCE_INPUTS)
-        elif k == "noise_std":
-            kw[k] = _nonneg(key, raw)
-        elif k in ("seed", "max_samples"):
-            if isinstance(raw, bool) or not isinstance(raw, int):
-                raise _fail(key, raw, "an integer")
-            lo, hi = (0, 2**32 - 1) if k == "seed" else (2, 1_000_000)
-            if not lo <= raw <= hi:
-                raise _fail(key, raw, f"{lo} <= {k} <= {hi}")
-            kw[k] = raw
-        else:
-            kw[k] = _bool(key, raw)
-    return Options(**kw)
-
-
-def _init(v: Any) -> ObserverInit:
-    m = _mapping("init", v, ("D_hat", "v", "v1", "chi"))
-    return ObserverInit(
-        D_hat=_number("init.D_hat", m.get("D_hat", 0.0)),
-        v=None if m.get("v") is None else _nonneg("init.v", m["v"]),
-        v1=_nonneg("init.v1", m.get("v1", 0.0)),
-        chi=_number("init.chi", m.get("chi", 0.0)),
-    )
+    schema: Annotated[str, Meta(max_length=1000, description="the JSON Schema an editor checks this file with")] = (
+        msgspec.field(default="", name="$schema"))
+    name: Annotated[str, Meta(max_length=80)] = "custom"
+    title: Annotated[str, Meta(max_length=200)] = ""
+    figures: Annotated[
+        list[Annotated[int, Meta(ge=1, le=99, extra={"expected": "a figure number from 1 to 99"})]],
+        Meta(max_length=32, description="the paper's figures this preset reproduces"),
+    ] = []
+    description: Annotated[str, Meta(max_length=10_000)] = ""
+    plant: Union[VdpPlantFile, ArmPlantFile]
+    gains: _GainsFile  # type: ignore[valid-type]
+    disturbance: _SignalFile = None
+    desired: _SignalFile = None
+    runs: Annotated[list[RunFile], Meta(min_length=1, max_length=16)]
+    dt: Annotated[float, Meta(gt=0, description="controller step in s")]
+    t_final: Annotated[float, Meta(gt=0, description="simulated time in s")]
+    options: _OptionsFile = msgspec.field(default_factory=_OptionsFile)  # type: ignore[valid-type]
+    init: _InitFile = msgspec.field(default_factory=_InitFile)  # type: ignore[valid-type]
+    notes: dict[str, Annotated[str, Meta(max_length=10_000)]] = {}
 
 
 #: Keys a preset file may hold at its top level.
-TOP_KEYS = (
-    "name", "title", "figures", "description", "plant", "gains", "disturbance", "desired",
-    "runs", "dt", "t_final", "options", "init", "notes",
-)
+TOP_KEYS: tuple[str, ...] = ScenarioFile.__struct_encode_fields__[1:]  # not "$schema": nothing to override
+
+
+def scenario_json_schema() -> dict[str, Any]:
+    """The JSON Schema of a preset file (what ``ftsmc schema`` prints), from the same declaration."""
+    return json_schema(ScenarioFile, title="ftsmc preset")
+
+
+def _fail(key: str, value: Any, allowed: str) -> ScenarioError:
+    return ScenarioError(str(fail(key, value, allowed)))
+
+
+def _plant(f: Any) -> Plant:
+    params = to_dataclass(f.params)
+    nominal = params if f.nominal is None else to_dataclass(f.nominal)
+    load = None if f.load_change is None else to_dataclass(f.load_change)
+    return Plant(kind=type(f).__struct_config__.tag, params=params, nominal=nominal, load_change=load)
+
+
+def _gains(f: Any, nc: int, given: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
+    out: dict[str, tuple[float, ...]] = {}
+    for name in GAIN_NAMES:
+        raw = getattr(f, name)
+        if isinstance(raw, list):
+            if len(raw) != nc:
+                raise _fail(f"gains.{name}", given[name], f"one number or a list of {nc} (one per channel)")
+            out[name] = tuple(float(x) for x in raw)
+        else:
+            out[name] = (float(raw),) * nc
+    return out
+
+
+def _signal(key: str, f: Any, nc: int) -> Signal:
+    if f is None:
+        return tuple(() for _ in range(nc))
+    if len(f) != nc:
+        raise _fail(key, msgspec.to_builtins(f), f"a list of {nc} channel(s), each a list of terms")
+    return tuple(tuple(to_dataclass(t) for t in ch) for ch in f)
+
+
+def _run(key: str, f: Any, nc: int) -> Run:
+    x0 = list(f.x0)
+    if len(x0) == nc and nc == 2:
+        x0 += [0.0, 0.0]  # joint positions only: start at rest
+    if len(x0) != 2 * nc:
+        raise _fail(f"{key}.x0", f.x0, f"{2 * nc} numbers (positions then velocities)")
+    label = f.label if f.label is not None else f.controller.upper() + ("-ADO" if f.observer else "")
+    return Run(label=label, controller=f.controller, observer=f.observer, x0=tuple(float(x) for x in x0))
 
 
 def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
     """Validate a parsed preset and build a :class:`Scenario`; raise :class:`ScenarioError` on the first problem."""
-    m = _mapping("scenario", d, TOP_KEYS, ("plant", "gains", "runs", "dt", "t_final"))
-    plant = _plant(m["plant"])
+    try:
+        f = convert(d, ScenarioFile)
+        bad = first_non_finite(d)  # msgspec takes NaN and infinity as floats
+        if bad is not None:
+            raise fail(bad[0], bad[1], "a finite number")
+    except SchemaError as exc:
+        raise ScenarioError(str(exc)) from None
+    plant = _plant(f.plant)
     nc = plant.channels
-    dt = _positive("dt", m["dt"])
-    t_final = _positive("t_final", m["t_final"])
-    if dt > t_final:
-        raise _fail("dt", m["dt"], f"dt <= t_final ({t_final:g})")
-    steps = t_final / dt
+    if f.dt > f.t_final:
+        raise _fail("dt", f.dt, f"dt <= t_final ({f.t_final:g})")
+    steps = f.t_final / f.dt
     if steps > max_steps:
         raise ScenarioError(
-            f"t_final/dt: {t_final:g}/{dt:g} = {steps:.0f} steps is over the budget; "
+            f"t_final/dt: {f.t_final:g}/{f.dt:g} = {steps:.0f} steps is over the budget; "
             f"expected at most {max_steps} steps per run"
         )
-    runs = _list("runs", m["runs"], 16)
-    if not runs:
-        raise _fail("runs", m["runs"], "at least one run")
-    figures = tuple(_figure(f"figures[{i}]", f) for i, f in enumerate(_list("figures", m.get("figures", []), 32)))
-    notes_raw = m.get("notes", {})
-    if not isinstance(notes_raw, Mapping):
-        raise _fail("notes", notes_raw, "an object of strings")
-    notes = {str(k): _string(f"notes.{json.dumps(str(k))[1:-1][:40]}", v) for k, v in notes_raw.items()}
     return Scenario(
-        name=_string("name", m.get("name", "custom"), max_len=80),
-        title=_string("title", m.get("title", ""), max_len=200),
-        figures=figures,
-        description=_string("description", m.get("description", "")),
+        name=f.name,
+        title=f.title,
+        figures=tuple(f.figures),
+        description=f.description,
         plant=plant,
-        gains=_gains(m["gains"], nc),
-        disturbance=_signal("disturbance", m.get("disturbance"), nc),
-        desired=_signal("desired", m.get("desired"), nc),
-        runs=tuple(_run(f"runs[{i}]", r, nc) for i, r in enumerate(runs)),
-        dt=dt,
-        t_final=t_final,
-        options=_options(m.get("options", {})),
-        init=_init(m.get("init", {})),
-        notes=notes,
+        gains=_gains(f.gains, nc, d["gains"]),
+        disturbance=_signal("disturbance", f.disturbance, nc),
+        desired=_signal("desired", f.desired, nc),
+        runs=tuple(_run(f"runs[{i}]", r, nc) for i, r in enumerate(f.runs)),
+        dt=float(f.dt),
+        t_final=float(f.t_final),
+        options=to_dataclass(f.options),
+        init=to_dataclass(f.init),
+        notes=dict(f.notes),
     )
 
 

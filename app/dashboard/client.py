@@ -33,7 +33,7 @@ from ftsmc.app.dashboard.scene.views import ArmScene, SceneView, VdpScene
 from ftsmc.app.dashboard.model.state import EditableScenario
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 from ftsmc.app.dashboard.tour.panel import TourPanel
-from ftsmc.app.dashboard.runtime.worker import Progress, SimResult, SimWorker
+from ftsmc.app.dashboard.runtime.worker import RunProgress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
@@ -275,7 +275,7 @@ class ClientApp:
         last = self.last
         return None if last is None else (last.scenario, last.traces)
 
-    def _progress(self, p: Progress) -> None:
+    def _progress(self, p: RunProgress) -> None:
         if not self._ready.is_set():
             return  # the first simulation starts before the progress bar exists
         if p.slow and not p.finished:

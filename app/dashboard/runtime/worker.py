@@ -45,7 +45,7 @@ class SimResult:
 
 
 @dataclass(frozen=True)
-class Progress:
+class RunProgress:
     rev: int
     done: int
     total: int
@@ -59,7 +59,7 @@ class SimWorker:
     def __init__(
         self,
         on_result: Callable[[SimResult], None],
-        on_progress: Callable[[Progress], None] | None = None,
+        on_progress: Callable[[RunProgress], None] | None = None,
         on_error: Callable[[int, str], None] | None = None,
         pool: Executor | None = None,
         name: str = "ftsmc-worker",
@@ -137,7 +137,7 @@ class SimWorker:
         self.simulations_started += 1
         total = len(sc.runs)
         slow = estimate_seconds(sc) > SLOW_SECONDS
-        self._on_progress(Progress(rev, 0, total, slow, False))
+        self._on_progress(RunProgress(rev, 0, total, slow, False))
         packed = pack(sc)
 
         def stale() -> bool:
@@ -160,9 +160,9 @@ class SimWorker:
                     f.cancel()  # not started yet: never starts; running ones stop at their next chunk
                 wait(remaining)
                 self.abandoned += 1
-                self._on_progress(Progress(rev, total - len(remaining), total, slow, True))
+                self._on_progress(RunProgress(rev, total - len(remaining), total, slow, True))
                 return None
-            self._on_progress(Progress(rev, total - len(remaining), total, slow, False))
+            self._on_progress(RunProgress(rev, total - len(remaining), total, slow, False))
         self.simulations_finished += 1
-        self._on_progress(Progress(rev, total, total, slow, True))
+        self._on_progress(RunProgress(rev, total, total, slow, True))
         return SimResult(rev, sc, [t for t in traces if t is not None], time.perf_counter() - t0)
