@@ -11,6 +11,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .scenario import Scenario
+
+#: The gains Theorem 2's bounds depend on.
+BOUND_GAINS = ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")
 
 
 def _check(alpha: float, beta: float, psi: float, phi: float) -> None:
@@ -53,6 +60,14 @@ def lemma3_bound(alpha: float, beta: float, psi: float, phi: float, *, as_printe
 # Which scalar system the surface (sliding phase) and the reaching law of each controller obey.
 _SURFACE_LEMMA = {"nfntsmc": lemma3_bound, "fntsmc": lemma2_bound, "ntsmc": lemma1_bound}
 _REACHING_LEMMA = {"nfntsmc": lemma3_bound, "fntsmc": lemma2_bound, "ntsmc": lemma1_bound}
+#: Controllers Theorem 2's reasoning covers. The classical SMC baseline is not one: its linear
+#: surface converges only exponentially, and its reaching time depends on |s(0)| (no fixed-time bound).
+THEOREM2_CONTROLLERS: tuple[str, ...] = tuple(_SURFACE_LEMMA)
+
+
+def has_theorem2_bounds(controller: str) -> bool:
+    """Whether :func:`theorem2_bounds` applies to ``controller``."""
+    return controller in _SURFACE_LEMMA
 
 
 @dataclass(frozen=True)
@@ -104,3 +119,20 @@ def theorem2_bounds(
     t_r = _lemma(reach_table, controller, alpha2, beta2, psi2, phi2, as_printed)
     t_s = _lemma(_SURFACE_LEMMA, controller, alpha1, beta1, psi1, phi1, as_printed)
     return Bounds(reaching=t_r, sliding=t_s)
+
+
+def scenario_bounds(sc: "Scenario", controller: str = "nfntsmc", *, as_printed: bool | None = None) -> list[Bounds]:
+    """:func:`theorem2_bounds` for each channel of a scenario, from that channel's gains.
+
+    ``options.reaching_as_printed`` selects the reaching law's bound; ``as_printed`` (default
+    ``options.bounds_as_printed``) the printed log term of (42)/(45). For a controller Theorem 2
+    does not cover (the classical SMC baseline) every bound is NaN.
+    """
+    printed = sc.options.bounds_as_printed if as_printed is None else as_printed
+    if not has_theorem2_bounds(controller):
+        return [Bounds(reaching=math.nan, sliding=math.nan) for _ in range(sc.channels)]
+    return [
+        theorem2_bounds(**{k: sc.gain(k, c) for k in BOUND_GAINS}, controller=controller, as_printed=printed,
+                        reaching_as_printed=sc.options.reaching_as_printed)
+        for c in range(sc.channels)
+    ]

@@ -48,8 +48,13 @@ from .schema import SchemaError, convert, fail, first_non_finite, json_schema, s
 MAX_STEPS = 5_000_000
 #: Largest preset file the loader reads, in bytes.
 MAX_FILE_BYTES = 1_000_000
+#: Most runs one scenario compares.
+MAX_RUNS = 16
 
-CONTROLLERS = ("nfntsmc", "fntsmc", "ntsmc")
+CONTROLLERS = ("nfntsmc", "fntsmc", "ntsmc", "smc", "smc_bl")
+#: The classical baseline (not in the paper): linear surface s = e2 + c e1, equivalent control and
+#: -K sign(s) ("smc") or its boundary layer -K sat(s/eps) ("smc_bl"). Theorem 2 does not cover them.
+CLASSICAL_CONTROLLERS = ("smc", "smc_bl")
 PLANTS = ("vdp", "arm")
 LAMBDA_FORMS = ("ideal", "difference")
 DISTURBANCE_INPUTS = ("torque", "acceleration")
@@ -74,6 +79,8 @@ class GainSpec:
     hi: float
     equation: str
     meaning: str
+    #: Value used when a preset file does not give the gain (None: the file must give it).
+    default: float | None = None
 
     def allowed(self) -> str:
         if math.isinf(self.hi):
@@ -110,10 +117,24 @@ GAIN_SPECS: tuple[GainSpec, ...] = tuple(
         GainSpec("eta1", "η1", 0.0, 1.0, "(23)", "margin of v over |chi|/eta0"),
         GainSpec("lam", "λ", 0.0, _INF, "(24)", "bandwidth of the fal filter"),
         GainSpec("mu", "μ", 0.0, 1.0, "(25)", "exponent of the fal filter"),
+        # The classical SMC baseline (not in the paper); older preset files do not name these gains.
+        GainSpec("smc_c", "c", 0.0, _INF, "s = e2 + c e1 (classical SMC)",
+                 "on s = 0 the error decays as exp(-c t) whatever the matched disturbance; a larger c slides "
+                 "faster but asks for a larger u and passes more velocity noise into u", default=2.0),
+        GainSpec("smc_k", "K", 0.0, _INF, "-K sign(s) (classical SMC)",
+                 "must exceed the largest |D| (|D - D̂| with the observer) to reach s = 0, within "
+                 "|s(0)|/(K - |D|); a larger K reaches sooner but chatters harder (the commanded acceleration jumps by 2K)",
+                 default=5.0),
+        GainSpec("smc_eps", "ε", 0.0, _INF, "-K sat(s/ε) (boundary layer)",
+                 "width of the layer where sign(s) becomes the slope s/ε: a wider layer removes the "
+                 "chattering but only keeps |s| within about ε|D|/K, so the error is bounded, not zero",
+                 default=0.05),
     ]
 )
 GAIN_NAMES: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS)
 _GAIN_SPEC = {g.name: g for g in GAIN_SPECS}
+#: Gains every preset file must give (the others have a default).
+REQUIRED_GAINS: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS if g.default is None)
 
 
 @dataclass(frozen=True)
@@ -273,7 +294,9 @@ def _gain_type(g: GainSpec) -> Any:
 
 
 _GainsFile = msgspec.defstruct(
-    "Gains", [(g.name, _gain_type(g)) for g in GAIN_SPECS], forbid_unknown_fields=True, frozen=True, module=__name__
+    "Gains",
+    [(g.name, _gain_type(g)) if g.default is None else (g.name, _gain_type(g), g.default) for g in GAIN_SPECS],
+    forbid_unknown_fields=True, frozen=True, kw_only=True, module=__name__,
 )
 
 
@@ -310,7 +333,7 @@ class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_o
     gains: _GainsFile  # type: ignore[valid-type]
     disturbance: _SignalFile = None
     desired: _SignalFile = None
-    runs: Annotated[list[RunFile], Meta(min_length=1, max_length=16)]
+    runs: Annotated[list[RunFile], Meta(min_length=1, max_length=MAX_RUNS)]
     dt: Annotated[float, Meta(gt=0, description="controller step in s")]
     t_final: Annotated[float, Meta(gt=0, description="simulated time in s")]
     options: _OptionsFile = msgspec.field(default_factory=_OptionsFile)  # type: ignore[valid-type]
@@ -344,7 +367,7 @@ def _gains(f: Any, nc: int, given: Mapping[str, Any]) -> dict[str, tuple[float, 
         raw = getattr(f, name)
         if isinstance(raw, list):
             if len(raw) != nc:
-                raise _fail(f"gains.{name}", given[name], f"one number or a list of {nc} (one per channel)")
+                raise _fail(f"gains.{name}", given.get(name, raw), f"one number or a list of {nc} (one per channel)")
             out[name] = tuple(float(x) for x in raw)
         else:
             out[name] = (float(raw),) * nc
@@ -365,7 +388,7 @@ def _run(key: str, f: Any, nc: int) -> Run:
         x0 += [0.0, 0.0]  # joint positions only: start at rest
     if len(x0) != 2 * nc:
         raise _fail(f"{key}.x0", f.x0, f"{2 * nc} numbers (positions then velocities)")
-    label = f.label if f.label is not None else f.controller.upper() + ("-ADO" if f.observer else "")
+    label = f.label if f.label is not None else f.controller.upper().replace("_", "-") + ("-ADO" if f.observer else "")
     return Run(label=label, controller=f.controller, observer=f.observer, x0=tuple(float(x) for x in x0))
 
 

@@ -12,12 +12,13 @@ for editors. A field's ``Meta(extra={"expected": "..."})`` overrides the generat
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 import math
 import re
 import types
 import typing
-from typing import Any, Callable
+from typing import Any, Callable, Mapping
 
 import msgspec
 from msgspec import inspect as mi
@@ -94,11 +95,41 @@ def to_dataclass(value: Any) -> Any:
 
 def shown(value: Any) -> str:
     """A value as it appears in a message: JSON where possible, at most 60 characters, one line."""
-    try:
-        text = json.dumps(value)
-    except (TypeError, ValueError):
-        text = repr(value)
+    text = _preview(value)
     return text if len(text) <= 60 else text[:57] + "..."
+
+
+def _preview(v: Any, budget: int = 64, depth: int = 4) -> str:
+    """JSON-like text of ``v``, cut after about ``budget`` characters without ever serializing all of it
+    (a list of a million items must cost what a short one does: the message shows 60 characters)."""
+    if isinstance(v, (list, tuple)):
+        if depth == 0:
+            return "[...]"
+        parts, used = [], 2
+        for item in v[:8]:
+            if used > budget:
+                break
+            parts.append(_preview(item, budget - used, depth - 1))
+            used += len(parts[-1]) + 2
+        more = ", ..." if len(parts) < len(v) else ""
+        return "[" + ", ".join(parts) + more + "]"
+    if isinstance(v, Mapping):
+        if depth == 0:
+            return "{...}"
+        parts, used = [], 2
+        for k, item in itertools.islice(v.items(), 8):
+            if used > budget:
+                break
+            parts.append(f"{_preview(str(k), budget - used, 0)}: {_preview(item, budget - used, depth - 1)}")
+            used += len(parts[-1]) + 2
+        more = ", ..." if len(parts) < len(v) else ""
+        return "{" + ", ".join(parts) + more + "}"
+    if isinstance(v, str):
+        return json.dumps(v[:budget + 1])
+    try:
+        return json.dumps(v)
+    except (TypeError, ValueError):
+        return repr(v)[:budget + 1]
 
 
 def fail(key: str, value: Any, allowed: str) -> SchemaError:
@@ -222,7 +253,7 @@ def describe(t: Any, name: str, *, constraint: bool = True) -> str:
         return "true or false"
     if isinstance(t, (mi.ListType, mi.VarTupleType)):
         if t.min_length and t.max_length:
-            return f"a list of {t.min_length} to {t.max_length} items"
+            return f"a list of at least {t.min_length} and at most {t.max_length} items"
         return f"a list of at most {t.max_length} items" if t.max_length else "a list"
     if isinstance(t, mi.NoneType):
         return "null"

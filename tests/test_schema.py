@@ -15,7 +15,7 @@ from json_paths import json_paths
 from ftsmc.app.cli import main
 from ftsmc.core import ScenarioError, load_preset, preset_names, scenario_from_dict
 from importlib import resources
-from ftsmc.core.scenario import GAIN_SPECS, TOP_KEYS, scenario_json_schema
+from ftsmc.core.scenario import GAIN_SPECS, REQUIRED_GAINS, TOP_KEYS, scenario_json_schema
 
 
 def printed_schema() -> dict:
@@ -35,7 +35,7 @@ def test_the_printed_schema_is_a_valid_json_schema_of_the_declaration() -> None:
     assert set(top["properties"]) == {"$schema", *TOP_KEYS}
     assert top["additionalProperties"] is False
     gains = SCHEMA["$defs"]["Gains"]
-    assert set(gains["required"]) == {g.name for g in GAIN_SPECS}
+    assert set(gains["required"]) == set(REQUIRED_GAINS) and set(gains["properties"]) == {g.name for g in GAIN_SPECS}
     # the gain ranges of GAIN_SPECS are in it: psi > 1, 0 < phi < 1
     assert gains["properties"]["psi1"]["anyOf"][0]["exclusiveMinimum"] == 1.0
     assert gains["properties"]["phi2"]["anyOf"][0]["exclusiveMaximum"] == 1.0
