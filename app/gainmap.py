@@ -19,13 +19,13 @@ from ftsmc.core.gainmap import MapResult, current_value
 
 #: What each metric is, for titles and colour bars.
 METRIC_LABELS: dict[str, str] = {
-    "reaching_time": "reaching time (s): |s| <= 1e-3 from then on",
-    "settling_time": "settling time (s): inside region R of Theorem 2 from then on",
+    "reaching_time": "reaching time (s): |s| <= 1e-3 from then on, followed by >= 1 s of the run",
+    "settling_time": "settling time (s): inside region R of Theorem 2 from then on, followed by >= 1 s",
     "bound_reaching": "Theorem 2 bound T_r (42) (s)",
     "bound_sliding": "Theorem 2 bound T_s (45) (s)",
     "bound_total": "Theorem 2 bound T (47) (s)",
     "max_abs_u": "max |u|",
-    "chattering": "chattering: total variation of u per second",
+    "chattering": "chattering: RMS of u above 20 Hz, second half of the run",
     "iae": "IAE: integral of |xi1| dt",
     "ise": "ISE: integral of xi1^2 dt",
     "control_energy": "control energy: integral of u^2 dt",
@@ -40,7 +40,7 @@ DEFAULT_METRICS = ("reaching_time", "settling_time", "bound_reaching", "bound_to
 LEVEL_PAIRS = {"reaching_time": ("reaching_time", "bound_reaching"), "bound_reaching": ("reaching_time", "bound_reaching"),
                "settling_time": ("settling_time", "bound_total"), "bound_total": ("settling_time", "bound_total")}
 #: Categories outside the colour scale: code, name, colour.
-CATEGORIES = ((1, "never (not by t_final)", "#bdbdbd"), (2, "diverged", "#262626"), (3, "refused", "#f2b8b5"))
+CATEGORIES = ((1, "never (not entered and kept for 1 s by t_final)", "#bdbdbd"), (2, "diverged", "#262626"), (3, "refused", "#f2b8b5"))
 SCALE = "Viridis"
 
 

@@ -47,6 +47,8 @@ def test_map_cells_equal_ftsmc_run_set_bit_for_bit(tmp_path):
         for name, values in run["metrics"].items():
             if name.startswith("bound_"):
                 continue  # run --json gives the largest over the joints; compared below
+            if name.endswith("_last_entry"):
+                continue  # run --json's entries before the dwell rule; the map has the times
             for c, v in enumerate(values if isinstance(values, list) else [values] * 2):
                 got = float(mine[c][name])
                 assert (np.isnan(got) and v is None) or got == v, (cell, name, c, got, v)
