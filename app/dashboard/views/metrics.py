@@ -124,7 +124,7 @@ def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
         f"a time counts only if at least {DWELL:g} s of the run follow it, else 'never' (with the last entry, "
         "if any). IAE = ∫|ξ1|dt; "
         f"chatter = RMS of u above {F_CUT:g} Hz over the second half of the run (a smooth u that cancels d scores ~0); "
-        "a diverged run is not scored. "
+        "a run that blows up is not scored. "
         "D̂ RMSE and v > |Ḋ| (Theorem 1) only for runs with the observer. The reaching bound assumes the "
         "observer has converged (e_D = 0), so without the observer under a disturbance s only reaches a band "
         "around 0.</p>"
