@@ -19,6 +19,7 @@ COPY ftsmc ./ftsmc
 COPY core ./core
 COPY app ./app
 COPY presets ./presets
+COPY docs/paper-notes.md ./docs/paper-notes.md
 RUN pip install . && rm -rf /src
 
 # Compile and cache the numba kernel as the user that serves, into its own writable cache dir.

@@ -129,7 +129,7 @@ def test_kick_knocks_s_off_the_surface(page) -> None:
 
 def test_tour_next_changes_the_scenario_and_the_text(page) -> None:
     pg, app = page
-    pg.get_by_role("tab", name="Learn").click()
+    pg.get_by_role("tab", name="Tour").click()
     pg.get_by_role("button", name="Start the tour").click()
     pg.get_by_text(f"step 1 of {len(STEPS)}").wait_for(timeout=10_000)
     pg.get_by_text("one time bound for every initial state", exact=False).first.wait_for(timeout=20_000)

@@ -11,8 +11,14 @@ import pytest
 
 from ftsmc.app.dashboard.tour import steps as tour_steps
 from ftsmc.app.dashboard.tour.panel import sweep_figure
-from ftsmc.app.dashboard.tour.steps import STEPS, TourStep, signal_text
-from ftsmc.core.metrics import reaching_time
+from ftsmc.app.dashboard.tour.notes import section, sections
+from ftsmc.app.dashboard.tour.steps import STEPS, TourStep, signal_text, shown, shown_step
+from ftsmc.app.dashboard.tour.worksheet import worksheet_html
+from ftsmc.app.dashboard.views.mathml import math_segments, strip_math
+from ftsmc.app.dashboard.views.metrics import cell, run_metrics
+from ftsmc.app.dashboard.views.style import COLOUR_NAMES
+from ftsmc.app.dashboard.panels.timeseries import CHART_ORDER, build_plots
+from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import scenario_from_dict, scenario_to_dict
 from dash_tabs import served, wait_until
@@ -29,36 +35,121 @@ _ALLOWED = [
     r"\[\d+\]",  # [37]
     r"(?m)^\d+\. ",  # a numbered list
     r"[A-Za-zα-ωΑ-Ωϖ̂̇ξ]\d",  # α1, ψ2, x1, V3
+    r"step \d+",  # a reference to another step of the tour
 ]
+#: Colour words a text might use; each one a step uses must be drawn in that step.
+_COLOUR_WORDS = r"\b(pink|blue|green|red|orange|purple|gold|grey|gray|black|yellow|brown|violet)\b"
 
 
 def _placeholders(template: str) -> set[str]:
-    return {name for _, name, _, _ in string.Formatter().parse(template) if name}
+    return {name for _, name, _, _ in string.Formatter().parse(strip_math(template, " ")) if name}
 
 
 def _stray_numbers(template: str) -> list[str]:
-    text = re.sub(r"\{[^}]*\}", "", template)
+    # Formulas may hold indices and small constants only (x_1, psi - 1, 0 < phi < 1).
+    maths = " ".join(math_segments(template))
+    bad = [x for x in re.findall(r"\d+(?:\.\d+)?", re.sub(r"[_^]\{*\d+", "", maths)) if not (x.isdigit() and int(x) <= 2)]
+    text = re.sub(r"\{[^}]*\}", "", strip_math(template, " "))
     for pat in _ALLOWED:
         text = re.sub(pat, "", text)
     found = re.findall(r"\d+(?:\.\d+)?", text)
-    return [x for x in found if not (x.isdigit() and int(x) <= 2)]
+    return bad + [x for x in found if not (x.isdigit() and int(x) <= 2)]
 
 
 def test_steps_are_unique_and_name_real_presets() -> None:
     keys = [s.key for s in STEPS]
     assert len(set(keys)) == len(keys) >= 12
     assert all(s.preset in preset_names() for s in STEPS)
-    assert tour_steps.step_index("log_term") == keys.index("log_term")
+    assert tour_steps.step_index("critical") == keys.index("critical")
+    # The errata are one step, the reality checks have the room.
+    assert sum("printed" in s.title.lower() for s in STEPS) == 0
+    assert {"effort", "sampling", "noise", "observer_init"} <= set(keys)
 
 
 @pytest.mark.parametrize("step", STEPS, ids=lambda s: s.key)
 def test_every_step_applies_to_a_valid_scenario(step: TourStep) -> None:
-    for alt in (False, True) if step.alt else (False,):
-        sc = step.scenario(alt)
+    for version in range(len(step.versions) + 1):
+        sc = step.scenario(version)
         assert scenario_from_dict(scenario_to_dict(sc)) == sc  # a preset file would load it the same
         assert sc.runs
-    if step.alt:
-        assert step.scenario(True) != step.scenario(False)
+        if version:
+            assert sc != step.scenario(0)
+
+
+@pytest.mark.parametrize("step", STEPS, ids=lambda s: s.key)
+def test_every_step_asks_first_and_names_only_what_is_drawn(step: TourStep) -> None:
+    facts = step.numbers()
+    question, answer = step.render_question(facts)
+    assert question.strip() and answer.strip() and "{" not in answer
+    for template in (step.predict, step.answer):
+        assert _stray_numbers(template) == [], template
+    assert _placeholders(step.predict) | _placeholders(step.answer) <= set(facts)
+    # Every colour word of the text is declared, and each declared one is drawn in this step.
+    words = {w.lower() for t in (step.text, step.look, step.predict, step.answer) for w in re.findall(_COLOUR_WORDS, t, re.I)}
+    assert words == set(step.colours), (words, step.colours)
+    if step.colours:
+        from ftsmc.app.dashboard.views.phase import phase_figure
+        sh = shown_step(step)
+        fig = phase_figure(sh.scenario, list(sh.traces), 0, 1)
+        drawn = {str(v).lower() for v in re.findall(r"#[0-9a-fA-F]{6}", fig.to_json())}
+        for w in step.colours:
+            assert {c.lower() for c in COLOUR_NAMES[w]} & drawn, w
+    # The charts a step names exist in its Time series tab.
+    sh = shown_step(step)
+    keys = {spec.key for spec in build_plots(sh.scenario, list(sh.traces), 0)}
+    assert set(step.charts) <= keys, (step.charts, keys)
+
+
+@pytest.mark.parametrize("step", [s for s in STEPS if s.facts is not None], ids=lambda s: s.key)
+def test_quoted_metrics_are_the_metrics_tabs_cells(step: TourStep) -> None:
+    """A number the Metrics tab shows is quoted as the tab shows it, from the scenario the tab simulates."""
+    facts = step.numbers()
+    for name, (version, label, key, joint) in facts.cells.items():
+        sh = shown_step(step, version)
+        assert sh.scenario == tour_steps.as_shown(step.scenario(version))
+        rows = [r for r in run_metrics(sh.scenario, list(sh.traces)) if r["label"] == label and r["joint"] == joint]
+        assert len(rows) == 1, (name, label)
+        assert facts[name] == cell(rows[0], key, unit=False), name
+
+
+def test_step_notes_exist_and_the_worksheet_prints() -> None:
+    for step in STEPS:
+        for prefix in step.notes:
+            assert section(prefix), (step.key, prefix)
+    crit = STEPS[tour_steps.step_index("critical")]
+    assert "logarithmic term" in sections(crit.notes) and "Remark 4" in sections(("### 7.",))
+    page = worksheet_html(STEPS[tour_steps.step_index("effort")])
+    assert page.startswith("<!DOCTYPE html>") and "<math" in page and "@media print" in page
+    assert "Predict first" in page and "Pass criteria" in page and "page-break-before" in page
+    assert "{" not in page.split("<style>")[1].split("</style>")[1]
+
+
+def test_challenges_pass_and_fail_on_the_metrics() -> None:
+    effort = STEPS[tour_steps.step_index("effort")]
+    sh = shown_step(effort)
+    ok, lines = effort.challenge.check(sh.scenario, list(sh.traces))
+    assert not ok and any(line.startswith("✗ max |u|") for line in lines)  # the paper's gains: too much effort
+    tuned = shown("vdp-test1", ("alpha2=1", "beta2=1"))
+    ok, lines = effort.challenge.check(tuned.scenario, list(tuned.traces))
+    assert ok, lines
+    init = STEPS[tour_steps.step_index("observer_init")]
+    sh = shown_step(init)
+    assert not init.challenge.check(sh.scenario, list(sh.traces))[0]
+    fixed = shown("vdp-test2", tour_steps.OBS_INIT_OVERRIDES + ("alpha4=2", "beta4=2"))
+    assert init.challenge.check(fixed.scenario, list(fixed.traces))[0]
+    dodged = shown("vdp-test2", ("alpha4=2", "beta4=2"))  # D̂(0) put back to 0: not allowed
+    ok, lines = init.challenge.check(dodged.scenario, list(dodged.traces))
+    assert not ok and any("keep D_hat" in line for line in lines)
+
+
+def test_the_arm_charts_keep_their_order_and_mark_the_load_change() -> None:
+    sh = shown("arm-load")
+    specs = build_plots(sh.scenario, list(sh.traces), 0)
+    keys = [s.key for s in specs]
+    assert keys == sorted(keys, key=CHART_ORDER.index) and keys[0] == "q"
+    for spec in specs:
+        if spec.key in ("e1", "s", "u"):
+            assert any(str(se.get("label", "")).startswith("load change (t = 2 s)") for se in spec.series), spec.key
 
 
 @pytest.mark.parametrize("step", STEPS, ids=lambda s: s.key)
@@ -76,23 +167,27 @@ def test_every_quoted_number_is_computed(step: TourStep) -> None:
 def test_numbers_agree_with_the_metrics_and_the_notes() -> None:
     # Spot checks against independent computations (and docs/paper-notes.md's figures).
     f = tour_steps.facts_test1()
-    _, trs = tour_steps.run("vdp-test1")
-    for tr in trs:
-        assert f[f"r_{tr.controller}"] == f"{reaching_time(tr)[0]:.3f}"
-    assert (f["r_nfntsmc"], f["r_fntsmc"], f["r_ntsmc"]) == ("0.683", "0.741", "0.872")  # the notes' Test 1 line
+    # The issue's and the notes' figures, at the Metrics tab's precision (its samples: for_ui).
+    assert (f["r_nfntsmc"], f["r_fntsmc"], f["r_ntsmc"]) == ("0.684", "0.741", "0.872")
+    assert (f["u_nfntsmc"], f["u_fntsmc"], f["u_ntsmc"]) == ("1339", "309.9", "309.9")
     o = tour_steps.facts_omega()
     assert (o["slope1"], o["slope0"]) == ("7.42", "3.52")  # Fig. 1 check in the notes
-    log = tour_steps.facts_log_term()
-    assert float(log["Tr_p"]) < float(log["reach"]) < float(log["Tr_d"])  # printed bound broken, derived holds
-    od = tour_steps.facts_omega_dot()
-    assert float(od["p_nfntsmc"]) > float(od["Tr"]) > float(od["d_nfntsmc"])
-    rx = tour_steps.facts_reaching_exponent()
-    assert rx["above"] == rx["n"] == "3"
-    cg = tour_steps.facts_coriolis_gravity()
-    assert float(cg["drift_ok"]) < 1e-8 and int(cg["drift_c"]) > 10 and int(cg["drift_g"]) > 10
+    assert float(o["s0"]) > 0.5 and float(o["x1_end"]) < 1e-12  # starts off the surface; no steady-state error
+    c = tour_steps.facts_critical()
+    assert float(c["Tr_p"]) < float(c["log_reach"]) < float(c["Tr_d"])  # printed bound broken, derived holds
+    assert (c["Tr_d"], c["Tr_p"], c["ratio"]) == ("0.811", "0.296", "8")  # the whole T_r is not off by beta/alpha
+    assert float(c["log_d"]) / float(c["log_p"]) == pytest.approx(8, rel=1e-2)
+    assert float(c["od_p"]) > float(c["Tr1"]) > float(c["od_d"])
+    assert c["above"] == c["n3"] == c["pass_l2"] == "3" and c["Tr_l2"] == "0.911"  # the Metrics tab's pass, pass, pass
+    assert float(c["drift_ok"]) < 1e-8 and int(c["drift_c"]) > 10 and int(c["drift_g"]) > 10
     ch = tour_steps.facts_chattering()
-    assert 0 < int(ch["cv_less"]) < 20  # "small": the honest chattering claim
     assert float(ch["sv_no"]) > 1000 * float(ch["sv_ado"])  # the clear difference is the offset
+    e = tour_steps.facts_effort()
+    assert float(e["u_far"]) > 1e6 and float(e["r_far"]) < float(e["Tr"])
+    n = tour_steps.facts_noise()
+    assert n["rmse_noisy"] == "0.47" and float(n["rmse_ideal"]) < 0.1
+    i = tour_steps.facts_observer_init()
+    assert float(i["reach"]) > float(i["Tr"]) == pytest.approx(0.744) and float(i["reach_paper"]) < float(i["Tr"])
 
 
 def test_fixed_time_sweep_saturates_and_the_near_linear_one_grows() -> None:
@@ -145,16 +240,17 @@ def test_walking_the_tour_applies_each_step() -> None:
                 text, _ = step.render()
                 wait_until(lambda: tour.text.content == text, 30.0, f"step {i + 1} text")
                 assert tour.back.disabled == (i == 0) and tour.next.disabled == (i == len(STEPS) - 1)
-                if step.alt is not None:
-                    shown = tour.shown
-                    client.set_value(tour.alt._impl.uuid, True)
-                    wait_until(lambda: tour.shown > shown, 10.0, f"step {i + 1} alternative")
-                    alt = step.scenario(True)
+                if step.versions:
+                    shown_n = tour.shown
+                    client.set_value(tour.versions._impl.uuid, step.versions[-1].label)
+                    wait_until(lambda: tour.shown > shown_n, 10.0, f"step {i + 1} alternative")
+                    alt = step.scenario(len(step.versions))
                     assert app.model.options == alt.options
                     assert {k: tuple(v) for k, v in app.model.gains.items()} == dict(alt.gains)
-                    assert asdict(app.model.options) != asdict(want.options) or alt.gains != want.gains
-                    client.set_value(tour.alt._impl.uuid, False)
-                    wait_until(lambda: app.model.options == want.options and tour.shown > shown + 1, 10.0, "back")
+                    assert asdict(app.model.options) != asdict(want.options) or alt.gains != want.gains or \
+                        alt.runs != want.runs or alt.dt != want.dt or alt.name != want.name
+                    client.set_value(tour.versions._impl.uuid, "as in the step")
+                    wait_until(lambda: app.model.options == want.options and tour.shown > shown_n + 1, 10.0, "back")
             # Back goes one step back and loads it again.
             shown = tour.shown
             client.set_value(tour.back._impl.uuid, True)

@@ -114,6 +114,8 @@ class ClientApp:
         self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
         self.files_tab = tabs.add_tab("Files", viser.Icon.FILES)
         self.live_tab = tabs.add_tab("Live", viser.Icon.ACTIVITY)
+        # The tour sits in the left panel, so a step's text is read beside the plots it names.
+        self.tour_tab = tabs.add_tab("Tour", viser.Icon.SCHOOL)
         with self.scenario_tab:
             options = preset_names()
             self.scenario_panel = ScenarioPanel(gui, self, options, preset)
@@ -122,6 +124,8 @@ class ClientApp:
             self.export_panel = ExportPanel(gui, self.client, self)
         with self.live_tab:
             self.live = LivePanel(gui, self.client, self, self.live_plots_tab)
+        with self.tour_tab:
+            self.tour = TourPanel(gui, self)
 
     def _build_plots(self) -> None:
         gui = self.gui
@@ -140,8 +144,8 @@ class ClientApp:
         with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
-        with self.plots.add_tab("Learn", viser.Icon.SCHOOL):
-            self.tour = TourPanel(gui, self)
+        with self.plots.add_tab("Learn", viser.Icon.BOOK):
+            gui.add_markdown("The guided tour is in the left panel's **Tour** tab, beside these plots.")
             self.learn_md = gui.add_markdown("")
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
         self.plots.dock_right()
@@ -429,6 +433,9 @@ class ClientApp:
             self.playback.defer(lambda: self._show_scene(last.scenario, last.traces), 0.0)
 
     # -- misc -------------------------------------------------------------------------------
+
+    def download(self, name: str, data: bytes) -> None:
+        self.client.send_file_download(name, data, save_immediately=True)
 
     def notify(self, title: str, body: str, error: bool = False) -> None:
         self.client.add_notification(title, body, color="red" if error else "green",

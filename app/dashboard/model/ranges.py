@@ -55,13 +55,47 @@ def slider_range(spec: GainSpec) -> SliderRange:
     return SliderRange(round(lo, 10), round(hi, 10), step)
 
 
+#: What raising each gain does, and what it costs (the slider hints and the Learn tab's gain table).
+EFFECTS: dict[str, str] = {
+    "alpha1": "raise: faster sliding (x1 decays faster on s = 0, T_s (45) shrinks); cost: a steeper surface, larger u and more noise in u",
+    "beta1": "raise: stronger pull near the origin (the fractional / patch term); cost: larger u near x1 = 0, where the patch slope already amplifies noise",
+    "psi1": "raise: stronger far-field pull, the sliding bound's 1/(psi-1) term shrinks; cost: u grows like |x1|^psi from far initial states",
+    "phi1": "lower: more 'terminal' (faster finish near 0); cost: a steeper patch inside delta; close to 1 it is almost linear",
+    "alpha2": "raise: faster reaching from far (|s| > 1), T_r (42) shrinks; cost: peak |u| grows with s(0)^psi2",
+    "beta2": "raise: faster finish of the reaching phase near s = 0; cost: a stiffer law that, sampled, overshoots s = 0",
+    "psi2": "raise: reaching time independent of s(0) (fixed time), 1/(psi2-1) shrinks; cost: huge u from far initial states",
+    "phi2": "lower: s reaches 0 faster at the end; cost: a steeper law near s = 0, more sensitive to the sampling time",
+    "alpha3": "raise: the observer's velocity copy converges faster; cost: more noise passes into D-hat",
+    "beta3": "raise: faster finish of the velocity-copy error; cost: noise sensitivity",
+    "psi3": "the velocity-copy law's far exponent: larger pulls a big error in faster",
+    "phi3": "the velocity-copy law's near exponent: smaller finishes faster, more sensitive to noise",
+    "alpha4": "raise: D-hat follows D faster (a large initial error D-hat(0) - D dies sooner); cost: noise in D-hat and u",
+    "beta4": "raise: faster finish of the estimate; cost: noise in D-hat",
+    "psi4": "the estimate law's far exponent: larger corrects a big estimate error faster",
+    "phi4": "the estimate law's near exponent: smaller finishes faster, more sensitive to noise",
+    "theta": "the patch's power: closer to 1 a steeper patch (faster inside delta), closer to 2 a smoother one",
+    "delta": "smaller: the final region R shrinks and the terminal law acts closer to 0; cost: the patch gets steeper, u more sensitive to noise",
+    "delta0": "wider: the fal filter is linear over more of its range (smoother chi); cost: slower tracking of the switching average",
+    "v0": "raise: v grows faster when |chi| exceeds it; cost: v overshoots, more switching in the observer",
+    "vd": "raise: the second adaptation layer reacts faster (Proposition 1's (27)); cost: larger v, more switching",
+    "eps0": "wider: the second layer ignores small excess (less switching); cost: v may lag a fast |D-dot|",
+    "eta0": "closer to 1: v sits just above |chi|; smaller: a larger, safer margin with more switching",
+    "eta1": "raise: a larger floor for v (robust to a fast D-dot); cost: more switching of the observer",
+    "lam": "raise: the fal filter tracks the switching average faster; cost: it passes more of the switching into v",
+    "mu": "the fal filter's exponent: smaller acts harder on small errors",
+}
+
+
 def hint(spec: GainSpec, channel: int | None = None) -> str:
-    """Hover text: symbol, equation, meaning and the valid range."""
+    """Hover text: symbol, equation, meaning, effect and trade-off, and the valid range."""
     joint = "" if channel is None else f" (joint {channel + 1})"
-    return f"{spec.symbol}{joint}, eq. {spec.equation}: {spec.meaning}. Valid: {spec.allowed()}."
+    effect = EFFECTS.get(spec.name)
+    more = f" Effect: {effect}." if effect else ""
+    return f"{spec.symbol}{joint}, eq. {spec.equation}: {spec.meaning}.{more} Valid: {spec.allowed()}."
 
 
 SPECS = {g.name: g for g in GAIN_SPECS}
 RANGES = {g.name: slider_range(g) for g in GAIN_SPECS}
 assert sorted(n for _, _, names in GAIN_GROUPS for n in names) == sorted(SPECS), "every gain in one group"
+assert set(EFFECTS) == set(SPECS), "every gain's effect is written down"
 assert all(SPECS[n].contains(r.lo) and SPECS[n].contains(r.hi) for n, r in RANGES.items())

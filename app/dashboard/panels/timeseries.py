@@ -18,6 +18,8 @@ from ftsmc.core.trace import Trace
 from ftsmc.app.dashboard.views.bounds import channel_bounds
 from ftsmc.app.dashboard.views.style import BOUND_COLOUR, SERIES_BUCKETS, run_colour
 
+#: Charts in this order whatever order they were first created in (the arm's q first, then errors).
+CHART_ORDER: tuple[str, ...] = ("q", "e1", "e2", "x1", "x2", "s", "u", "D", "v")
 _MARK_SCALE = "mark"  # a fixed 0..1 scale: a bound marker spans the chart height whatever the data
 
 
@@ -110,18 +112,20 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int) -> list[tuple[str, s
     def per_run(name: str, fn=None):
         return [(tr.label, run_colour(i), 1.6, None, _take(tr, name, channel, idx[i], fn)) for i, tr in enumerate(traces)]
 
-    marks_total = [(f"T (47) = {b.total:.3g} s", b.total)]
+    lc = sc.plant.load_change
+    load = [(f"load change (t = {lc.t:g} s)", lc.t)] if lc is not None else []
+    marks_total = [(f"T (47) = {b.total:.3g} s", b.total)] + load
     if arm:
         desired = [("q_d (desired)", BOUND_COLOUR, 1.4, (6, 4), _take(traces[0], "xd1", channel, idx[0]))]
-        charts.append(("q", f"q{j} against the desired q{j},d (Figs. 8, 17)", per_run("x1") + desired, []))
+        charts.append(("q", f"q{j} against the desired q{j},d (Figs. 8, 17)", per_run("x1") + desired, load))
         charts.append(("e1", f"Tracking error ξ1 = q{j} − q{j},d (Figs. 9, 13, 15, 18)", per_run("e1"), marks_total))
         charts.append(("e2", f"Velocity error ξ2 = q̇{j} − q̇{j},d", per_run("e2"), marks_total))
     else:
         charts.append(("x1", "x1 (Figs. 3a, 6a, 7a)", per_run("x1"), marks_total))
         charts.append(("x2", "x2 (Figs. 3b, 6b, 7b)", per_run("x2"), marks_total))
     s_fig = "Figs. 10, 14, 16, 19" if arm else "Figs. 3c, 6c, 7c"
-    charts.append(("s", f"Sliding variable s ({s_fig})", per_run("s"), [(f"T_r (42) = {b.reaching:.3g} s", b.reaching)]))
-    charts.append(("u", f"Control input u{j if arm else ''}", per_run("u"), []))
+    charts.append(("s", f"Sliding variable s ({s_fig})", per_run("s"), [(f"T_r (42) = {b.reaching:.3g} s", b.reaching)] + load))
+    charts.append(("u", f"Control input u{j if arm else ''}", per_run("u"), load))
     d_fig = "Fig. 11" if arm else "Fig. 4"
     if obs:
         lines = []
@@ -160,8 +164,11 @@ def build_plots(sc: Scenario, traces: list[Trace], channel: int = 0, buckets: in
     return specs
 
 
-def _scales() -> dict:
-    return {"x": U.Scale(time=False, auto=True), "y": U.Scale(auto=True),
+def _scales(x: np.ndarray) -> dict:
+    # The time axis spans this result's data: set explicitly, so it cannot keep a previous
+    # scenario's range (a 12 s axis over 5 s of data after a preset change).
+    span = (float(x[0]), float(x[-1])) if x.size > 1 and x[-1] > x[0] else (0.0, 1.0)
+    return {"x": U.Scale(time=False, auto=False, range=span), "y": U.Scale(auto=True),
             _MARK_SCALE: U.Scale(auto=False, range=(0.0, 1.0))}
 
 
@@ -185,14 +192,17 @@ class TimeSeriesPanel:
         with self._container, atomic():
             for spec in specs:
                 h = self._handles.get(spec.key)
+                scales = _scales(spec.data[0])
                 if h is None:
-                    self._order += 1.0
+                    rank = CHART_ORDER.index(spec.key) if spec.key in CHART_ORDER else len(CHART_ORDER)
                     self._handles[spec.key] = self._gui.add_uplot(
-                        spec.data, spec.series, title=spec.title, scales=_scales(), aspect=self._aspect,
+                        spec.data, spec.series, title=spec.title, scales=scales, aspect=self._aspect,
                         legend=U.Legend(show=True, live=False), cursor=U.Cursor(drag=U.Cursor_Drag(x=True, y=False)),
-                        padding=(14, 20, 0, 4), order=self._order,
+                        padding=(14, 20, 0, 4), order=self._order + rank,
                     )
                     continue
+                if h.scales != scales:
+                    h.scales = scales
                 if h.series != spec.series or len(h.data) != len(spec.data):
                     h.series = spec.series
                 h.data = spec.data

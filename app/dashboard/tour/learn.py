@@ -12,7 +12,9 @@ import math
 from ftsmc.core.functions import omega0_coeffs, omega_coeffs
 from ftsmc.core.scenario import Scenario
 
+from ftsmc.app.dashboard.model.ranges import EFFECTS, GAIN_GROUPS, SPECS
 from ftsmc.app.dashboard.views.bounds import channel_bounds
+from ftsmc.app.dashboard.views.mathml import NOTATION, tex
 
 #: Where each of the paper's figures lives in the dashboard.
 FIGURE_PLACES: dict[int, str] = {
@@ -70,8 +72,9 @@ error obeys a first-order law x2 = ẋ1 = −(α1 sig(x1)^κ1 + β1 ω(x1)). Eac
   slope match at |x1| = δ and the slope at 0 is finite.
 
 The price of the patch: inside δ the law is almost linear, so x1 decays exponentially, not in finite
-time. Theorem 2 therefore promises the region **R**: |x1| ≤ δ, |x2| ≤ α1δ + β1δ^φ1 = {_f(r)}, not the
-origin (Remark 4); a small δ makes R small. Fig. 1 compares the paper's patch ω1 (14) with the older
+time. Theorem 2 therefore promises the region **R**: |x1| ≤ δ, |x2| ≤ α1δ + β1δ^φ1 = {_f(r)} in fixed
+time, not the origin; inside R the error keeps decaying exponentially to 0 (Remark 4's "steady-state
+error" does not exist: see the notes). A small δ makes R small, but the patch steeper. Fig. 1 compares the paper's patch ω1 (14) with the older
 ω0 (13) of [37] (ϖ0 = {_f(varpi0, 4)}, σ0 = {_f(sigma0, 4)}): ω1 is larger on (0, δ), so x1 slides to 0 faster.
 """
 
@@ -107,7 +110,7 @@ The time-series charts mark T_r and T as dashed vertical lines and the Metrics t
 against them. Try far initial states (Scenario → more initial states, e.g. `{example}`): the
 measured times barely move, which is the fixed-time property. The bound is a guarantee, not a
 prediction: real runs usually finish well before it. Its proof assumes the observer error is already
-zero (e_D = 0 in (41)).
+zero (e_D = 0 in (41)): T_r counts from the observer's convergence, which has no bound of its own.
 """
 
 
@@ -146,9 +149,28 @@ The defaults follow the theory; each switch restores a formula as the paper prin
 """
 
 
+def phases_section() -> str:
+    return r"""#### Reaching, then sliding
+A sliding-mode controller works in two phases. In the **reaching phase** $u$ drives $s$ to 0 (bounded
+by $T_r$ (42)); in the **sliding phase** it keeps $s = 0$. On the surface,
+$\dot{x}_1 = -\left(\alpha_1 \operatorname{sig}(x_1)^{\kappa_1} + \beta_1 \omega(x_1)\right)$ is a first-order equation in
+$x_1$ alone: the motion is of **reduced order** and independent of the plant's $F$ and of a matched
+disturbance. The $u$ that holds $\dot{s} = 0$ is the **equivalent control** $u_{eq}$; (38) is $u_{eq}$ (with
+$\hat{D}$ for the unknown $D$) plus the reaching law (37).
+"""
+
+
+def gains_section() -> str:
+    rows = ["| gain | eq. | raising it: effect and cost |", "| --- | --- | --- |"]
+    for _, _, names in GAIN_GROUPS:
+        for n in names:
+            rows.append(f"| {SPECS[n].symbol} | {SPECS[n].equation} | {EFFECTS[n]} |")
+    return "#### What each gain does\n" + "\n".join(rows)
+
+
 def learn_markdown(sc: Scenario, channel: int = 0) -> str:
-    return "\n\n".join([figure_section(sc), surface_section(sc, channel), bound_section(sc, channel),
-                        observer_section(sc), printed_section()])
+    return tex("\n\n".join([NOTATION, figure_section(sc), phases_section(), surface_section(sc, channel),
+                             bound_section(sc, channel), observer_section(sc), printed_section(), gains_section()]))
 
 
 def phase_caption(sc: Scenario, channel: int = 0) -> str:

@@ -2,12 +2,14 @@
 
 Each step (:mod:`ftsmc.app.dashboard.tour.steps`) loads its scenario into the tab through the host's
 ``show_scenario`` (the same path a preset takes), then its numbers are computed on a background
-thread (cached per process: simulations and a small sweep) and filled into the text. The toggle
-of a step with an alternative loads that version instead.
+thread (cached per process: simulations and a small sweep) and filled into the text. The Version menu
+of a step with alternatives loads another version; a challenge is checked on the tab's current
+result; the worksheet downloads as HTML.
 """
 
 from __future__ import annotations
 
+import html
 import threading
 import traceback
 from typing import Protocol
@@ -17,11 +19,15 @@ import plotly.graph_objects as go
 import viser
 
 from ftsmc.core.scenario import Scenario
+from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.tour import steps as tour_steps
 from ftsmc.app.dashboard.views.phase import _axis, _layout, _line
 from ftsmc.app.dashboard.views.style import BOUND_COLOUR, run_colour
-from ftsmc.app.dashboard.tour.steps import NEAR_LINEAR, PSI_LIN, STEPS, TourStep
+from ftsmc.app.dashboard.tour.notes import sections
+from ftsmc.app.dashboard.tour.steps import NEAR_LINEAR, PSI_LIN, STEPS, TourStep, fill
+from ftsmc.app.dashboard.tour.worksheet import worksheet_html, worksheet_name
+from ftsmc.app.dashboard.views.mathml import NOTATION, tex
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 
@@ -30,6 +36,10 @@ class Host(Protocol):
     def show_scenario(self, sc: Scenario, label: str) -> None: ...
 
     def notify(self, title: str, body: str, error: bool = False) -> None: ...
+
+    def current_traces(self) -> tuple[Scenario, list[Trace]] | None: ...
+
+    def download(self, name: str, data: bytes) -> None: ...
 
 
 def sweep_figure() -> go.Figure:
@@ -54,8 +64,12 @@ def sweep_figure() -> go.Figure:
     return fig
 
 
+DEFAULT_VERSION = "as in the step"
+
+
 class TourPanel:
-    """The tour widgets, built into the current GUI container."""
+    """The tour widgets, built into the current GUI container (the left panel's Tour tab, so the
+    step's text sits beside the plots it names)."""
 
     def __init__(self, gui: viser.GuiApi, host: Host) -> None:
         self._gui = gui
@@ -63,20 +77,40 @@ class TourPanel:
         self._lock = threading.Lock()
         self.index = -1  # -1: not started
         self.shown = 0  # steps applied so far (tests)
+        self.version = 0  # the step's version shown (0: the default)
         self._generation = 0
         self.header = gui.add_markdown(
-            f"### Guided tour\nA path through the paper in {len(STEPS)} steps: each loads a scenario, says where "
-            "to look and explains it with numbers computed here. Your current settings are replaced.")
+            f"### Guided tour\nA path through the paper in {len(STEPS)} steps: each loads a scenario, asks "
+            "you to predict, says where to look in the plots on the right and explains it with numbers "
+            "computed here. Your current settings are replaced.")
         self.back = gui.add_button("Back", icon=viser.Icon.ARROW_LEFT, disabled=True, hint="The previous step.")
         self.next = gui.add_button("Start the tour", icon=viser.Icon.ARROW_RIGHT, hint="Load the next step.")
-        self.alt = gui.add_checkbox("as printed", False, visible=False)
-        self.text = gui.add_markdown("")
+        self.versions = gui.add_dropdown("Version", (DEFAULT_VERSION,), visible=False,
+                                         hint="Load another version of this step (a formula as printed, other gains).")
+        self.predict = gui.add_markdown("")
+        self.reveal = gui.add_button("Reveal the answer", icon=viser.Icon.EYE, visible=False,
+                                     hint="Make your prediction first.")
+        self.answer = gui.add_markdown("", visible=False)
         self.look = gui.add_markdown("")
+        self.text = gui.add_markdown("")
         self.figure = gui.add_plotly(go.Figure(), aspect=0.75, config=_PLOTLY_CONFIG, visible=False)
+        self.challenge = gui.add_markdown("", visible=False)
+        self.check = gui.add_button("Check", icon=viser.Icon.CHECK, visible=False,
+                                    hint="Check the challenge on the current result (the Metrics tab's numbers).")
+        self.verdict = gui.add_markdown("", visible=False)
+        self.notes_folder = gui.add_folder("Paper notes for this step", expand_by_default=False, visible=False)
+        with self.notes_folder:
+            self.notes = gui.add_markdown("")
+        self.worksheet = gui.add_button("Worksheet (HTML, printable)", icon=viser.Icon.PRINTER, visible=False,
+                                        hint="Download this step as a printable page: question, task, criteria, answer.")
+        self.notation = gui.add_markdown(tex(NOTATION))
         gui.add_divider()
         self.back.on_click(lambda _: self.go(self.index - 1))
         self.next.on_click(lambda _: self.go(self.index + 1))
-        self.alt.on_update(lambda _: self._toggled())
+        self.versions.on_update(lambda _: self._version_chosen())
+        self.reveal.on_click(lambda _: self._reveal())
+        self.check.on_click(lambda _: self.check_challenge())
+        self.worksheet.on_click(lambda _: self._worksheet())
         self._suppress = False
 
     @property
@@ -98,47 +132,119 @@ class TourPanel:
         self.next.label = "Next"
         self._suppress = True
         try:
-            self.alt.value = False
+            self.versions.options = (DEFAULT_VERSION, *(v.label for v in step.versions))
+            self.versions.value = DEFAULT_VERSION
         finally:
             self._suppress = False
-        self.alt.visible = step.alt is not None
-        if step.alt is not None:
-            self.alt.label = step.alt[0]
-            self.alt.hint = "Load this step with " + ", ".join(step.alt[1]) + "; untick for the default."
-        self.text.content = "*Computing this step's numbers…*"
+        self.versions.visible = bool(step.versions)
+        self.version = 0
+        self.predict.content = "*Computing this step's numbers…*"
+        for w in (self.reveal, self.answer, self.challenge, self.check, self.verdict, self.notes_folder):
+            w.visible = False
+        self.text.content = ""
         self.look.content = ""
+        self.answer.content = ""
+        self.verdict.content = ""
         self.figure.visible = False
-        self._load(step, alt=False)
+        self.worksheet.visible = True
+        self._load(step, 0)
         threading.Thread(target=self._fill, args=(step, gen), name="ftsmc-tour", daemon=True).start()
 
-    def _load(self, step: TourStep, alt: bool) -> None:
+    def _load(self, step: TourStep, version: int) -> None:
         try:
-            sc = step.scenario(alt)
+            sc = step.scenario(version)
         except Exception as exc:  # a broken step must not break the tab
             self._host.notify("Tour step not loaded", f"{type(exc).__name__}: {exc}", error=True)
             return
         self._host.show_scenario(sc, step.preset)
         with self._lock:
+            self.version = version
             self.shown += 1
 
-    def _toggled(self) -> None:
+    def choose_version(self, version: int) -> None:
+        """Load version ``version`` of the current step (0: the default); the menu follows."""
         step = self.step
-        if self._suppress or step is None or step.alt is None:
+        if step is None:
             return
-        self._load(step, bool(self.alt.value))
+        labels = (DEFAULT_VERSION, *(v.label for v in step.versions))
+        self._suppress = True
+        try:
+            self.versions.value = labels[version]
+        finally:
+            self._suppress = False
+        self._load(step, version)
+        self.verdict.visible = False
+
+    def _version_chosen(self) -> None:
+        step = self.step
+        if self._suppress or step is None or not step.versions:
+            return
+        labels = [DEFAULT_VERSION, *(v.label for v in step.versions)]
+        value = str(self.versions.value)
+        if value in labels:
+            self._load(step, labels.index(value))
+            self.verdict.visible = False
+
+    def _reveal(self) -> None:
+        self.answer.visible = True
+        self.reveal.visible = False
+
+    def check_challenge(self) -> tuple[bool, list[str]] | None:
+        """Check the step's challenge on the tab's current result and show the verdict."""
+        step = self.step
+        if step is None or step.challenge is None:
+            return None
+        cur = self._host.current_traces()
+        if cur is None:
+            self.verdict.content = "*No result yet: wait for the simulation.*"
+            self.verdict.visible = True
+            return None
+        ok, lines = step.challenge.check(cur[0], cur[1])
+        head = ("<span style='color:#1a7f37;font-weight:600'>Passed.</span>" if ok else
+                "<span style='color:#cf222e;font-weight:600'>Not yet.</span>")
+        self.verdict.content = head + "\n\n" + "\n".join(f"- {html.escape(x)}" for x in lines)
+        self.verdict.visible = True
+        return ok, lines
+
+    def _worksheet(self) -> None:
+        step = self.step
+        if step is None:
+            return
+        try:
+            data = worksheet_html(step).encode("utf-8")
+        except Exception as exc:
+            self._host.notify("Worksheet not made", f"{type(exc).__name__}: {exc}", error=True)
+            return
+        self._host.download(worksheet_name(step), data)
 
     def _fill(self, step: TourStep, gen: int) -> None:
         try:
-            text, look = step.render()
+            facts = step.numbers()
+            text, look = step.render(facts)
+            question, answer = step.render_question(facts)
             fig = sweep_figure() if step.figure == "sweep" else None
+            task = fill(step.challenge.task, facts) if step.challenge is not None else ""
+            notes = sections(step.notes) if step.notes else ""
         except Exception as exc:
             traceback.print_exc()
-            text, look, fig = f"*The numbers of this step could not be computed: {type(exc).__name__}: {exc}*", "", None
+            text = f"*The numbers of this step could not be computed: {type(exc).__name__}: {exc}*"
+            look, question, answer, fig, task, notes = "", "", "", None, "", ""
         with self._lock:
             if gen != self._generation:
                 return  # the user moved on meanwhile
-        self.text.content = text
+        self.predict.content = f"**Predict first:** {question}" if question else ""
+        self.answer.content = f"**Answer:** {answer}" if answer else ""
+        self.reveal.visible = bool(answer)
         self.look.content = f"**Look at:** {look}" if look else ""
+        self.text.content = text
         if fig is not None:
             self.figure.figure = fig
             self.figure.visible = True
+        if step.challenge is not None:
+            crit = "\n".join(f"- {html.escape(c.text())}" for c in step.challenge.criteria)
+            self.challenge.content = (f"**Challenge:** {task}\n\nPass criteria (run {html.escape(step.challenge.label)}):"
+                                      f"\n{crit}")
+            self.challenge.visible = self.check.visible = True
+        if notes:
+            self.notes.content = notes
+            self.notes_folder.visible = True

@@ -87,6 +87,20 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
     return out
 
 
+#: How the Metrics tab shows each measured column: (unit, significant digits). The tour quotes
+#: these cells through :func:`cell`, so its numbers equal the table's to the shown precision.
+CELL_FORMATS: dict[str, tuple[str, int]] = {
+    "reaching": (" s", 3), "settling": (" s", 3), "iae": ("", 3), "chattering": ("", 3),
+    "observer_rmse": ("", 2), "gain_condition": (" s", 3), "max_u": ("", 4),
+}
+
+
+def cell(row: dict, key: str, unit: bool = True) -> str:
+    """The text of one measured cell of the Metrics table (``unit=False`` drops the unit)."""
+    u, digits = CELL_FORMATS[key]
+    return _fmt(row[key], u if unit else "", digits)
+
+
 def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     rows = [_row(["run", "joint" if sc.channels > 1 else "", "reach |s| ≤ 1e-3", "≤ T_r?", "settle in R", "≤ T?",
                   "IAE", "chatter after T", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
@@ -94,10 +108,10 @@ def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
         dot = f"<span style='color:{run_colour(r['run'])}'>■</span> "
         rows.append(_row([
             dot + html.escape(r["label"]), str(r["joint"] + 1) if sc.channels > 1 else "",
-            _fmt(r["reaching"], " s"), _verdict(r["reaching"], r["T_r"]),
-            _fmt(r["settling"], " s"), _verdict(r["settling"], r["T"]),
-            _fmt(r["iae"], "", 3), _fmt(r["chattering"], "", 3), _fmt(r["observer_rmse"], "", 2),
-            _fmt(r["gain_condition"], " s"), _fmt(r["max_u"], "", 3),
+            cell(r, "reaching"), _verdict(r["reaching"], r["T_r"]),
+            cell(r, "settling"), _verdict(r["settling"], r["T"]),
+            cell(r, "iae"), cell(r, "chattering"), cell(r, "observer_rmse"),
+            cell(r, "gain_condition"), cell(r, "max_u"),
         ]))
     diverged = [html.escape(tr.message) for tr in traces if not tr.ok]
     warn = "".join(f"<p style='color:#cf222e;font-size:12px;margin:2px 0'>{m}</p>" for m in diverged)

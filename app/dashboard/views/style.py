@@ -28,3 +28,16 @@ def run_colour(i: int) -> str:
 def hex_to_rgb(colour: str) -> tuple[int, int, int]:
     c = colour.lstrip("#")
     return int(c[0:2], 16), int(c[2:4], 16), int(c[4:6], 16)
+
+
+#: The colour words a text may use, and the hex colours on screen each one names: the region
+#: lines and shadings of the phase plane, then the first run colours (tests check that a word a
+#: tour step uses is drawn in that step).
+COLOUR_NAMES: dict[str, tuple[str, ...]] = {
+    "purple": (REGION_LINE_COLOURS[0], REGION_COLOURS[0]),
+    "gold": (REGION_LINE_COLOURS[1], REGION_COLOURS[1]),
+    "grey": (REGION_LINE_COLOURS[2], REGION_COLOURS[2]),
+    "blue": (RUN_COLOURS[0],),
+    "orange": (RUN_COLOURS[1],),
+    "green": (RUN_COLOURS[2],),
+}
