@@ -164,7 +164,8 @@ def gains_section() -> str:
     rows = ["| gain | eq. | raising it: effect and cost |", "| --- | --- | --- |"]
     for _, _, names in GAIN_GROUPS:
         for n in names:
-            rows.append(f"| {SPECS[n].symbol} | {SPECS[n].equation} | {EFFECTS[n]} |")
+            effect = EFFECTS.get(n, SPECS[n].meaning).replace("|", "\\|")  # a bare | would split the cell
+            rows.append(f"| {SPECS[n].symbol} | {SPECS[n].equation} | {effect} |")
     return "#### What each gain does\n" + "\n".join(rows)
 
 
