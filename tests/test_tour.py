@@ -104,12 +104,12 @@ def test_every_step_asks_first_and_names_only_what_is_drawn(step: TourStep) -> N
 def test_quoted_metrics_are_the_metrics_tabs_cells(step: TourStep) -> None:
     """A number the Metrics tab shows is quoted as the tab shows it, from the scenario the tab simulates."""
     facts = step.numbers()
-    for name, (version, label, key, joint) in facts.cells.items():
+    for name, (version, label, key, joint, unit) in facts.cells.items():
         sh = shown_step(step, version)
         assert sh.scenario == tour_steps.as_shown(step.scenario(version))
         rows = [r for r in run_metrics(sh.scenario, list(sh.traces)) if r["label"] == label and r["joint"] == joint]
         assert len(rows) == 1, (name, label)
-        assert facts[name] == cell(rows[0], key, unit=False), name
+        assert facts[name] == cell(rows[0], key, unit=unit), name
 
 
 def test_step_notes_exist_and_the_worksheet_prints() -> None:
@@ -181,6 +181,8 @@ def test_numbers_agree_with_the_metrics_and_the_notes() -> None:
     assert c["above"] == c["n3"] == c["pass_l2"] == "3" and c["Tr_l2"] == "0.911"  # the Metrics tab's pass, pass, pass
     assert float(c["drift_ok"]) < 1e-8 and int(c["drift_c"]) > 10 and int(c["drift_g"]) > 10
     ch = tour_steps.facts_chattering()
+    assert float(ch["share"]) < 1.0  # neither chatters: under 1 % of u above 20 Hz (the honest claim)
+    assert float(ch["cv_ado"]) < 1e-2 * float(ch["uv"])
     assert float(ch["sv_no"]) > 1000 * float(ch["sv_ado"])  # the clear difference is the offset
     e = tour_steps.facts_effort()
     assert float(e["u_far"]) > 1e6 and float(e["r_far"]) < float(e["Tr"])

@@ -30,7 +30,7 @@ import numpy as np
 
 from ftsmc.core.batch import run_batch
 from ftsmc.core.functions import omega0_coeffs, omega0_prime, omega1_prime, omega_coeffs
-from ftsmc.core.metrics import S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
+from ftsmc.core.metrics import F_CUT, S_TOL, chattering, entered_and_kept, gain_condition_time, observer_rmse
 from ftsmc.core.metrics import reaching_time, settling_time
 from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.plants import free_swing_energy_drift
@@ -51,13 +51,15 @@ class Facts(dict):
 
     def __init__(self, *args, **kwargs) -> None:
         super().__init__(*args, **kwargs)
-        self.cells: dict[str, tuple[int, str, str, int]] = {}
+        self.cells: dict[str, tuple[int, str, str, int, bool]] = {}
 
-    def cell(self, name: str, shown: "Shown", label: str, key: str, joint: int = 0, version: int = 0) -> str:
-        """Quote the Metrics tab's cell ``key`` of run ``label`` as ``{name}`` (without its unit)."""
+    def cell(self, name: str, shown: "Shown", label: str, key: str, joint: int = 0, version: int = 0,
+             unit: bool = False) -> str:
+        """Quote the Metrics tab's cell ``key`` of run ``label`` as ``{name}`` (without its unit unless
+        ``unit``: a time that may read "never" carries its own)."""
         row = next(r for r in shown.rows if r["label"] == label and r["joint"] == joint)
-        self[name] = cell(row, key, unit=False)
-        self.cells[name] = (version, label, key, joint)
+        self[name] = cell(row, key, unit=unit)
+        self.cells[name] = (version, label, key, joint, unit)
         return self[name]
 
 
@@ -281,6 +283,11 @@ def _by_label(traces: tuple[Trace, ...]) -> dict[str, Trace]:
 def f3(x: float) -> str:
     """Three decimals (times in s)."""
     return "n/a" if not math.isfinite(x) else f"{x:.3f}"
+
+
+def t3(x: float) -> str:
+    """A measured time in s: "never" when the signal does not enter and stay (the dwell rule)."""
+    return "never" if math.isnan(x) else f"{f3(x)} s"
 
 
 def g3(x: float) -> str:
@@ -528,14 +535,19 @@ def facts_observer_arm() -> Facts:
 
 def facts_chattering() -> Facts:
     v, a = shown("vdp-test2").by_label(), shown("arm-test2").by_label()
-    cv = {k: float(chattering(tr, t_start=STEADY_FROM)[0]) for k, tr in v.items()}
-    ca = {k: chattering(tr, t_start=STEADY_FROM) for k, tr in a.items()}
+    cv = {k: float(chattering(tr)[0]) for k, tr in v.items()}  # the Metrics tab's definition
+    ca = {k: chattering(tr) for k, tr in a.items()}
+    half = {k: tr.t >= 0.5 * tr.t[-1] for k, tr in a.items()}
+    ua = {k: np.sqrt(np.mean(tr["u"][half[k]] ** 2, axis=0)) for k, tr in a.items()}  # u's own RMS there
+    uv = {k: float(np.sqrt(np.mean(tr["u"][tr.t >= 0.5 * tr.t[-1], 0] ** 2))) for k, tr in v.items()}
+    share = max([cv[k] / uv[k] for k in cv] + [float(x) for k in ca for x in ca[k] / ua[k]])
     sv = {k: _max_after(tr, "s", STEADY_FROM) for k, tr in v.items()}
     sa = {k: [_max_after(tr, "s", STEADY_FROM, c) for c in (0, 1)] for k, tr in a.items()}
     ado, no = "NFNTSMC-ADO", "NFNTSMC"
-    return Facts({"from": g3(STEADY_FROM),
-        "cv_ado": g3(cv[ado]), "cv_no": g3(cv[no]),
+    return Facts({"from": g3(STEADY_FROM), "f_cut": g3(F_CUT), "share": f"{100 * share:.2g}",
+        "cv_ado": g3(cv[ado]), "cv_no": g3(cv[no]), "uv": g3(uv[ado]),
         "ca1_ado": g3(ca[ado][0]), "ca1_no": g3(ca[no][0]), "ca2_ado": g3(ca[ado][1]), "ca2_no": g3(ca[no][1]),
+        "ua1": g3(ua[ado][0]), "ua2": g3(ua[ado][1]),
         "sv_ado": g3(sv[ado]), "sv_no": g3(sv[no]),
         "sa1_ado": g3(sa[ado][0]), "sa1_no": g3(sa[no][0]), "sa2_ado": g3(sa[ado][1]), "sa2_no": g3(sa[no][1]),
     })
@@ -617,8 +629,8 @@ def facts_critical() -> Facts:
     f["pass_l2"] = str(sum(r["reaching"] <= r["T_r"] for r in rp))
     # 4. the feed-forward
     ff_p = shown("arm-test1", ("options.feedforward_as_printed=true",))
-    f.cell("ff1", ff_p, "NFNTSMC", "reaching", 0, version=5)
-    f.cell("ff2", ff_p, "NFNTSMC", "reaching", 1, version=5)
+    f.cell("ff1", ff_p, "NFNTSMC", "reaching", 0, version=5, unit=True)
+    f.cell("ff2", ff_p, "NFNTSMC", "reaching", 1, version=5, unit=True)
     f["Tr_arm"] = _tr_text(ff_p.scenario)
     # 5. Coriolis and gravity
     f.update({"swing": g3(SWING_SECONDS),
@@ -926,20 +938,28 @@ against joint 1's {a4_1}.""",
         preset="vdp-test2",
         facts=facts_chattering,
         notes=("Modelling choices the paper leaves open",),
-        tabs=("Time series",),
+        tabs=("Time series", "Metrics"),
         charts=("s", "u"),
         predict="Without the observer, NFNTSMC (55) has no term that rejects d. What shows that on the charts: "
                 "a noisier $u$, or an $s$ that never settles at 0?",
         answer="An $s$ that never settles: its largest $|s|$ for t ≥ {from} s is {sv_no} without the observer "
-               "against {sv_ado} with it.",
-        text="""The paper says NFNTSMC-ADO "substantially" reduces chattering. The law (38) has no discontinuous
-term: the only $\\operatorname{{sign}}()$ is inside the observer, and it is integrated, so neither run chatters much.
-The total variation of $u$ per second for t ≥ {from} s ({cv_ado} with the observer, {cv_no} without, on the
-Van der Pol circuit; {ca1_ado} / {ca2_ado} against {ca1_no} / {ca2_no} on the arm) is dominated by the
-variation of d itself, so it says more about disturbance cancellation than about chattering.
+               "against {sv_ado} with it; the chattering of $u$ is at most {share} % of $u$ in both.",
+        text="""The paper says NFNTSMC-ADO "substantially" reduces chattering. With the continuous reaching laws
+simulated here, neither run chatters: chattering, as the Metrics tab measures it, is the RMS of u above
+{f_cut} Hz over the second half of the run (u's own RMS there in brackets):
 
-The clear difference is **accuracy**: without the observer (55) has no term that rejects d, so $s$ does
-not converge. Largest $|s|$ for t ≥ {from} s: {sv_ado} with the observer against {sv_no} without (Van der
+| | NFNTSMC-ADO | NFNTSMC |
+| --- | --- | --- |
+| Van der Pol | {cv_ado} ({uv}) | {cv_no} |
+| arm, joint 1 | {ca1_ado} ({ua1}) | {ca1_no} |
+| arm, joint 2 | {ca2_ado} ({ua2}) | {ca2_no} |
+
+At most {share} % of u: (38) has no discontinuous term, and the only sign() terms are inside the
+observer ((18), (22)), in rates that are integrated into D̂. (The total variation of u per second would
+measure d itself: u cancels d.)
+
+The clear difference is **accuracy**: without the observer (55) has no term that rejects d, so s does
+not converge. Largest |s| for t ≥ {from} s: {sv_ado} with the observer against {sv_no} without (Van der
 Pol); on the arm {sa1_ado} / {sa2_ado} against {sa1_no} / {sa2_no}.""",
         look="**Time series**: the {chart_s} and {chart_u} charts of both runs (Fig. 6); the offset of NFNTSMC's $s$ "
              "is the visible difference.",
@@ -989,7 +1009,7 @@ the notes below list how. Pick a version in the menu to load it; the **Metrics**
 | log term of (6), (8), (42), (45), (47) | $\\ln(1 + \\alpha/\\beta)/(\\beta(1-\\varphi))$; the integral (10) gives $\\alpha$ in the denominator | nothing when $\\alpha = \\beta$ (all the paper's examples). With $\\alpha_2$ = {a2}, $\\beta_2$ = {b2} the log term is {log_d} s derived against {log_p} s printed (the factor $\\beta/\\alpha$ = {ratio} applies to it alone); the whole T_r is {Tr_d} s against {Tr_p} s ({Tr_ratio} times). NFNTSMC reaches $s = 0$ at {log_reach} s: the printed "bound" is broken |
 | $\\dot{{\\omega}}$ in (35), (36) | $x_2$ twice; $\\beta_1 \\dot{{\\omega}} x_2$ has the units of $x_2^2$ | NFNTSMC reaches $s = 0$ at {od_p} s instead of {od_d} s (bound {Tr1} s); largest $\\lvert u \\rvert$ {od_u} |
 | reaching term of (53), (55) | $\\operatorname{{sig}}(s)^{{\\varphi_2}}$ for the $\\operatorname{{sig}}(s)^{{\\gamma_2}}$ of (37) | as printed the law is Lemma 2's: the Metrics tab recomputes T_r = {Tr_l2} s and the runs ({rx_list} s) pass it ({pass_l2} of {n3}); but the paper reports Lemma 3's T_r = {Tr3} s for test 3, and {above} of {n3} runs are above that: its own number implies $\\gamma_2$ |
-| feed-forward of (63) | $\\dot{{q}}_d$ where $\\ddot{{q}}_d$ belongs | NFNTSMC's reaching times {ff1} / {ff2} s as printed, far above T_r = {Tr_arm} s |
+| feed-forward of (63) | $\\dot{{q}}_d$ where $\\ddot{{q}}_d$ belongs | NFNTSMC's reaching times as printed: {ff1} / {ff2} (T_r = {Tr_arm} s; "never": $\\lvert s \\rvert$ does not stay within the tolerance) |
 | C and G of (60) | velocity indices swapped; $\\cos q_2$ for $\\cos q_1$ | a free swing ({swing} s) keeps its energy to {drift_ok} with the consistent model, drifts {drift_c} % (C) and {drift_g} % (G) as printed; closed loop: $\\xi_1$ differs by at most {cg_de} rad, because the model cancels the same terms |
 
 Two more: Remark 4's steady-state error does not exist (step 3), and Theorem 2 counts T_r from the moment
