@@ -167,8 +167,8 @@ def test_every_quoted_number_is_computed(step: TourStep) -> None:
 def test_numbers_agree_with_the_metrics_and_the_notes() -> None:
     # Spot checks against independent computations (and docs/paper-notes.md's figures).
     f = tour_steps.facts_test1()
-    # The issue's and the notes' figures, at the Metrics tab's precision (its samples: for_ui).
-    assert (f["r_nfntsmc"], f["r_fntsmc"], f["r_ntsmc"]) == ("0.684", "0.741", "0.872")
+    # The issue's and the notes' figures, at the Metrics tab's precision (from every step).
+    assert (f["r_nfntsmc"], f["r_fntsmc"], f["r_ntsmc"]) == ("0.683", "0.741", "0.872")
     assert (f["u_nfntsmc"], f["u_fntsmc"], f["u_ntsmc"]) == ("1339", "309.9", "309.9")
     o = tour_steps.facts_omega()
     assert (o["slope1"], o["slope0"]) == ("7.42", "3.52")  # Fig. 1 check in the notes

@@ -692,8 +692,9 @@ def facts_noise() -> Facts:
     f.cell("reach_noisy", noisy, "NFNTSMC-ADO", "reaching")
     f["s_noisy"] = g3(_max_after(noisy.by_label()["NFNTSMC-ADO"], "s", STEADY_FROM))
     f["s_clean"] = g3(_max_after(clean.by_label()["NFNTSMC-ADO"], "s", STEADY_FROM))
-    f["cu_noisy"] = g3(float(chattering(noisy.by_label()["NFNTSMC-ADO"], t_start=STEADY_FROM)[0]))
-    f["cu_clean"] = g3(float(chattering(clean.by_label()["NFNTSMC-ADO"], t_start=STEADY_FROM)[0]))
+    f["f_cut"] = g3(F_CUT)
+    f.cell("cu_noisy", noisy, "NFNTSMC-ADO", "chattering")
+    f.cell("cu_clean", clean, "NFNTSMC-ADO", "chattering", version=1)
     return f
 
 
@@ -1090,8 +1091,8 @@ measured $e$, which divides the velocity noise by dt = {dt} s: a std of {std} be
 
 Loaded: test 2 with white noise of std {std} on the measured $x_2$ and the backward difference. The RMS
 error of $\\hat{{D}}$ is **{rmse_noisy}** (no noise: {rmse_clean}; the same noise with the exact, unrealizable
-$\\dot{{e}}$: {rmse_ideal}). The observer now adds chattering to $u$: its total variation per second for
-t ≥ {from} s is {cu_noisy} against {cu_clean}, and $|s|$ stays up to {s_noisy} (clean: {s_clean}), above the tolerance (the Metrics tab's
+$\\dot{{e}}$: {rmse_ideal}). The observer now adds chattering to $u$: the Metrics tab's chattering (the RMS of $u$ above
+{f_cut} Hz) is {cu_noisy} against {cu_clean} without noise, and $|s|$ stays up to {s_noisy} (clean: {s_clean}), above the tolerance (the Metrics tab's
 reaching time: {reach_noisy}). The steep slope $\\varpi$ of the patch (step 2) amplifies the same noise once more.""",
         look="**Time series**: the {chart_D} chart (D̂ is a band around D) and the {chart_u} chart; "
              "**Metrics**: D̂ RMSE.",
