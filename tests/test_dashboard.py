@@ -130,7 +130,7 @@ def test_preset_switch_applies_every_value_with_one_simulation(dash) -> None:
         client.wait_for(lambda c: c.try_find("x(0)") is not None and c.try_find("q(0) rad") is None, timeout=WAIT)
         # And back to an arm preset: again exactly one simulation.
         requests = app.requests
-        app.scenario_panel.preset.value = "arm-test1"
+        client.set_value(app.scenario_panel.preset._impl.uuid, "arm-test1")
         settled(app, app.published + 1)
         assert app.requests == requests + 1
         assert app.last.scenario.runs == load_preset("arm-test1").runs

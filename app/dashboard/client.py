@@ -210,10 +210,20 @@ class ClientApp:
         self.bounds_html.content = bounds_html(sc)
 
     def select_preset(self, label: str) -> None:
-        if self.applying or label == self.preset_label:
+        """Show preset (or upload) ``label``; called with the newest pick only, one at a time.
+
+        Waits for a preset, upload or tour step being shown (it used to drop the pick instead)."""
+        if self._closed:
             return
-        sc = self.uploaded.get(label) or load_preset(label)
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            if label == self.preset_label:
+                return  # this tab's own dropdown write-back, or a pick superseded and re-picked
+            sc = self.uploaded.get(label)
+            if sc is None:
+                if label not in preset_names():
+                    return  # an upload dropped from the list meanwhile
+                sc = load_preset(label)
+            self._apply(EditableScenario.from_scenario(sc), label)
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name

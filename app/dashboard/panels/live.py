@@ -24,6 +24,7 @@ from ftsmc.core.scenario import Scenario, ScenarioError
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.panels.files import safe_name
+from ftsmc.app.dashboard.runtime.latest import LatestWins
 from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 
@@ -125,7 +126,15 @@ class LivePanel:
             self.plot_joint = gui.add_dropdown("Joint", ["1", "2"], visible=False)
         self.series = TimeSeriesPanel(gui, plots, aspect=3.0)
 
-        self.switch.on_update(lambda _: self.set_live(bool(self.switch.value)))
+        # The last message wins (runtime/latest.py): a coroutine posts its own message's value.
+        self._switches: LatestWins[bool] = LatestWins(self.set_live, f"ftsmc-live-switch-{client.client_id}")
+
+        @self.switch.on_update
+        async def _(event: viser.GuiEvent) -> None:
+            if event.client is None:
+                return  # set_live writing the switch back: not a message
+            self._switches.post(bool(self.switch.value))
+
         self.pause.on_click(lambda _: self._pause_clicked())
         self.reset.on_click(lambda _: self._reset_clicked())
         self.speed.on_update(lambda _: self._call(lambda e: e.set_speed(float(self.speed.value))))

@@ -15,6 +15,7 @@ import viser
 
 from ftsmc.core.scenario import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS
 
+from ftsmc.app.dashboard.runtime.latest import LatestWins
 from ftsmc.app.dashboard.model.state import AS_PRINTED_FLAGS, MAX_TERMS, VARIANTS, EditableScenario, format_x0, parse_x0_list
 
 #: Hover text of each "as printed" switch (what the paper prints against the corrected default).
@@ -49,7 +50,15 @@ class ScenarioPanel:
         self._ed = editor
         self.preset = gui.add_dropdown("Preset", preset_options, initial_value=initial,
                                        hint="The paper's scenarios; picking one replaces every value below.")
-        self.preset.on_update(lambda _: editor.select_preset(self.preset.value))
+        # The last pick wins: a coroutine holds its own message's value (runtime/latest.py).
+        self._picks: LatestWins[str] = LatestWins(editor.select_preset, "ftsmc-preset-pick")
+
+        @self.preset.on_update
+        async def _(event: viser.GuiEvent) -> None:
+            if event.client is None:
+                return  # the tab showing a preset writes the dropdown: not a pick
+            self._picks.post(self.preset.value)
+
         self.about = gui.add_markdown("")
         self.warning = gui.add_markdown("", visible=False)
         with gui.add_folder("Runs to compare"):
