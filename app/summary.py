@@ -34,7 +34,8 @@ def channel_bounds(
     sc : Scenario
         Gains and options (``options.reaching_as_printed`` selects the reaching law's bound).
     controller : str
-        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1).
+        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1);
+        for the classical ``smc`` / ``smc_bl`` no bound applies and every value is NaN.
     as_printed : bool, optional
         Use the printed log term of (42)/(45); default ``options.bounds_as_printed``.
     """
