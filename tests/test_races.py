@@ -102,7 +102,7 @@ def test_the_last_live_switch_message_wins(dash, monkeypatch) -> None:
         client.set_value(uuid, False)  # the last message: off
         wait_until(lambda: live.switch.value is False, timeout=WAIT, what="the 'off' message received")
         wait_until(lambda: not live.active and live.switch.value is False and client.value_of("Live mode") is False
-                   and live._switches.idle(), timeout=5.0, what="live mode off, as the last message said")
+                   and live._switches.idle(), timeout=WAIT, what="live mode off, as the last message said")
         time.sleep(1.2)  # past the gate's wait: nothing switches it back on
         assert not live.active and live.switch.value is False and client.value_of("Live mode") is False
         monkeypatch.setattr(live, "_lock", threading.RLock())
