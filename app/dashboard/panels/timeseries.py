@@ -229,6 +229,10 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
         t_r = float(reaching_time(tr)[channel])
         if np.isfinite(t_r):
             reach.append((f"{tr.label} on s = 0 at {_fmt_t(t_r)}", run_colour(i), (2, 2), t_r))
+    # The arm's load change (Figs. 15, 16) is marked on every chart that marks the runs' events.
+    lc = sc.plant.load_change
+    if lc is not None:
+        reach.append((f"load change (t = {lc.t:g} s)", BOUND_COLOUR, (1, 3), lc.t))
     # Theorem 2's reaching bound of each controller in the runs (none for the classical baseline).
     ctrls = list(dict.fromkeys(tr.controller for tr in traces))
     bound_marks = []
