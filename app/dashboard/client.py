@@ -132,6 +132,8 @@ class ClientApp:
         self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
         self.files_tab = tabs.add_tab("Files", viser.Icon.FILES)
         self.live_tab = tabs.add_tab("Live", viser.Icon.ACTIVITY)
+        # The tour sits in the left panel, so a step's text is read beside the plots it names.
+        self.tour_tab = tabs.add_tab("Tour", viser.Icon.SCHOOL)
         with self.scenario_tab:
             options = preset_names()
             self.scenario_panel = ScenarioPanel(gui, self, options, preset)
@@ -140,6 +142,8 @@ class ClientApp:
             self.export_panel = ExportPanel(gui, self.client, self)
         with self.live_tab:
             self.live = LivePanel(gui, self.client, self, self.live_plots_tab)
+        with self.tour_tab:
+            self.tour = TourPanel(gui, self)
 
     def set_layout(self, name: str) -> None:
         """Apply one of :data:`LAYOUTS` to this tab: panel widths, collapsed panels and type size."""
@@ -179,8 +183,8 @@ class ClientApp:
         with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
-        with self.plots.add_tab("Learn", viser.Icon.SCHOOL):
-            self.tour = TourPanel(gui, self)
+        with self.plots.add_tab("Learn", viser.Icon.BOOK):
+            gui.add_markdown("The guided tour is in the left panel's **Tour** tab, beside these plots.")
             self.learn_md = gui.add_markdown("")
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
         self.plots.dock_right()
@@ -245,10 +249,20 @@ class ClientApp:
         self.bounds_html.content = bounds_html(sc)
 
     def select_preset(self, label: str) -> None:
-        if self.applying or label == self.preset_label:
+        """Show preset (or upload) ``label``; called with the newest pick only, one at a time.
+
+        Waits for a preset, upload or tour step being shown (it used to drop the pick instead)."""
+        if self._closed:
             return
-        sc = self.uploaded.get(label) or load_preset(label)
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            if label == self.preset_label:
+                return  # this tab's own dropdown write-back, or a pick superseded and re-picked
+            sc = self.uploaded.get(label)
+            if sc is None:
+                if label not in preset_names():
+                    return  # an upload dropped from the list meanwhile
+                sc = load_preset(label)
+            self._apply(EditableScenario.from_scenario(sc), label)
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name
@@ -494,6 +508,9 @@ class ClientApp:
             self.playback.defer(lambda: self._show_scene(last.scenario, last.traces), 0.0)
 
     # -- misc -------------------------------------------------------------------------------
+
+    def download(self, name: str, data: bytes) -> None:
+        self.client.send_file_download(name, data, save_immediately=True)
 
     def notify(self, title: str, body: str, error: bool = False) -> None:
         self.client.add_notification(title, body, color="red" if error else "green",
