@@ -109,6 +109,9 @@ class Gains:
     eta1: float
     lam: float
     mu: float
+    smc_c: float
+    smc_k: float
+    smc_eps: float
     varpi: float
     sigma: float
     varpi0: float
@@ -153,6 +156,9 @@ def sliding_terms(
     xi2'. As printed, (36) already carries x2 inside omega_dot and (35)/(38) multiply by x2 again,
     so the printed form squares xi2 in the beta1 term only.
     """
+    if controller in ("smc", "smc_bl"):
+        # The textbook linear surface s = xi2 + c xi1: ds/dt - xi2' = c xi2.
+        return xi2 + g.smc_c * xi1, g.smc_c * xi2
     if controller == "nfntsmc":
         k1 = kappa_of(xi1, g.psi1)
         w, dw = omega(xi1, g)
@@ -170,7 +176,14 @@ def sliding_terms(
 
 
 def reaching_law(controller: str, s: float, g: Gains, reaching_as_printed: bool) -> float:
-    """alpha2 sig(s)^high + beta2 sig(s)^low, so that s' = -reaching_law (37), (57), (59)."""
+    """alpha2 sig(s)^high + beta2 sig(s)^low, so that s' = -reaching_law (37), (57), (59).
+
+    The classical baseline: K sign(s), or K sat(s / eps) inside the boundary layer.
+    """
+    if controller == "smc":
+        return g.smc_k * (1.0 if s > 0 else -1.0 if s < 0 else 0.0)
+    if controller == "smc_bl":
+        return g.smc_k * max(-1.0, min(1.0, s / g.smc_eps))
     if controller == "nfntsmc":
         low = g.varphi2 if reaching_as_printed else gamma_of(s, g.psi2, g.varphi2)  # (53) vs (37)
         return g.alpha2 * sig(s, kappa_of(s, g.psi2)) + g.beta2 * sig(s, low)

@@ -133,3 +133,13 @@ def test_arm_kernel_near_the_continuous_loop() -> None:
     every = 100 // int(tr.meta["stride"])
     assert np.max(np.abs(tr["x1"][::every] - ode["x1"])) < 1e-3
     assert np.max(np.abs(tr["s"][::every] - ode["s"])) < 1e-2
+
+
+@pytest.mark.parametrize("controller", ["smc", "smc_bl"])
+@pytest.mark.parametrize("name", ["vdp-test2", "arm-test2"])
+def test_classical_smc_matches_plain_python_loop(name: str, controller: str) -> None:
+    """The textbook baseline (equivalent control - K sign(s) or - K sat(s/eps)) against the reference."""
+    sc = shortened(name, 0.2)
+    for run in sc.runs[:2]:
+        run = replace(run, controller=controller, label=f"{controller} {run.label}")
+        assert_matches(simulate(sc, run), simulate_reference(sc, run))
