@@ -58,3 +58,11 @@ def test_the_valley_holds_the_runs_and_a_click_restarts_them_there() -> None:
         settled(app, published_at_least=before + 1, timeout=WAIT)
         assert all(run.x0 == target for run in app.last.scenario.runs)
         assert tuple(app.scenario_panel.widgets["x0"].value) == target
+
+
+def test_the_arm_scene_has_a_metre_scale() -> None:
+    with served("arm-test2") as dash, tab(dash) as (_, app):
+        settled(app, scene=True)
+        labels = app._scene.tick_labels
+        assert {"0 m", "1 m", "2 m", "4 m"} <= set(labels)
+        assert labels.count("+1 m") == app._scene.lane_count == 2

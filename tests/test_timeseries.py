@@ -157,3 +157,22 @@ def test_the_lyapunov_chart_draws_the_envelope_from_the_observers_convergence(ar
         ok = np.isfinite(e) & np.isfinite(m) & (e > 1e-6)
         # decimated min/max pairs: compare like with like, the measured V under the envelope
         assert ok.sum() > 20 and np.all(m[ok] <= e[ok] * 1.05)
+
+
+def test_the_phase_plane_marks_each_arrival_on_s_0_and_draws_the_linear_surface() -> None:
+    from ftsmc.app.dashboard.views.phase import phase_figure
+
+    sc, traces = _ui("vdp-test1", "t_final=3", runs=lambda sc: sc.runs + (Run("SMC", "smc", False, (2.0, -1.0)),
+                                                                         Run("SMC-BL", "smc_bl", False, (2.0, -1.0))))
+    fig = phase_figure(sc, traces)
+    arrivals = {t.name: t for t in fig.data if t.name and t.name.endswith(" on s = 0")}
+    for tr in traces:
+        t_r = float(reaching_time(tr)[0])
+        m = arrivals[f"{tr.label} on s = 0"]
+        k = int(np.searchsorted(tr.t, t_r))
+        assert (m.x[0], m.y[0]) == (tr["e1"][k, 0], tr["e2"][k, 0])
+        assert abs(tr["s"][k, 0]) <= 1e-3 and f"{t_r:.3g} s" in m.hovertemplate
+    lines = [t for t in fig.data if t.name == "SMC surface s = x2 + c x1 (linear)"]
+    assert len(lines) == 1  # one line for smc and smc_bl, which share it
+    c = sc.gain("smc_c")
+    assert np.allclose(lines[0].y, -c * np.asarray(lines[0].x))

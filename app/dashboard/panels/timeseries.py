@@ -111,7 +111,7 @@ CHART_ORDER = ("q", "x1", "e1", "x2", "e2", "s", "V", "u", "D", "D_err", "v")
 #: The log-scale toggles: name -> (label, the charts it turns to |y| on a log axis).
 LOG_TOGGLES: dict[str, tuple[str, tuple[str, ...]]] = {
     "s": ("log |s|", ("s",)),
-    "x1": ("log |x1| (|ξ1| for the arm)", ("x1", "e1")),
+    "x1": ("log |x1| / |ξ1|", ("x1", "e1")),
     "D_err": ("log |D̂ − D|", ("D_err",)),
 }
 #: |u| above this many times its 99th percentile counts as the start-up spike: the u chart is clipped there.

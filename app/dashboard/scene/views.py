@@ -139,14 +139,19 @@ class ArmScene:
 
     def _ticks(self, n_lanes: int) -> None:
         """A metre scale: heights above the floor beside the first lane, reach along each lane's x."""
-        self._scene.add_frame("/arm/ticks", show_axes=False)
+        old = getattr(self, "_tick_root", None)
+        if old is not None:
+            old.remove()  # with the labels of lanes that are gone
+        self._tick_root = self._scene.add_frame("/arm/ticks", show_axes=False)
+        self.tick_labels: list[str] = []
         x_left = -(self._p.l1 + self._p.l2) - 0.3
         for z in np.arange(0.0, 2 * self.BASE_Z + 0.01, 0.5):
+            self.tick_labels.append(f"{z:g} m")
             self._scene.add_label(f"/arm/ticks/z{z:.1f}", f"{z:g} m", position=(x_left, 0.0, float(z)),
                                   anchor="center-right", font_screen_scale=0.8)
-        reach = self._p.l1 + self._p.l2
         for i in range(n_lanes):
-            for x in (-reach, -1.0, 0.0, 1.0, reach):
+            for x in (-1.0, 0.0, 1.0):  # lanes are LANE apart: wider ticks would meet the next lane's
+                self.tick_labels.append(f"{x:+.3g} m" if x else "0")
                 self._scene.add_label(f"/arm/ticks/lane{i}_x{x:+.2f}", f"{x:+.3g} m" if x else "0",
                                       position=(i * self.LANE + x, -2.0, 0.0), anchor="top-center",
                                       font_screen_scale=0.7)

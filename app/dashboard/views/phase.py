@@ -13,6 +13,7 @@ import numpy as np
 import plotly.graph_objects as go
 
 from ftsmc.core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
+from ftsmc.core.metrics import reaching_time
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
 
@@ -20,7 +21,9 @@ from ftsmc.app.dashboard.views.sampling import stride_indices, surface_x2
 from ftsmc.app.dashboard.views.style import BOUND_COLOUR, PLOT_POINTS, REGION_COLOURS, REGION_LINE_COLOURS, run_colour
 
 _MARGIN = {"l": 55, "r": 12, "t": 40, "b": 45}
-_SURFACE_NAME = {"fntsmc": "FNTSMC surface (56)", "ntsmc": "NTSMC surface (58)"}
+_SURFACE_NAME = {"fntsmc": "FNTSMC surface (56)", "ntsmc": "NTSMC surface (58)",
+                 "smc": "SMC surface s = x2 + c x1 (linear)"}
+_SURFACE_DASH = {"fntsmc": "dash", "ntsmc": "dot", "smc": "dashdot"}
 
 # Figures are built as plain dicts and validated once by go.Figure: building them trace by trace
 # through plotly's object API costs ten times more, and this runs on every slider move.
@@ -103,10 +106,12 @@ def _surface_pieces(sc: Scenario, channel: int, x_lo: float, x_hi: float, n: int
 
 
 def _rival_surfaces(sc: Scenario, channel: int, x: np.ndarray) -> list[dict]:
+    # smc and smc_bl share the linear surface: drawn once
+    used = {("smc" if r.controller == "smc_bl" else r.controller) for r in sc.runs}
     return [
         _line(x, surface_x2(sc, ctrl, x, channel), _SURFACE_NAME[ctrl], "#777", 1.5,
-              line={"dash": "dash" if ctrl == "fntsmc" else "dot"}, hoverinfo="skip")
-        for ctrl in ("fntsmc", "ntsmc") if any(r.controller == ctrl for r in sc.runs)
+              line={"dash": _SURFACE_DASH[ctrl]}, hoverinfo="skip")
+        for ctrl in ("fntsmc", "ntsmc", "smc") if ctrl in used
     ]
 
 
@@ -120,6 +125,15 @@ def _trajectories(traces: list[Trace], channel: int, max_points: int) -> list[di
                          hovertemplate="x1 = %{x:.4g}<br>x2 = %{y:.4g}"))
         out.append({"type": "scatter", "mode": "markers", "x": e1[:1], "y": e2[:1], "legendgroup": tr.label,
                     "marker": {"color": colour, "size": 9}, "showlegend": False, "hoverinfo": "skip"})
+        # The end of the reaching phase: where the run arrives on its surface s = 0 and stays.
+        t_r = float(reaching_time(tr)[channel])
+        if np.isfinite(t_r):
+            k = min(int(np.searchsorted(tr.t, t_r)), tr.t.size - 1)
+            out.append({"type": "scatter", "mode": "markers", "x": tr["e1"][k:k + 1, channel],
+                        "y": tr["e2"][k:k + 1, channel], "legendgroup": tr.label, "showlegend": False,
+                        "name": f"{tr.label} on s = 0", "marker": {"color": colour, "size": 11, "symbol": "x-thin",
+                                                                 "line": {"width": 2.5, "color": colour}},
+                        "hovertemplate": f"{tr.label} arrives on s = 0 at t = {t_r:.3g} s<extra></extra>"})
     return out
 
 
