@@ -267,11 +267,21 @@ def _run_indices(base: Scenario, runs: Sequence[int | str] | None) -> list[int]:
     return out
 
 
-def prepare(base: Scenario, variants: Sequence[Variant]) -> tuple[tuple[tuple[str, ...], ...], list[Scenario | str]]:
-    """Each variant's assignments and its validated scenario, or the validator's message."""
+def prepare(
+    base: Scenario, variants: Sequence[Variant], cancel: Callable[[], bool] | None = None
+) -> tuple[tuple[tuple[str, ...], ...], list[Scenario | str]]:
+    """Each variant's assignments and its validated scenario, or the validator's message.
+
+    Validation costs about 0.25 ms a variant, so ``cancel`` is polled every :data:`POLL_S` s here too.
+    """
     texts = tuple(assignments_of(v) for v in variants)
     out: list[Scenario | str] = []
+    polled = time.monotonic()
     for a in texts:
+        if cancel is not None and time.monotonic() - polled >= POLL_S:
+            polled = time.monotonic()
+            if cancel():
+                raise Cancelled("batch")
         try:
             out.append(apply_overrides(base, a))
         except ScenarioError as exc:
@@ -491,7 +501,7 @@ def run_batch(
     if len(variants) == 0:
         raise BatchError("variants: none given; expected at least one")
     run_idx = _run_indices(base, runs)
-    texts, scenarios = prepare(base, variants)
+    texts, scenarios = prepare(base, variants, cancel)
     steps = batch_steps(scenarios, len(run_idx))
     if steps > max_steps:
         raise BatchError(f"the batch asks for {steps:.3g} steps ({len(texts)} variants x {len(run_idx)} run(s)); "

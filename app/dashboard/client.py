@@ -22,6 +22,7 @@ from ftsmc.core.scenario import ArmParams, Scenario, ScenarioError
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.tour import learn
+from ftsmc.app.dashboard.panels.explore import ExplorePanel
 from ftsmc.app.dashboard.panels.files import ExportPanel
 from ftsmc.app.dashboard.panels.gains import GainsPanel
 from ftsmc.app.dashboard.panels.live import LivePanel
@@ -148,6 +149,9 @@ class ClientApp:
             self.tour = TourPanel(gui, self)
             self.learn_md = gui.add_markdown("")
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
+        self.explore_tab = self.plots.add_tab("Explore", viser.Icon.MAP)
+        with self.explore_tab:
+            self.explore = ExplorePanel(gui, self, self.client.scene)
         self.plots.dock_right()
         self.plots.set_width(660)
         self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
@@ -200,6 +204,29 @@ class ClientApp:
         if value == old:  # a preset or a revert set the slider to the model's value: no edit
             return
         self.edit(lambda: self.model.set_gain(name, channel, value), lambda: self.model.set_gain(name, channel, old))
+        self.explore.gains_changed()
+
+    def load_gains(self, values: dict[str, float]) -> bool:
+        """Set gains by --set name (``alpha2``: every joint; ``alpha4[1]``: one) and simulate (a map's cell)."""
+        old = {k: list(v) for k, v in self.model.gains.items()}
+
+        def mutate() -> None:
+            for name, v in values.items():
+                g, _, j = name.rstrip("]").partition("[")
+                for c in ([int(j)] if j else range(self.model.channels)):
+                    self.model.set_gain(g, c, v)
+
+        def undo() -> None:
+            for g, vs in old.items():
+                for c, v in enumerate(vs):
+                    self.model.set_gain(g, c, v)
+
+        ok = self.edit(mutate, undo)
+        if ok:
+            with self.suppressed():
+                self.gains_panel.set_values(self.model.gains)
+        self.explore.gains_changed()
+        return ok
 
     def _request(self, sc: Scenario) -> None:
         with self._lock:
@@ -251,6 +278,7 @@ class ClientApp:
                 d.value = "1"
                 d.visible = arm
             self._ensure_scene(m.base)
+            self.explore.scenario_replaced()
             self.warn("")
             if simulate:
                 sc = m.to_scenario(for_ui=True)
@@ -445,6 +473,7 @@ class ClientApp:
 
     def close(self) -> None:
         self._closed = True
+        self.explore.close()
         self.live.close()
         self.worker.close()
         self.playback.close()

@@ -1,0 +1,302 @@
+"""The Explore tab: a gain map of the tab's scenario (heatmap and 3D height field), per tab.
+
+Two gains (per joint on the arm), their ranges (defaults around the current values), a metric
+and a resolution; *Draw map* runs :func:`ftsmc.core.gainmap.run_map` on a thread of the tab's own
+(threads over the kernel, or the Dask cluster named by ``FTSMC_DASK_SCHEDULER``), with a
+progress bar and *Cancel*. A newer map, *Cancel* and closing the tab stop the running one within
+the batch engine's cancel latency. Clicking a bar of the height field loads that cell's gains
+into the scenario (the sliders move) and simulates them; a sphere over the field marks the
+current gains and follows the sliders.
+"""
+
+from __future__ import annotations
+
+import html
+import os
+import threading
+import time
+from typing import TYPE_CHECKING, Any
+
+import plotly.graph_objects as go
+import viser
+
+from ftsmc.core.batch import METRIC_NAMES, dask_client
+from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map
+from ftsmc.core.scenario import GAIN_NAMES, ScenarioError
+from ftsmc.core.simulate import Cancelled
+
+from ftsmc.app.dashboard.model.ranges import RANGES
+from ftsmc.app.dashboard.scene.heightfield import HeightField, axis_coordinate, build_field
+from ftsmc.app.gainmap import METRIC_LABELS, cell_categories, map_figure
+
+if TYPE_CHECKING:
+    from ftsmc.app.dashboard.client import ClientApp
+
+#: Steps one map of the dashboard may take (about a minute of both cores of this machine).
+MAP_STEPS = 100_000_000
+#: The resolution slider's range (cells per axis).
+MIN_CELLS, MAX_CELLS, DEFAULT_CELLS = 4, 40, 12
+#: Seconds between two progress-bar updates.
+PROGRESS_EVERY = 0.1
+SCHEDULER_ENV = "FTSMC_DASK_SCHEDULER"
+
+_client_lock = threading.Lock()
+_clients: dict[str, Any] = {}
+
+
+def shared_scheduler() -> Any:
+    """The Dask client of ``$FTSMC_DASK_SCHEDULER`` (one per process), or None for local threads."""
+    address = os.environ.get(SCHEDULER_ENV, "").strip()
+    if not address:
+        return None
+    with _client_lock:
+        if address not in _clients:
+            _clients[address] = dask_client(address)
+        return _clients[address]
+
+
+def axis_names(channels: int) -> list[str]:
+    """Gain names a map axis can take: each gain, and on the arm each gain of one joint."""
+    names = list(GAIN_NAMES)
+    if channels > 1:
+        names += [f"{g}[{c}]" for g in GAIN_NAMES for c in range(channels)]
+    return names
+
+
+def _gain_and_joint(name: str) -> tuple[str, int | None]:
+    if name.endswith("]"):
+        g, _, j = name[:-1].partition("[")
+        return g, int(j)
+    return name, None
+
+
+def default_range(name: str, value: float) -> tuple[float, float]:
+    """Around ``value``: a third of it to three times it, inside the slider's valid range."""
+    r = RANGES[_gain_and_joint(name)[0]].widened(value)
+    lo, hi = max(r.lo, value / 3.0), min(r.hi, value * 3.0)
+    if not lo < hi:
+        lo, hi = r.lo, r.hi
+    return float(round(lo, 6)), float(round(hi, 6))
+
+
+class ExplorePanel:
+    """The controls, the heatmap and the 3D field of one tab's map."""
+
+    def __init__(self, gui: viser.GuiApi, app: "ClientApp", scene: viser.SceneApi) -> None:
+        self._gui = gui
+        self._app = app
+        self._lock = threading.Lock()
+        self._job = 0
+        self._cancel: threading.Event | None = None
+        self._thread: threading.Thread | None = None
+        self.result: MapResult | None = None
+        self.maps_started = 0
+        self.maps_done = 0
+        self.maps_cancelled = 0
+        self._closed = False
+        channels = app.model.channels
+        gui.add_markdown("Map a metric over two gains of this scenario. Click a bar of the 3D height field to "
+                         "load its gains; the orange sphere marks the current gains.")
+        self.run = gui.add_dropdown("Run", [r.label for r in app.model.base.runs],
+                                    hint="The run simulated in every cell.")
+        names = axis_names(channels)
+        self.x_name = gui.add_dropdown("x gain", names, initial_value="alpha2", hint="name[j]: one joint only (0-based)")
+        self.x_lo = gui.add_number("x from", 0.5, step=1e-4)
+        self.x_hi = gui.add_number("x to", 4.0, step=1e-4)
+        self.x_log = gui.add_checkbox("x log scale", False)
+        self.y_name = gui.add_dropdown("y gain", names, initial_value="beta2")
+        self.y_lo = gui.add_number("y from", 0.5, step=1e-4)
+        self.y_hi = gui.add_number("y to", 4.0, step=1e-4)
+        self.y_log = gui.add_checkbox("y log scale", False)
+        self.metric = gui.add_dropdown("Metric", list(METRIC_NAMES), initial_value="settling_time",
+                                       hint="; ".join(f"{k}: {v}" for k, v in METRIC_LABELS.items()))
+        self.cells = gui.add_slider("cells per axis", min=MIN_CELLS, max=MAX_CELLS, step=1, initial_value=DEFAULT_CELLS)
+        self.draw = gui.add_button("Draw map", icon=viser.Icon.MAP)
+        self.stop = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, disabled=True)
+        self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
+        self.status = gui.add_markdown("")
+        self.plot = gui.add_plotly(go.Figure(), aspect=0.9)
+        self.show3d = gui.add_checkbox("Height field in 3D", True)
+        self.look = gui.add_button("Look at the 3D map", icon=viser.Icon.EYE)
+        self.field = HeightField(scene, self._cell_clicked)
+        self._reset_ranges()
+        self.x_name.on_update(lambda _: self._reset_ranges("x"))
+        self.y_name.on_update(lambda _: self._reset_ranges("y"))
+        self.metric.on_update(lambda _: self._redraw())
+        self.draw.on_click(lambda _: self.start())
+        self.stop.on_click(lambda _: self.cancel())
+        self.show3d.on_update(lambda _: self.field.set_visible(bool(self.show3d.value)))
+        self.look.on_click(lambda _: self.look_at_field())
+
+    # -- inputs -----------------------------------------------------------------------------
+
+    def _current(self, name: str) -> float:
+        g, j = _gain_and_joint(name)
+        return float(self._app.model.gains[g][j or 0])
+
+    def _reset_ranges(self, which: str = "xy") -> None:
+        for ax in which:
+            name = (self.x_name if ax == "x" else self.y_name).value
+            lo, hi = default_range(name, self._current(name))
+            (self.x_lo if ax == "x" else self.y_lo).value = lo
+            (self.x_hi if ax == "x" else self.y_hi).value = hi
+
+    def axes(self) -> tuple[Axis, Axis]:
+        """The two axes as the widgets say; ScenarioError on a bad range."""
+        n = int(self.cells.value)
+        out = []
+        for flag, name, lo, hi, log in (("x", self.x_name, self.x_lo, self.x_hi, self.x_log),
+                                        ("y", self.y_name, self.y_lo, self.y_hi, self.y_log)):
+            a, b = float(lo.value), float(hi.value)
+            if not a < b:
+                raise ScenarioError(f"{flag}: from {a:g} to {b:g}; expected from < to")
+            if log.value and a <= 0:
+                raise ScenarioError(f"{flag}: a log scale needs from > 0")
+            if not 2 <= n <= MAX_AXIS_POINTS:
+                raise ScenarioError(f"cells: {n}; expected 2 to {MAX_AXIS_POINTS}")
+            out.append(Axis(str(name.value), a, b, n, bool(log.value)))
+        return out[0], out[1]
+
+    # -- the map job ------------------------------------------------------------------------
+
+    def start(self) -> None:
+        """Draw a map of the current scenario; a running one is cancelled first."""
+        if self._closed:
+            return
+        try:
+            x, y = self.axes()
+            sc = self._app.current_scenario()
+        except ScenarioError as exc:
+            self._say(f"Not started: {exc}", error=True)
+            return
+        run = [r.label for r in sc.runs].index(self.run.value) if self.run.value in [r.label for r in sc.runs] else 0
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+            self._job += 1
+            job = self._job
+            cancel = threading.Event()
+            self._cancel = cancel
+            self.maps_started += 1
+        self.stop.disabled = False
+        self.progress.value = 0.0
+        self.progress.visible = True
+        self._say(f"Mapping {x.n} × {y.n} cells of {html.escape(sc.runs[run].label)}…")
+        t = threading.Thread(target=self._work, args=(job, sc, x, y, run, cancel), daemon=True,
+                             name=f"ftsmc-map-{self._app.client.client_id}")
+        self._thread = t
+        t.start()
+
+    def _work(self, job, sc, x, y, run, cancel: threading.Event) -> None:
+        last = [0.0]
+
+        def progress(done: int, total: int) -> None:
+            now = time.monotonic()
+            if now - last[0] >= PROGRESS_EVERY or done == total:
+                last[0] = now
+                if not cancel.is_set():
+                    self.progress.value = 100.0 * done / max(total, 1)
+
+        try:
+            res = run_map(sc, x, y, run=run, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
+                          scheduler=shared_scheduler())
+        except Cancelled:
+            with self._lock:
+                self.maps_cancelled += 1
+            if job == self._job and not self._closed:
+                self._finish("Map cancelled.")
+            return
+        except ScenarioError as exc:
+            if job == self._job and not self._closed:
+                self._finish(f"Not drawn: {exc}", error=True)
+            return
+        if cancel.is_set() or job != self._job or self._closed:
+            return
+        self.result = res
+        self._redraw()
+        b = res.batch
+        diverged = int((res.cell_status() == "diverged").sum())
+        self._finish(f"{x.n * y.n} cells, {b.steps:,} steps in {b.elapsed:.1f} s ({html.escape(b.scheduler)})"
+                     + (f" · {diverged} diverged" if diverged else ""))
+        self.maps_done += 1
+
+    def _finish(self, message: str, error: bool = False) -> None:
+        self.progress.visible = False
+        self.stop.disabled = True
+        self._say(message, error)
+
+    def cancel(self) -> None:
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+
+    @property
+    def running(self) -> bool:
+        t = self._thread
+        return t is not None and t.is_alive()
+
+    def close(self) -> None:
+        """The tab closed: stop the running map and drop the 3D nodes' callbacks."""
+        self._closed = True
+        self.cancel()
+
+    # -- drawing ----------------------------------------------------------------------------
+
+    def _redraw(self) -> None:
+        res = self.result
+        if res is None or self._closed:
+            return
+        metric = str(self.metric.value)
+        self.plot.figure = map_figure(res, metric, height=560)
+        field = build_field(res.grid(metric), cell_categories(res, metric))
+        self.field.show(field, res.x.name, res.y.name, f"{metric} ({res.batch.runs[0]})")
+        self.field.set_visible(bool(self.show3d.value))
+        self.gains_changed()
+
+    def gains_changed(self) -> None:
+        """Move the marker to the current gains (a slider moved, a cell was loaded)."""
+        res = self.result
+        if res is None or self._closed:
+            return
+        try:
+            gx, gy = self._current(res.x.name), self._current(res.y.name)
+        except (KeyError, IndexError, TypeError):
+            self.field.move_marker(None, None)
+            return
+        self.field.move_marker(axis_coordinate(gx, res.x.lo, res.x.hi, res.x.n, res.x.log),
+                               axis_coordinate(gy, res.y.lo, res.y.hi, res.y.n, res.y.log))
+
+    def _cell_clicked(self, ix: int, iy: int) -> None:
+        res = self.result
+        if res is None or self._closed:
+            return
+        values = {res.x.name: float(res.x.values[ix]), res.y.name: float(res.y.values[iy])}
+        self._app.load_gains(values)
+        self._say(f"Loaded cell ({ix + 1}, {iy + 1}): " + ", ".join(f"{k} = {v:.4g}" for k, v in values.items()))
+
+    def look_at_field(self) -> None:
+        pos, look = self.field.camera_pose()
+        cam = self._app.client.camera
+        cam.up_direction = (0.0, 0.0, 1.0)
+        cam.position = pos
+        cam.look_at = look
+
+    def scenario_replaced(self) -> None:
+        """A new preset: its runs and joints; the old map no longer describes it."""
+        self.cancel()
+        labels = [r.label for r in self._app.model.base.runs]
+        if list(self.run.options) != labels:
+            self.run.options = labels
+        names = axis_names(self._app.model.channels)
+        for d, default in ((self.x_name, "alpha2"), (self.y_name, "beta2")):
+            if list(d.options) != names:
+                d.options = names
+                d.value = default
+        self.result = None
+        self.field.set_visible(False)
+        self.plot.figure = go.Figure()
+        self._reset_ranges()
+        self._say("")
+
+    def _say(self, message: str, error: bool = False) -> None:
+        self.status.content = f"<span style='color:#cf222e'>{html.escape(message)}</span>" if error else message

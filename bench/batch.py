@@ -1,0 +1,152 @@
+"""The batch engine against the kernel's own speed: gain maps, thread scaling, Dask, cancellation.
+
+Run ``python bench/batch.py`` (``--quick``: 20 x 20 maps; ``--no-dask`` to skip the cluster).
+Every figure is a ratio against the kernel measured in the same run, because the machine is shared:
+
+* single run: the median of ``--reps`` runs of one map cell through ``ftsmc.core.simulate``, in
+  µs per step (the kernel's single-run speed, metrics not included);
+* map: ``ftsmc.core.gainmap.run_map`` of ``arm-test1`` (NFNTSMC, t_final 3 s, dt 1e-4) and of
+  ``vdp-test1`` (NFNTSMC, 5 s), 40 x 40 cells over (alpha2, beta2); the ideal time is cells x
+  steps x single-run µs/step / cores, and the ratio map / ideal is reported (target <= 1.2);
+* threads: throughput of one batch on all cores against the same batch on one thread (target >= 1.8
+  on 2 cores);
+* Dask: the same map on a ``distributed.LocalCluster`` of 2 worker processes (one thread each)
+  against local threads (target: at most 25 % slower);
+* cancel: time from ``cancel()`` turning true to ``run_batch`` raising, over several attempts (target
+  <= 0.2 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import sys
+import threading
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from ftsmc.core import load_preset, simulate  # noqa: E402
+from ftsmc.core.batch import run_batch  # noqa: E402
+from ftsmc.core.gainmap import parse_axis, run_map  # noqa: E402
+from ftsmc.core.overrides import apply_overrides  # noqa: E402
+from ftsmc.core.simulate import Cancelled  # noqa: E402
+
+MAPS = (
+    ("arm-test1", ("t_final=3",), "alpha2=0.5:4:{n}", "beta2=0.5:4:{n}", 20.0),
+    ("vdp-test1", (), "alpha2=0.5:4:{n}", "beta2=0.5:4:{n}", 15.0),
+)
+
+
+def single_us_per_step(sc, reps: int) -> float:
+    run = sc.runs[0]
+    simulate(sc, run)  # warm: compile or cache load
+    times = []
+    for _ in range(reps):
+        t0 = time.perf_counter()
+        simulate(sc, run)
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times) / (sc.n_steps + 1) * 1e6
+
+
+def bench_map(name, overrides, xs, ys, n, reps, cores, scheduler=None):
+    sc = apply_overrides(load_preset(name), list(overrides))
+    us = single_us_per_step(sc, reps)
+    x, y = parse_axis(xs.format(n=n)), parse_axis(ys.format(n=n))
+    walls = []
+    for _ in range(max(1, reps // 2)):
+        res = run_map(sc, x, y, scheduler=scheduler)
+        walls.append(res.batch.elapsed)
+    wall = statistics.median(walls)
+    ideal = res.batch.steps * us * 1e-6 / cores
+    return {"preset": name, "cells": n * n, "steps": res.batch.steps, "single_us_per_step": round(us, 4),
+            "map_s": round(wall, 2), "ideal_s": round(ideal, 2), "ratio_to_ideal": round(wall / ideal, 3),
+            "us_per_step_per_core": round(wall * cores / res.batch.steps * 1e6, 4),
+            "diverged": int((res.cell_status() == "diverged").sum()), "runs": walls}
+
+
+def bench_threads(reps: int) -> dict:
+    sc = apply_overrides(load_preset("arm-test1"), ["t_final=1"])
+    variants = [{"alpha2": 1 + i / 100} for i in range(120)]
+    out = {}
+    for w in (1, 2):
+        walls = []
+        for _ in range(reps):
+            res = run_batch(sc, variants, runs=[0], workers=w, progress=lambda d, t: None)
+            walls.append(res.elapsed)
+        out[w] = statistics.median(walls)
+    return {"variants": len(variants), "one_thread_s": round(out[1], 3), "two_threads_s": round(out[2], 3),
+            "speedup": round(out[1] / out[2], 3)}
+
+
+def bench_cancel(attempts: int) -> dict:
+    sc = load_preset("arm-test1")
+    variants = [{"alpha2": 1 + i / 100} for i in range(400)]
+    lat = []
+    for k in range(attempts):
+        flag = threading.Event()
+        at = []
+
+        def cancel() -> bool:
+            return flag.is_set()
+
+        timer = threading.Timer(0.3 + 0.13 * k, lambda: (at.append(time.perf_counter()), flag.set()))
+        timer.start()
+        try:
+            run_batch(sc, variants, runs=[0], cancel=cancel)
+        except Cancelled:
+            lat.append(time.perf_counter() - at[0])
+    return {"attempts": attempts, "median_s": round(statistics.median(lat), 4), "max_s": round(max(lat), 4)}
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="20 x 20 maps instead of 40 x 40")
+    ap.add_argument("--reps", type=int, default=3, help="repetitions of each single-run timing (median)")
+    ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster comparison")
+    ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    args = ap.parse_args(argv)
+    n = 20 if args.quick else 40
+    cores = os.cpu_count() or 1
+    load = os.getloadavg()
+    report: dict = {"cores": cores, "loadavg_at_start": [round(v, 2) for v in load], "maps": [], "dask": None}
+    print(f"{cores} cores, load average {load[0]:.2f} at start (a shared machine: compare ratios, not seconds)")
+    for name, ov, xs, ys, target in MAPS:
+        r = bench_map(name, ov, xs, ys, n, args.reps, cores)
+        r["target_s_40x40"] = target
+        report["maps"].append(r)
+        print(f"map {name} {n}x{n}: {r['map_s']:.2f} s for {r['steps']:.3g} steps; kernel single run "
+              f"{r['single_us_per_step']:.3f} us/step -> ideal {r['ideal_s']:.2f} s on {cores} cores; "
+              f"ratio {r['ratio_to_ideal']:.3f} (target <= 1.2; {target:g} s target for 40x40)")
+    t = bench_threads(args.reps)
+    report["threads"] = t
+    print(f"threads: {t['variants']} arm runs, 1 thread {t['one_thread_s']:.2f} s, 2 threads {t['two_threads_s']:.2f} s, "
+          f"speed-up {t['speedup']:.2f}x (target >= 1.8x)")
+    if not args.no_dask:
+        import distributed
+
+        name, ov, xs, ys, _ = MAPS[0]
+        with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                      dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+            run_batch(apply_overrides(load_preset(name), ["t_final=0.01"]), [{}], scheduler=client)  # warm workers
+            local = bench_map(name, ov, xs, ys, n, args.reps, cores)
+            remote = bench_map(name, ov, xs, ys, n, args.reps, cores, scheduler=client)
+        d = {"preset": name, "cells": n * n, "threads_s": local["map_s"], "dask_s": remote["map_s"],
+             "dask_over_threads": round(remote["map_s"] / local["map_s"], 3)}
+        report["dask"] = d
+        print(f"dask: {name} {n}x{n} on a LocalCluster of 2 processes {d['dask_s']:.2f} s against threads "
+              f"{d['threads_s']:.2f} s: {d['dask_over_threads']:.3f}x (target <= 1.25x)")
+    c = bench_cancel(5)
+    report["cancel"] = c
+    print(f"cancel: median {c['median_s'] * 1000:.0f} ms, max {c['max_s'] * 1000:.0f} ms over {c['attempts']} "
+          "attempts (target <= 200 ms)")
+    if args.json:
+        Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
