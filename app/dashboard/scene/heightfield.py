@@ -169,7 +169,7 @@ class HeightField:
     def camera_pose(self) -> tuple[tuple[float, float, float], tuple[float, float, float]]:
         """Looking down on the field from its front, a little above."""
         look = ORIGIN + np.array([0.0, 0.0, 0.3])
-        return tuple(ORIGIN + np.array([0.0, -3.4, 4.2])), tuple(look)  # type: ignore[return-value]
+        return tuple(ORIGIN + np.array([0.0, -4.4, 5.0])), tuple(look)  # type: ignore[return-value]
 
     def remove(self) -> None:
         self._root.remove()
