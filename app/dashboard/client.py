@@ -35,7 +35,7 @@ from ftsmc.app.dashboard.scene.views import ArmScene, SceneView, VdpScene
 from ftsmc.app.dashboard.model.state import EditableScenario
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 from ftsmc.app.dashboard.tour.panel import TourPanel
-from ftsmc.app.dashboard.runtime.worker import Progress, SimResult, SimWorker
+from ftsmc.app.dashboard.runtime.worker import RunProgress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
@@ -119,6 +119,8 @@ class ClientApp:
         self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
         self.files_tab = tabs.add_tab("Files", viser.Icon.FILES)
         self.live_tab = tabs.add_tab("Live", viser.Icon.ACTIVITY)
+        # The tour sits in the left panel, so a step's text is read beside the plots it names.
+        self.tour_tab = tabs.add_tab("Tour", viser.Icon.SCHOOL)
         with self.scenario_tab:
             options = preset_names()
             self.scenario_panel = ScenarioPanel(gui, self, options, preset)
@@ -127,6 +129,8 @@ class ClientApp:
             self.export_panel = ExportPanel(gui, self.client, self)
         with self.live_tab:
             self.live = LivePanel(gui, self.client, self, self.live_plots_tab)
+        with self.tour_tab:
+            self.tour = TourPanel(gui, self)
 
     def _build_plots(self) -> None:
         gui = self.gui
@@ -141,12 +145,12 @@ class ClientApp:
         with self.series_tab:
             self.joint_series = gui.add_dropdown("Joint", ["1", "2"], visible=False)
             gui.add_markdown(learn.timeseries_caption(self.model.base))
-            self.series = TimeSeriesPanel(gui, self.series_tab)
+            self.series = TimeSeriesPanel(gui, self.series_tab, on_log=self._redraw_series)
         with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
-        with self.plots.add_tab("Learn", viser.Icon.SCHOOL):
-            self.tour = TourPanel(gui, self)
+        with self.plots.add_tab("Learn", viser.Icon.BOOK):
+            gui.add_markdown("The guided tour is in the left panel's **Tour** tab, beside these plots.")
             self.learn_md = gui.add_markdown("")
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
         self.explore_tab = self.plots.add_tab("Explore", viser.Icon.MAP)
@@ -237,10 +241,20 @@ class ClientApp:
         self.bounds_html.content = bounds_html(sc)
 
     def select_preset(self, label: str) -> None:
-        if self.applying or label == self.preset_label:
+        """Show preset (or upload) ``label``; called with the newest pick only, one at a time.
+
+        Waits for a preset, upload or tour step being shown (it used to drop the pick instead)."""
+        if self._closed:
             return
-        sc = self.uploaded.get(label) or load_preset(label)
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            if label == self.preset_label:
+                return  # this tab's own dropdown write-back, or a pick superseded and re-picked
+            sc = self.uploaded.get(label)
+            if sc is None:
+                if label not in preset_names():
+                    return  # an upload dropped from the list meanwhile
+                sc = load_preset(label)
+            self._apply(EditableScenario.from_scenario(sc), label)
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name
@@ -312,7 +326,7 @@ class ClientApp:
         last = self.last
         return None if last is None else (last.scenario, last.traces)
 
-    def _progress(self, p: Progress) -> None:
+    def _progress(self, p: RunProgress) -> None:
         if not self._ready.is_set():
             return  # the first simulation starts before the progress bar exists
         if p.slow and not p.finished:
@@ -337,7 +351,7 @@ class ClientApp:
             t0 = time.perf_counter()
             # The uPlot series first (small binary arrays, drawn in a few ms), then the phase
             # plane (the default tab; plotly redraws slower), each in a frame of its own.
-            self.series.show(build_plots(sc, traces, c), self.client.atomic)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
             self.client.flush()
             self.phase_plot.figure = phase_figure(sc, traces, c, res.rev)
             self.client.flush()
@@ -414,6 +428,16 @@ class ClientApp:
             self._fig1_key = None
             self._publish(self.last, rev_check=False)
 
+    def _redraw_series(self) -> None:
+        """A log toggle changed: redraw the time series of the last result (no new simulation)."""
+        last = self.last
+        if last is None or self._closed:
+            return
+        with SCHEDULING.drawing(), self._publish_lock:
+            sc, traces = last.scenario, last.traces
+            c = min(self.channel, sc.channels - 1)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
+
     # -- playback ---------------------------------------------------------------------------
 
     def _toggle_play(self) -> None:
@@ -466,6 +490,9 @@ class ClientApp:
             self.playback.defer(lambda: self._show_scene(last.scenario, last.traces), 0.0)
 
     # -- misc -------------------------------------------------------------------------------
+
+    def download(self, name: str, data: bytes) -> None:
+        self.client.send_file_download(name, data, save_immediately=True)
 
     def notify(self, title: str, body: str, error: bool = False) -> None:
         self.client.add_notification(title, body, color="red" if error else "green",
