@@ -16,16 +16,17 @@ import plotly.graph_objects as go
 
 from ftsmc.core.batch import METRIC_NAMES, rows_csv
 from ftsmc.core.gainmap import MapResult, current_value
+from ftsmc.core.metrics import DWELL, F_CUT, S_TOL
 
 #: What each metric is, for titles and colour bars.
 METRIC_LABELS: dict[str, str] = {
-    "reaching_time": "reaching time (s): |s| <= 1e-3 from then on, followed by >= 1 s of the run",
-    "settling_time": "settling time (s): inside region R of Theorem 2 from then on, followed by >= 1 s",
+    "reaching_time": f"reaching time (s): |s| <= {S_TOL:g} from then on, followed by >= {DWELL:g} s of the run",
+    "settling_time": f"settling time (s): inside region R of Theorem 2 from then on, followed by >= {DWELL:g} s",
     "bound_reaching": "Theorem 2 bound T_r (42) (s)",
     "bound_sliding": "Theorem 2 bound T_s (45) (s)",
     "bound_total": "Theorem 2 bound T (47) (s)",
     "max_abs_u": "max |u|",
-    "chattering": "chattering: RMS of u above 20 Hz, second half of the run",
+    "chattering": f"chattering: RMS of u above {F_CUT:g} Hz, second half of the run",
     "iae": "IAE: integral of |xi1| dt",
     "ise": "ISE: integral of xi1^2 dt",
     "control_energy": "control energy: integral of u^2 dt",
