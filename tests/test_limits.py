@@ -1,15 +1,19 @@
 """One tab must not hurt the others: input sizes capped before any work, bounded uploads per tab,
-live-mode caps (issue 14, items 5, 7, 8). The step budget and the fair share: tests/test_fairshare.py."""
+live-mode caps (issue 14, items 5, 8, 7). The step budget and the fair share: tests/test_fairshare.py."""
 
 from __future__ import annotations
 
 import json
 import time
+import tracemalloc
+from dataclasses import replace
 
+import numpy as np
 import pytest
 
 import ftsmc.core.scenario as scenario_mod
 from ftsmc.app.dashboard.client import MAX_UPLOADS, UPLOAD_PREFIX
+from ftsmc.app.dashboard.runtime.live_engine import LIVE_BUDGET, LiveBudget, LiveEngine, LiveLimitError
 from ftsmc.app.dashboard.model.state import MAX_X0_TEXT, EditableScenario, parse_x0_list
 from ftsmc.core.export import scenario_to_json
 from ftsmc.core.presets import load_preset, preset_names
@@ -103,3 +107,64 @@ def test_a_tab_keeps_its_last_uploads_only(dash) -> None:
         upload(client, button, "again.json", json.dumps({**base, "name": f"u{n - MAX_UPLOADS}"}).encode())
         wait_until(lambda: app.preset_label == f"{UPLOAD_PREFIX}u{n - MAX_UPLOADS}", timeout=WAIT, what="re-upload")
         assert len(app.uploaded) == MAX_UPLOADS and list(app.uploaded)[-1] == f"{UPLOAD_PREFIX}u{n - MAX_UPLOADS}"
+
+
+# -- item 7: live mode's engines, steps per second and chunk memory -------------------------------
+
+
+def test_the_server_runs_a_bounded_number_of_live_engines() -> None:
+    budget = LiveBudget(engines=2, steps_per_second=1e5)
+    sc = load_preset("vdp-test2")
+    a, b = LiveEngine(sc, budget=budget), LiveEngine(sc, budget=budget)
+    try:
+        with pytest.raises(LiveLimitError, match="at most 2"):
+            LiveEngine(sc, budget=budget)
+        assert budget.share() == pytest.approx(5e4)  # the steps per second, shared by the two
+        a.close()
+        c = LiveEngine(sc, budget=budget)  # a closed engine frees its place
+        c.close()
+    finally:
+        a.close()
+        b.close()
+    assert budget.running == 0
+
+
+def test_live_mode_at_a_small_dt_is_held_to_its_steps_per_second() -> None:
+    sc = replace(load_preset("arm-test2"), dt=1e-5)  # 2 loops at real time: 200 000 steps per second
+    eng = LiveEngine(sc, budget=LiveBudget(engines=1, steps_per_second=20_000))
+    try:
+        wait_until(lambda: eng.stats.wall_seconds > 1.5, timeout=WAIT, what="1.5 s of live mode")
+    finally:
+        eng.close()
+    st = eng.stats
+    print(f"pacing {st.pacing:.3f}, throttled ticks {st.throttled_ticks} of {st.ticks}")
+    assert st.throttled_ticks > 0
+    assert st.sim_seconds * 2 / 1e-5 <= 20_000 * st.wall_seconds * 1.2 + 2 * 20_000 / 30  # steps taken vs allowed
+
+
+def test_a_live_chunk_holds_bounded_memory_at_a_small_dt() -> None:
+    sc = replace(load_preset("arm-test2"), dt=1e-6, t_final=1.0)
+    eng = LiveEngine(sc, start=False)
+    eng.tick(10)  # warm: buffers allocated
+    tracemalloc.start()
+    try:
+        eng.tick(250_000)  # one full chunk (MAX_CHUNK_SECONDS) of both loops
+        _, peak = tracemalloc.get_traced_memory()
+    finally:
+        tracemalloc.stop()
+    print(f"peak {peak / 1e6:.1f} MB for a chunk of 250 000 steps x 2 loops")
+    assert peak < 40e6  # was 136 MB of per-step rows, and a stacked copy of them
+    assert eng.k == 250_010 and eng.status == "ok"
+    t, data = eng.buffer.window()
+    assert np.allclose(np.diff(t[-100:]), eng.stride * eng.dt)  # still one sample per record_dt
+
+
+def test_a_tab_refused_live_mode_is_told_and_its_switch_goes_back(dash, monkeypatch) -> None:
+    monkeypatch.setattr(LIVE_BUDGET, "max_engines", 0)
+    with tab(dash) as (client, app):
+        mark = client.mark()
+        client.set_value(app.live.switch._impl.uuid, True)
+        msg = client.wait_for_message("NotificationShowMessage", after=mark, timeout=WAIT)
+        assert msg.data["props"]["title"] == "Live mode not started" and "at most 0" in msg.data["props"]["body"]
+        wait_until(lambda: client.value_of("Live mode") is False, timeout=WAIT, what="the switch back off")
+        assert not app.live.active

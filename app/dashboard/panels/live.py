@@ -25,7 +25,7 @@ from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.panels.files import safe_name
 from ftsmc.app.dashboard.runtime.latest import LatestWins
-from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame
+from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame, LiveLimitError
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 
 #: Seconds of history the live charts show.
@@ -178,7 +178,12 @@ class LivePanel:
                     self.switch.value = False
                     return
                 self._scene_key = None
-                self.engine = LiveEngine(sc, self._on_frame, name=f"ftsmc-live-{self._client.client_id}")
+                try:
+                    self.engine = LiveEngine(sc, self._on_frame, name=f"ftsmc-live-{self._client.client_id}")
+                except LiveLimitError as exc:  # the server runs as many live tabs as it may
+                    self._host.notify("Live mode not started", str(exc), error=True)
+                    self.switch.value = False
+                    return
                 self.engine.set_speed(float(self.speed.value))
                 if self.noise_on.value:
                     self.engine.set_noise(float(self.noise.value))
@@ -361,6 +366,9 @@ class LivePanel:
         state = "running" if frame.running else ("paused" if frame.status == "ok" else frame.status)
         text = (f"**Live** · {state} · t = {frame.t:.2f} s · {len(frame.labels)} loop"
                 f"{'s' * (len(frame.labels) != 1)} · pacing ×{pacing} · {cpu}")
+        if st.throttled_ticks:
+            text += (f"  \nSlower than real time: the server's live tabs share {st.steps_per_second:,.0f} "
+                     "kernel steps per second here (a larger dt or fewer runs keeps up).")
         if frame.message:
             text += f"  \n<span style='color:#cf222e'>⚠ {frame.message}: press Reset.</span>"
         self.status.content = text

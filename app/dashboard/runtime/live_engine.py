@@ -40,6 +40,56 @@ RECORD_DT = 1e-3
 #: A chunk never simulates more than this much time: if the machine cannot keep up, the engine
 #: falls behind the wall clock (and says so in its stats) instead of piling up work.
 MAX_CHUNK_SECONDS = 0.25
+#: Steps per kernel call of one loop inside a chunk: each call's output (every step, 17 signals per
+#: channel) is thinned to the recording interval before the next, so a chunk holds at most this
+#: many rows per loop (4.4 MB for the arm) whatever dt is. A chunk at dt 1e-6 was one call of
+#: 250 000 steps, 68 MB per loop: six tabs took a server from 234 MB to 1.5 GB.
+PIECE_STEPS = 16_000
+#: Live engines with a pacing thread one server runs at once (one per tab: a tab has one switch).
+MAX_LIVE_ENGINES = 4
+#: Kernel steps per wall second, summed over every loop of every live engine of the server and
+#: shared equally between the engines running: about one core of the two (1.2 us per arm step), so
+#: live mode at a small dt slows below real time (and says so) instead of taking every core.
+LIVE_STEPS_PER_SECOND = 800_000
+
+
+class LiveLimitError(RuntimeError):
+    """More live engines than :data:`MAX_LIVE_ENGINES` were asked of one server."""
+
+
+class LiveBudget:
+    """The server's live engines: how many may run, and the steps per second each may take."""
+
+    def __init__(self, engines: int = MAX_LIVE_ENGINES, steps_per_second: float = LIVE_STEPS_PER_SECOND) -> None:
+        self.max_engines = engines
+        self.steps_per_second = float(steps_per_second)
+        self._lock = threading.Lock()
+        self._active: set[int] = set()
+
+    def join(self, key: int) -> None:
+        with self._lock:
+            if len(self._active) >= self.max_engines:
+                raise LiveLimitError(f"{len(self._active)} tabs already run live mode on this server "
+                                     f"(at most {self.max_engines}); switch one off, or try again later")
+            self._active.add(key)
+
+    def leave(self, key: int) -> None:
+        with self._lock:
+            self._active.discard(key)
+
+    @property
+    def running(self) -> int:
+        with self._lock:
+            return len(self._active)
+
+    def share(self) -> float:
+        """Steps per wall second one running engine may take now (all of its loops together)."""
+        with self._lock:
+            return self.steps_per_second / max(1, len(self._active))
+
+
+#: The one budget every tab's live engine draws on.
+LIVE_BUDGET = LiveBudget()
 
 _SIG_INDEX = {name: i for i, name in enumerate(SIGNALS)}
 
@@ -107,6 +157,8 @@ class LiveStats:
     wall_seconds: float = 0.0  # wall time spent running (not paused)
     ticks: int = 0  # chunks simulated
     capped_ticks: int = 0  # chunks cut to MAX_CHUNK_SECONDS because the engine was behind
+    throttled_ticks: int = 0  # chunks cut to the server's steps-per-second share (LiveBudget)
+    steps_per_second: float = math.nan  # the share at the last throttled chunk
     max_tick_cpu: float = 0.0  # longest single chunk, CPU seconds
     late: list[float] = field(default_factory=list)  # recent wake-up delays past the schedule, s
 
@@ -175,9 +227,16 @@ class LiveEngine:
         start: bool = True,
         running: bool = True,
         name: str = "ftsmc-live",
+        budget: LiveBudget | None = None,
     ) -> None:
         if not tick_hz > 0:
             raise ValueError(f"tick_hz: {tick_hz}; expected tick_hz > 0")
+        # An engine with a pacing thread counts against the server's live engines (LiveLimitError
+        # when all are taken) and takes its share of their steps per second; ticks driven by the
+        # caller (start=False, tests) are not paced, so they are not limited either.
+        self._budget = (budget or LIVE_BUDGET) if start else None
+        if self._budget is not None:
+            self._budget.join(id(self))
         self._on_frame = on_frame or (lambda f: None)
         self.tick_hz = float(tick_hz)
         self.buffer_seconds = float(buffer_seconds)
@@ -200,12 +259,21 @@ class LiveEngine:
         self._anchor: tuple[float, float] | None = None  # (wall, simulated) time at the last (re)start
         self._last_wall: float | None = None
         self._base = sc
-        self._build(sc)
+        try:
+            self._build(sc)
+        except BaseException:
+            self._leave_budget()
+            raise
         self.last_frame: LiveFrame | None = None
         self._thread: threading.Thread | None = None
         if start:
             self._thread = threading.Thread(target=self._loop, name=name, daemon=True)
             self._thread.start()
+
+    def _leave_budget(self) -> None:
+        budget, self._budget = self._budget, None
+        if budget is not None:
+            budget.leave(id(self))
 
     # -- building ---------------------------------------------------------------------------
 
@@ -368,6 +436,7 @@ class LiveEngine:
             self._closed = True
             self._commands.clear()
         self._wake.set()
+        self._leave_budget()
         th = self._thread
         if th is not None and th is not threading.current_thread():
             th.join(timeout)
@@ -418,10 +487,23 @@ class LiveEngine:
         return self._emit()
 
     def _advance(self, n: int) -> None:
-        k0 = self.k
         c0 = time.thread_time()
-        results = [loop.advance(n) for loop in self.loops]
+        done = 0
+        while done < n and self.status == "ok":
+            m = min(PIECE_STEPS, n - done)
+            self._advance_piece(m)
+            done += m
         cpu = time.thread_time() - c0
+        st = self.stats
+        st.sim_seconds += n * self.dt
+        st.cpu_seconds += cpu
+        st.ticks += 1
+        st.max_tick_cpu = max(st.max_tick_cpu, cpu)
+
+    def _advance_piece(self, n: int) -> None:
+        """Every loop ``n`` steps (at most PIECE_STEPS), recorded every ``stride``-th step."""
+        k0 = self.k
+        results = [loop.advance(n) for loop in self.loops]
         rows = min(t.size for t, _ in results)
         bad = [loop for loop in self.loops if loop.status != "ok"]
         if bad:
@@ -433,11 +515,6 @@ class LiveEngine:
         self.buffer.append(t[keep], [s[keep] for s in stacked])
         if rows:
             self._latest = tuple({name: s[rows - 1, j].copy() for j, name in enumerate(SIGNALS)} for s in stacked)
-        st = self.stats
-        st.sim_seconds += n * self.dt
-        st.cpu_seconds += cpu
-        st.ticks += 1
-        st.max_tick_cpu = max(st.max_tick_cpu, cpu)
 
     def _emit(self) -> LiveFrame:
         self._seq += 1
@@ -461,6 +538,7 @@ class LiveEngine:
             self._last_wall = now
             return 0
         st = self.stats
+        elapsed = now - self._last_wall if self._last_wall is not None else 1.0 / self.tick_hz
         if self._last_wall is not None:
             st.wall_seconds += now - self._last_wall
         self._last_wall = now
@@ -472,6 +550,15 @@ class LiveEngine:
             st.capped_ticks += 1
             n = cap
             self._anchor = (now, self.t + n * self.dt)
+        if self._budget is not None:  # the server's steps per second, shared by its engines
+            share = self._budget.share()
+            window = min(max(elapsed, 1.0 / self.tick_hz), MAX_CHUNK_SECONDS)
+            allowed = max(1, int(share * window / max(1, len(self.loops))))
+            if n > allowed:
+                st.throttled_ticks += 1
+                st.steps_per_second = share
+                n = allowed
+                self._anchor = (now, self.t + n * self.dt)
         return max(n, 0)
 
     def _loop(self) -> None:
