@@ -30,7 +30,7 @@ from ftsmc.core.simulate import pack
 from .summary import max_bounds
 
 SHAPES = ("ball", "box")
-#: Samples kept per sweep run: enough to time the reaching to within t_final / 2000.
+#: Samples kept per sweep run (the times themselves come from every integration step).
 SWEEP_MAX_SAMPLES = 2000
 
 
@@ -111,7 +111,7 @@ def run_sweep(
     n, radius, seed, shape
         How many initial errors, drawn how (see the module docstring).
     max_samples : int
-        Recorded samples per run; fewer make the sweep faster and time to t_final / max_samples.
+        Recorded samples per run (memory only: the times are measured on every step).
     workers, progress, cancel, scheduler
         As for :func:`ftsmc.core.batch.run_batch` (threads, ``progress(done, total)``, a cancel
         poll, a Dask scheduler address or client).

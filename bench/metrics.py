@@ -45,6 +45,7 @@ def bare_kernel(sc: Scenario, run: Run, pk) -> None:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--reps", type=int, default=7)
+    ap.add_argument("--chunks", default="", help="also time simulate at these METRIC_CHUNK sizes, e.g. 512,2048,8192")
     args = ap.parse_args(argv)
     print(f"ftsmc metrics cost: {os.cpu_count()} cpus, load average {os.getloadavg()[0]:.2f}; "
           f"median of {args.reps} alternating pairs of 10 s runs at dt = 1e-4")
@@ -68,6 +69,29 @@ def main(argv: list[str] | None = None) -> int:
                 after.append(time.perf_counter() - t0)
             b, a = (statistics.median(x) / sc.n_steps * 1e6 for x in (before, after))
             print(f"{name:<12}{kept:>12}{b:>10.3f}{a:>10.3f}{a / b:>14.2f}")
+    if args.chunks:
+        import importlib
+
+        S = importlib.import_module("ftsmc.core.simulate")  # the module (ftsmc.core.simulate is also a function)
+
+        sizes = [int(x) for x in args.chunks.split(",")]
+        print(f"\nsimulate at METRIC_CHUNK = {', '.join(map(str, sizes))}: µs/step (median of {args.reps} rounds)")
+        default = S.METRIC_CHUNK
+        for name in ("vdp-test2", "arm-test2"):
+            sc = load_preset(name)
+            run = next(r for r in sc.runs if r.controller == "nfntsmc" and r.observer)
+            pk = pack(sc)
+            times: dict[int, list[float]] = {n: [] for n in sizes}
+            try:
+                for _ in range(args.reps):
+                    for n in sizes:
+                        S.METRIC_CHUNK = n
+                        t0 = time.perf_counter()
+                        simulate(sc, run, pk)
+                        times[n].append(time.perf_counter() - t0)
+            finally:
+                S.METRIC_CHUNK = default
+            print(f"  {name:<10}" + "".join(f"{n:>7}: {statistics.median(times[n]) / sc.n_steps * 1e6:.3f}" for n in sizes))
     return 0
 
 

@@ -279,6 +279,9 @@ def settling_time(tr: Trace, *, margin: float = 1.0, dwell: float = DWELL) -> np
     """Time after which the error stays in region R of Theorem 2, if at least ``dwell`` s follow it.
 
     R = {|xi1| <= delta, |xi2| <= alpha1 delta + beta1 delta^phi1}; ``margin`` scales both limits.
+    Unlike python-control's ``step_info`` (the last entry into the band, however close to the
+    end of the horizon), an entry followed by less than ``dwell`` s of the run is not a time:
+    :func:`settling_entry` gives it apart.
     """
     if not tr.ok:
         return _nan(tr)
