@@ -19,8 +19,8 @@ from typing import Any, Sequence, TextIO
 
 from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
-from ftsmc.core.presets import load_preset, preset_names
-from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario, scenario_from_dict
+from ftsmc.core.presets import load_preset, preset_names, resolve_scenario
+from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, scenario_from_dict
 from ftsmc.core.simulate import simulate_all
 
 from .progress import progress_bar, stepper
@@ -56,18 +56,6 @@ def _add_scenario_args(p: argparse.ArgumentParser, *, timing: bool = True) -> No
         p.add_argument("--t-final", type=float, help="simulated time in s (same as --set t_final=...)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a gain or scenario field; repeatable (see below)")
-
-
-def resolve_scenario(spec: str) -> Scenario:
-    """A preset by name, else a preset file by path."""
-    if spec in preset_names():
-        return load_preset(spec)
-    path = Path(spec)
-    if path.suffix.lower() == ".json" or path.exists():
-        return load_scenario(path)
-    raise ScenarioError(
-        f"scenario: {spec!r} is neither a preset nor a .json file; presets: {', '.join(preset_names())}"
-    )
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:

@@ -1,7 +1,10 @@
 """The paper's Figures 1-19 as plotly figures, one small builder per figure.
 
 Each builder takes a :class:`FigureData` (presets loaded and simulated once, on demand) and
-returns a ``plotly.graph_objects.Figure`` titled ``Fig. N. <the paper's caption>``. Which preset
+returns a ``plotly.graph_objects.Figure`` titled ``Fig. N. <the paper's caption>``. The pieces are
+the ones the dashboard and the notebook API (:mod:`ftsmc.api`) draw with: :func:`time_figure` for
+signals against time, and the phase plane and Fig. 1 of :mod:`ftsmc.app.dashboard.views.phase`;
+one palette, :mod:`ftsmc.app.dashboard.views.style`. No viser import. Which preset
 feeds which figure comes from the presets' own ``figures`` lists. :func:`figure_html` makes a
 self-contained page (plotly.js inlined, so it works offline) and :func:`render_png` screenshots
 it with kaleido when installed, else with a headless Chromium.
@@ -22,8 +25,9 @@ import numpy as np
 import plotly.graph_objects as go
 from plotly.subplots import make_subplots
 
+from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure
+from ftsmc.app.dashboard.views.style import BOUND_COLOUR, run_colour
 from ftsmc.core.export import write_bytes_atomic
-from ftsmc.core.functions import kappa, omega, omega0, omega0_coeffs, omega1, omega_coeffs, sig
 from ftsmc.core.metrics import gain_condition_time
 from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.presets import load_preset, preset_names
@@ -57,9 +61,7 @@ CAPTIONS: dict[int, str] = {
 }
 FIGURE_NUMBERS = tuple(CAPTIONS)
 
-_COLORS = ("#1f77b4", "#d62728", "#2ca02c", "#9467bd", "#ff7f0e", "#8c564b")
 _DASHES = ("solid", "dash", "dot", "dashdot", "longdash", "longdashdot")
-_BOUND_COLOR = "#555555"
 _ROW_HEIGHT = {1: 620, 2: 780, 3: 940}
 
 
@@ -128,13 +130,13 @@ class Panel:
     absolute: bool = False
 
 
-def _frame(n: int, rows: int, subtitles: Sequence[str] = (), xlabel: str = "t (s)") -> go.Figure:
+def _frame(heading: int | str, rows: int, subtitles: Sequence[str] = (), xlabel: str = "t (s)") -> go.Figure:
     fig = make_subplots(rows=rows, cols=1, shared_xaxes=False, vertical_spacing=0.32 / rows + 0.02,
                         subplot_titles=list(subtitles) or None)
-    height, top, bottom = _ROW_HEIGHT[rows], 120, 60
+    height, top, bottom = _ROW_HEIGHT[min(rows, 3)] + 160 * max(rows - 3, 0), 120, 60
     # Title, then a one-line legend, then the panels: placed in pixels so they never overlap.
     fig.update_layout(
-        title={"text": title(n), "x": 0.01, "xanchor": "left", "yref": "container", "y": 1 - 22 / height,
+        title={"text": title(heading) if isinstance(heading, int) else heading, "x": 0.01, "xanchor": "left", "yref": "container", "y": 1 - 22 / height,
                "yanchor": "top"},
         height=height,
         template="plotly_white",
@@ -151,7 +153,7 @@ def _line(fig: go.Figure, x: np.ndarray, y: np.ndarray, name: str, k: int, row: 
     # One legend entry per run, shared by all panels, so a click hides the run everywhere.
     fig.add_trace(
         go.Scatter(x=x, y=y, mode="lines", name=name, legendgroup=name, showlegend=first,
-                   line={"color": color or _COLORS[k % len(_COLORS)], "dash": dash or _DASHES[k % len(_DASHES)],
+                   line={"color": color or run_colour(k), "dash": dash or _DASHES[k % len(_DASHES)],
                          "width": width}),
         row=row, col=1,
     )
@@ -193,15 +195,22 @@ def _focus(fig: go.Figure, row: int, series: Sequence[tuple[np.ndarray, np.ndarr
     axis = fig.get_subplot(row, 1)
     fig.add_annotation(xref=f"{axis.xaxis.plotly_name.replace('axis', '')} domain",
                        yref=f"{axis.yaxis.plotly_name.replace('axis', '')} domain", x=0.99, y=0.97,
-                       xanchor="right", yanchor="top", showarrow=False, font={"size": 11, "color": _BOUND_COLOR},
+                       xanchor="right", yanchor="top", showarrow=False, font={"size": 11, "color": BOUND_COLOUR},
                        text=f"zoomed: the peak {peak:.4g} at t = {t_peak:.3g} s is off scale (double-click to show)")
 
 
 def _time_figure(n: int, data: FigureData, preset: str, panels: Sequence[Panel], *,
                  labels: Sequence[str] | None = None, desired: bool = False) -> go.Figure:
-    """Panels of signals against time, one line per run (and the desired signal if asked)."""
-    traces = _runs(data, preset, labels)
-    fig = _frame(n, len(panels), [p.subtitle for p in panels])
+    return time_figure(_runs(data, preset, labels), panels, n, desired=desired)
+
+
+def time_figure(traces: Sequence[Trace], panels: Sequence[Panel], heading: int | str, *,
+                desired: bool = False) -> go.Figure:
+    """Panels of signals against time, one line per run (and the desired signal if asked).
+
+    ``heading`` is a paper figure number (titled ``Fig. N. <caption>``) or a title.
+    """
+    fig = _frame(heading, len(panels), [p.subtitle for p in panels])
     for row, p in enumerate(panels, start=1):
         series = []
         for k, tr in enumerate(traces):
@@ -220,25 +229,37 @@ def _time_figure(n: int, data: FigureData, preset: str, panels: Sequence[Panel],
 
 def _vline(fig: go.Figure, x: float, text: str, rows: Sequence[int]) -> None:
     for r in rows:
-        fig.add_vline(x=x, line={"color": _BOUND_COLOR, "dash": "dash", "width": 1.5}, row=r, col=1,
-                      annotation={"text": text, "font": {"size": 11, "color": _BOUND_COLOR}},
+        fig.add_vline(x=x, line={"color": BOUND_COLOUR, "dash": "dash", "width": 1.5}, row=r, col=1,
+                      annotation={"text": text, "font": {"size": 11, "color": BOUND_COLOUR}},
                       annotation_position="top right")
 
 
-def _theorem2_lines(fig: go.Figure, sc: Scenario, reaching_rows: Sequence[int], total_rows: Sequence[int]) -> None:
+def theorem2_lines(fig: go.Figure, sc: Scenario, reaching_rows: Sequence[int], total_rows: Sequence[int]) -> None:
     """Mark T_r (42) on the panels of s and T (47) on the panels of the states."""
     b = max_bounds(sc)
     _vline(fig, b["bound_reaching"], f"T<sub>r</sub> bound (42) = {b['bound_reaching']:.3f} s", reaching_rows)
     _vline(fig, b["bound_total"], f"T bound (47) = {b['bound_total']:.3f} s", total_rows)
 
 
-def _joints(signal: str, symbol: str, absolute: bool = False) -> list[Panel]:
-    return [Panel(signal, c, f"{symbol}<sub>{c + 1}</sub>", f"Joint {c + 1}", absolute) for c in range(2)]
+def _joints(signal: str, symbol: str, absolute: bool = False, channels: int = 2) -> list[Panel]:
+    return [Panel(signal, c, f"{symbol}<sub>{c + 1}</sub>", f"Joint {c + 1}", absolute) for c in range(channels)]
 
 
 def _vdp_states() -> list[Panel]:
     return [Panel("x1", 0, "x\u2081", "(a) x\u2081"), Panel("x2", 0, "x\u2082", "(b) x\u2082"),
             Panel("s", 0, "s", "(c) s")]
+
+
+def state_panels(sc: Scenario) -> list[Panel]:
+    """The panels of the state responses: x1, x2, s for the circuit (Fig. 3), q per joint for the arm (Fig. 8)."""
+    return _vdp_states() if sc.channels == 1 else _joints("x1", "q")
+
+
+def signal_panels(signal: str, channels: int, *, absolute: bool = False) -> list[Panel]:
+    """One panel per channel of one recorded signal (``"s"``, ``"u"``, ``"D_hat"``, ...)."""
+    if channels == 1:
+        return [Panel(signal, 0, signal, "", absolute)]
+    return _joints(signal, signal, absolute, channels)
 
 
 def _ado(data: FigureData, preset: str) -> Trace:
@@ -251,64 +272,16 @@ def _ado(data: FigureData, preset: str) -> Trace:
 
 def fig01(data: FigureData) -> go.Figure:
     """omega0 (13) against omega1 (14) on [0, delta], and what that does to x1 on the surface."""
-    preset = figure_presets()[1]
-    sc = data.scenario(preset)
-    phi1, delta, theta = sc.gain("phi1"), sc.gain("delta"), sc.gain("theta")
-    varpi0, sigma0 = omega0_coeffs(phi1, delta)
-    varpi1, sigma1 = omega_coeffs(phi1, delta, theta)
-    x = np.linspace(0.0, delta, 401)
-    fig = _frame(1, 2, [f"(a) \u03c9\u2080 and \u03c9\u2081 on [0, \u03b4]: \u03b4 = {delta:g}, "
-                        f"\u03c6\u2081 = {phi1:g}, \u03b8 = {theta:g}",
-                        "(b) |x\u2081(t)| from x(0) = (\u03b4, 0): the patch decides how fast x\u2081 \u2192 0 (log scale)"])
-    fig.update_xaxes(title_text="x\u2081", row=1, col=1)
-    _line(fig, x, np.array([omega0(v, phi1, delta, varpi0, sigma0) for v in x]), "\u03c9\u2080(x\u2081) (13)", 1, 1,
-          first=True, dash="solid")
-    _line(fig, x, np.array([omega1(v, phi1, delta, theta, varpi1, sigma1) for v in x]), "\u03c9\u2081(x\u2081) (14)", 0, 1,
-          first=True, dash="solid")
-    _line(fig, x, x**phi1, "x\u2081^\u03c6\u2081 (singular slope at 0)", 0, 1, first=True, dash="dot", color="#999999")
-    fig.update_yaxes(title_text="\u03c9(x\u2081)", row=1, col=1)
-    for k, tr in enumerate(data.traces(preset)):
-        keep = np.abs(tr["e1"][:, 0]) > 0
-        _line(fig, tr.t[keep], np.abs(tr["e1"][keep, 0]), tr.label, k, 2, first=True, dash="solid")
-    fig.update_yaxes(title_text="|x\u2081|", type="log", exponentformat="power", row=2, col=1)
+    fig = fig1_figure(data.scenario(figure_presets()[1]))
+    fig.update_layout(title={"text": title(1)})
     return fig
-
-
-def _surface_curve(sc: Scenario, x1: np.ndarray) -> np.ndarray:
-    """x2 on s = 0 of (15): x2 = -(alpha1 sig(x1)^kappa1 + beta1 omega(x1))."""
-    a1, b1, psi1, phi1, delta, theta = (sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "delta", "theta"))
-    varpi, sigma = omega_coeffs(phi1, delta, theta)
-    return np.array([-(a1 * sig(v, kappa(v, psi1)) + b1 * omega(v, psi1, phi1, delta, theta, varpi, sigma)) for v in x1])
 
 
 def fig02(data: FigureData) -> go.Figure:
     """The three regions of (17) shaded on the phase plane, s = 0, and trajectories sliding on it."""
     preset = figure_presets()[2]
-    sc = data.scenario(preset)
-    delta = sc.gain("delta")
-    traces = data.traces(preset)
-    reach = max(abs(v) for tr in traces for v in tr.x0[:1]) * 1.15
-    x1 = np.linspace(-reach, reach, 2001)
-    fig = _frame(2, 1, xlabel="x\u2081")
-    # (region, colour, label, where the label sits: x and height in the panel)
-    shades = [((1.0, reach), "#dbe9f6", "|x\u2081| > 1:<br>\u03b1\u2081 sig<sup>\u03c8\u2081</sup> + \u03b2\u2081 sig<sup>\u03c8\u2081</sup>",
-               (1.0 + reach) / 2, 0.97),
-              ((delta, 1.0), "#e3f1dc", "\u03b4 < |x\u2081| \u2264 1:<br>\u03b1\u2081 x\u2081 + \u03b2\u2081 sig<sup>\u03c6\u2081</sup>",
-               (delta + 1.0) / 2, 0.97),
-              ((0.0, delta), "#fbe3cf", "|x\u2081| \u2264 \u03b4 = %g:<br>sine patch (16)" % delta, 0.0, 0.03)]
-    for (lo, hi), color, text, x_text, y_text in shades:
-        for side in (1, -1):
-            fig.add_vrect(x0=side * lo, x1=side * hi, fillcolor=color, opacity=1.0, layer="below", line_width=0)
-        fig.add_annotation(x=x_text, y=y_text, yref="paper", yanchor="top" if y_text > 0.5 else "bottom",
-                           text=text, showarrow=False, font={"size": 12}, bgcolor="rgba(255,255,255,0.7)")
-    _line(fig, x1, _surface_curve(sc, x1), "s = 0 (15)", 0, 1, first=True, color="black", dash="solid", width=2.4)
-    for k, tr in enumerate(traces):
-        _line(fig, tr["x1"][:, 0], tr["x2"][:, 0], f"NFNTSMC {tr.label}", k + 1, 1, first=True, dash="solid")
-        fig.add_trace(go.Scatter(x=[tr.x0[0]], y=[tr.x0[1]], mode="markers", showlegend=False,
-                                 marker={"color": _COLORS[(k + 1) % len(_COLORS)], "size": 9}))
-    x2_all = np.concatenate([tr["x2"][:, 0] for tr in traces])
-    fig.update_yaxes(title_text="x\u2082", range=[x2_all.min() - 1.0, x2_all.max() + 1.0])
-    fig.update_xaxes(range=[-reach, reach])
+    fig = phase_figure(data.scenario(preset), data.traces(preset))
+    fig.update_layout(title={"text": title(2)})
     return fig
 
 
@@ -367,7 +340,7 @@ def fig07(data: FigureData) -> go.Figure:
     """Test 3: three initial states with the Theorem 2 bounds."""
     preset = figure_presets()[7]
     fig = _time_figure(7, data, preset, _vdp_states())
-    _theorem2_lines(fig, data.scenario(preset), reaching_rows=[3], total_rows=[1, 2])
+    theorem2_lines(fig, data.scenario(preset), reaching_rows=[3], total_rows=[1, 2])
     return fig
 
 
@@ -434,7 +407,7 @@ def _three_cases(n: int, data: FigureData, panels: list[Panel], *, desired: bool
     preset = figure_presets()[n]
     fig = _time_figure(n, data, preset, panels, desired=desired)
     rows = [1, 2]
-    _theorem2_lines(fig, data.scenario(preset), reaching_rows=rows if reaching else [],
+    theorem2_lines(fig, data.scenario(preset), reaching_rows=rows if reaching else [],
                     total_rows=[] if reaching else rows)
     return fig
 

@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from importlib import resources
+from pathlib import Path
 
-from .scenario import Scenario, ScenarioError, parse_scenario_json
+from .scenario import Scenario, ScenarioError, load_scenario, parse_scenario_json
 
 
 def preset_names() -> list[str]:
@@ -19,3 +20,15 @@ def load_preset(name: str) -> Scenario:
         raise ScenarioError(f"preset: {name!r} is not a preset; expected one of {', '.join(preset_names())}")
     text = resources.files("ftsmc.presets").joinpath(f"{name}.json").read_text(encoding="utf-8")
     return parse_scenario_json(text)
+
+
+def resolve_scenario(spec: str | Path) -> Scenario:
+    """A preset by name, else a preset file by path (what ``ftsmc run SPEC`` and ``ftsmc.load`` take)."""
+    if isinstance(spec, str) and spec in preset_names():
+        return load_preset(spec)
+    path = Path(spec)
+    if path.suffix.lower() == ".json" or path.exists():
+        return load_scenario(path)
+    raise ScenarioError(
+        f"scenario: {str(spec)!r} is neither a preset nor a .json file; presets: {', '.join(preset_names())}"
+    )

@@ -6,16 +6,31 @@ The installed package has three parts, each a folder of the repository:
 - :mod:`ftsmc.presets` — the paper's scenarios as JSON data;
 - :mod:`ftsmc.app` — the ``ftsmc`` command line and the browser dashboard.
 
-The names below are the notebook face: load a preset, simulate it, read the metrics.
+The names below are the notebook face (:mod:`ftsmc.api`): load a preset or a file, override any
+gain or field by its ``--set`` name, simulate, then read the metrics and bounds, plot and save.
+
+Examples
+--------
+>>> import ftsmc
+>>> result = ftsmc.run("vdp-test1", t_final=1.0)     # NFNTSMC, FNTSMC and NTSMC on the circuit
+>>> print(result.to_pandas()[["run", "reaching_time", "bound_reaching"]].round(3).to_string(index=False))
+    run  reaching_time  bound_reaching
+NFNTSMC          0.683           0.744
+ FNTSMC          0.741           0.911
+  NTSMC          0.872           1.167
+>>> fig = result.plot("phase")                        # the dashboard's phase plane
 """
 
+from ftsmc.api import Result, figure, load, override, run, save_preset, schema
 from ftsmc.core import (
     Bounds, Scenario, ScenarioError, Trace, all_metrics, load_preset, load_scenario, parse_scenario_json,
     preset_names, scenario_from_dict, simulate, simulate_all, theorem2_bounds,
 )
+from ftsmc.core.bounds import scenario_bounds
+from ftsmc.core.overrides import apply_overrides
 
 __all__ = [
-    "Bounds", "Scenario", "ScenarioError", "Trace", "all_metrics", "load_preset", "load_scenario",
-    "parse_scenario_json", "preset_names", "scenario_from_dict", "simulate", "simulate_all",
-    "theorem2_bounds",
+    "Bounds", "Result", "Scenario", "ScenarioError", "Trace", "all_metrics", "apply_overrides", "figure", "load",
+    "load_preset", "load_scenario", "override", "parse_scenario_json", "preset_names", "run", "save_preset",
+    "scenario_bounds", "scenario_from_dict", "schema", "simulate", "simulate_all", "theorem2_bounds",
 ]

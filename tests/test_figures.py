@@ -75,31 +75,35 @@ def _xy(fig, name):
 
 
 def test_fig1_omega1_lies_above_omega0_on_the_patch(built):
+    # the dashboard's Fig. 1 builder (views.phase.fig1_figure), titled as the paper's figure
     fig = built[1]
-    x, w0 = _xy(fig, "\u03c9\u2080(x\u2081) (13)")
-    _, w1 = _xy(fig, "\u03c9\u2081(x\u2081) (14)")
-    assert x[0] == 0.0 and x[-1] == pytest.approx(0.1)  # [0, delta] with delta = 0.1
+    assert fig.layout.title.text == F.title(1)
+    x, w0 = _xy(fig, "\u03c90 (13): FNTSMC, NTSMC")
+    _, w1 = _xy(fig, "\u03c91 (14): NFNTSMC")
     phi1, delta, theta = 0.6, 0.1, 1.2
+    assert x[0] == 0.0 and x[-1] == pytest.approx(1.5 * delta)
     v0, s0 = omega0_coeffs(phi1, delta)
     v1, s1 = omega_coeffs(phi1, delta, theta)
     np.testing.assert_allclose(w1, [omega1(v, phi1, delta, theta, v1, s1) for v in x])
     np.testing.assert_allclose(w0, [omega0(v, phi1, delta, v0, s0) for v in x])
     inner = (x > 0) & (x < delta)
     assert np.all(w1[inner] > w0[inner])  # faster convergence near the origin
-    assert w1[-1] == pytest.approx(w0[-1])  # both meet sig(x)^phi1 at x = delta
 
 
 def test_fig2_shades_the_three_regions_and_draws_the_surface(built):
+    # the dashboard's phase plane (views.phase.phase_figure), titled as the paper's figure
     fig = built[2]
+    assert fig.layout.title.text == F.title(2)
     rects = [s for s in fig.layout.shapes if s.type == "rect"]
-    assert len(rects) == 6  # three regions, both signs of x1
+    assert len(rects) == 5  # |x1| > 1 and delta < |x1| <= 1 on both sides, |x1| <= delta once
     edges = sorted({round(abs(v), 9) for s in rects for v in (s.x0, s.x1)})
-    assert 0.0 in edges and 0.2 in edges and 1.0 in edges  # delta = 0.2 in the preset
-    x, x2 = _xy(fig, "s = 0 (15)")
+    assert 0.2 in edges and 1.0 in edges  # delta = 0.2 in the preset
+    middle = [t for t in fig.data if t.name == "s = 0 (17), \u03b4 < |x1| \u2264 1"]
+    x, x2 = (np.asarray(v) for v in next((t.x, t.y) for t in middle if t.x[0] > 0))
     # On s = 0 in the middle region: x2 = -(alpha1 x1 + beta1 x1^phi1)
     i = np.argmin(np.abs(x - 0.5))
     assert x2[i] == pytest.approx(-(2 * x[i] + 2 * x[i] ** 0.6))
-    assert sum(1 for t in fig.data if t.name and t.name.startswith("NFNTSMC from")) == 3
+    assert sum(1 for t in fig.data if t.mode == "lines" and t.name and t.name.startswith("from")) == 3
 
 
 @pytest.mark.parametrize("n, runs, panels", [(3, 3, 3), (6, 2, 3), (7, 3, 3), (9, 3, 2), (10, 3, 2), (13, 2, 2),
