@@ -12,7 +12,7 @@ gain or field by its ``--set`` name, simulate, then read the metrics and bounds,
 Examples
 --------
 >>> import ftsmc
->>> result = ftsmc.run("vdp-test1", t_final=1.0)     # NFNTSMC, FNTSMC and NTSMC on the circuit
+>>> result = ftsmc.run("vdp-test1", t_final=2.0)     # NFNTSMC, FNTSMC and NTSMC on the circuit
 >>> print(result.to_pandas()[["run", "reaching_time", "bound_reaching"]].round(3).to_string(index=False))
     run  reaching_time  bound_reaching
 NFNTSMC          0.683           0.744

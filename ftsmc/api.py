@@ -24,6 +24,7 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
+from ftsmc.app.summary import METRIC_KEYS
 from ftsmc.core.bounds import Bounds, scenario_bounds
 from ftsmc.core.export import scenario_to_json, write_text_atomic, write_traces
 from ftsmc.core.layout import SIGNALS
@@ -40,11 +41,9 @@ if TYPE_CHECKING:
 
 __all__ = ["Result", "figure", "load", "override", "run", "save_preset", "schema"]
 
-#: The columns of :meth:`Result.to_pandas` ``("metrics")``, after run, controller, observer, status, channel.
-METRIC_COLUMNS = (
-    "reaching_time", "settling_time", "bound_reaching", "bound_sliding", "bound_total", "iae", "ise",
-    "control_energy", "chattering", "observer_rmse", "gain_condition_time", "max_abs_u",
-)
+#: The columns of :meth:`Result.to_pandas` ``("metrics")`` after run, controller, observer, status,
+#: channel: the keys of ``ftsmc run --json``'s metrics, in the same order.
+METRIC_COLUMNS = METRIC_KEYS
 #: What :meth:`Result.plot` draws, besides any recorded signal name (``"s"``, ``"u"``, ``"D_hat"``, ...).
 PLOT_KINDS = ("phase", "zoom", "omega", "states")
 
@@ -228,7 +227,7 @@ class Result:
         Examples
         --------
         >>> import ftsmc
-        >>> r = ftsmc.run("vdp-test1", t_final=1.0)
+        >>> r = ftsmc.run("vdp-test1", t_final=2.0)
         >>> table = r.to_pandas()
         >>> print(table[["run", "channel", "reaching_time"]].round(3).to_string(index=False))
             run  channel  reaching_time

@@ -55,7 +55,9 @@ def installed(tmp_path_factory: pytest.TempPathFactory) -> dict:
 
 def test_the_wheel_and_the_venv_hold_one_top_level_name(installed: dict) -> None:
     names = zipfile.ZipFile(installed["wheel"]).namelist()
-    assert {n.split("/")[0] for n in names} == {"ftsmc", "ftsmc-0.1.0.dist-info"}
+    # .data holds files for the environment's prefix (share/ftsmc), not for site-packages
+    assert {n.split("/")[0] for n in names} <= {"ftsmc", "ftsmc-0.1.0.dist-info", "ftsmc-0.1.0.data"}
+    assert all(n.startswith("ftsmc-0.1.0.data/data/share/ftsmc/") for n in names if ".data/" in n)
     assert installed["added"] == {"ftsmc", "ftsmc-0.1.0.dist-info"}
     top = installed["site"] / "ftsmc-0.1.0.dist-info" / "top_level.txt"
     if top.exists():
