@@ -134,7 +134,8 @@ being met (Figs. 5, 12).
 
 **Why it helps:** u (38) subtracts D̂, so the reaching law only has to fight the estimation error, not
 D itself: compare NFNTSMC-ADO with NFNTSMC on s and u (Figs. 6, 13, 14). Without the observer s does
-not converge under d; the chattering of u differs little here (the tour's chattering step measures it).
+not converge under d; neither u chatters here (the Metrics tab's chattering column, the RMS of u above 20 Hz,
+is near 0 for both; the tour's chattering step measures it).
 """
 
 
