@@ -9,6 +9,7 @@ from dataclasses import replace
 import viser
 
 from ftsmc.core.kernel import run_kernel
+from ftsmc.core.metrics import fold
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import simulate_all
@@ -29,7 +30,8 @@ def kernel_cached() -> bool | None:
     says that compiling may happen.
     """
     try:
-        return bool(run_kernel._cache._cache_file._load_index())  # empty when missing or stale
+        # The kernel and the metrics fold simulate() runs after each of its chunks.
+        return all(bool(f._cache._cache_file._load_index()) for f in (run_kernel, fold))  # empty: missing or stale
     except Exception:  # noqa: BLE001 - a private numba API; any failure means "cannot tell"
         return None
 
