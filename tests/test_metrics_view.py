@@ -33,3 +33,25 @@ def test_a_diverged_run_shows_no_scores() -> None:
     page = metrics_html(sc, traces)
     assert page.count(">diverged<") == 3 and page.count("diverged at t = ") == 3
     assert ">0<" not in page and "pass" not in page
+
+
+def test_the_dashboards_4000_samples_give_the_clis_numbers() -> None:
+    """Issue 14 item 12: the dashboard kept 4 000 samples and showed other numbers than the CLI."""
+    from dataclasses import replace
+
+    from ftsmc.app.dashboard.model.state import UI_MAX_SAMPLES
+
+    cli_sc = load_preset("arm-test2")
+    cli_sc = replace(cli_sc, t_final=3.0, options=replace(cli_sc.options, noise_std=0.01))
+    ui_sc = replace(cli_sc, options=replace(cli_sc.options, max_samples=UI_MAX_SAMPLES))
+    cli_runs = [run_summary(cli_sc, tr)["metrics"] for tr in simulate_all(cli_sc)]
+    ui_rows = run_metrics(ui_sc, simulate_all(ui_sc))
+    assert len(ui_rows) == 4
+    for row in ui_rows:
+        m = cli_runs[row["run"]]
+        c = row["joint"]
+        for key, name in (("chattering", "chattering"), ("iae", "iae"), ("max_u", "max_abs_u"),
+                          ("reaching", "reaching_time"), ("observer_rmse", "observer_rmse")):
+            got = row[key]
+            want = None if m[name] is None else m[name][c]
+            assert (want is None and (got is None or math.isnan(got))) or got == want, (key, got, want)
