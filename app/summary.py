@@ -12,8 +12,8 @@ from typing import Any
 
 import numpy as np
 
-from ftsmc.core.bounds import theorem2_bounds
-from ftsmc.core.metrics import all_metrics
+from ftsmc.core.bounds import scenario_bounds
+from ftsmc.core.metrics import CHATTER_FROM, DWELL, F_CUT, S_TOL, all_metrics
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
 
@@ -21,7 +21,23 @@ from ftsmc.core.trace import Trace
 METRIC_KEYS = (
     "reaching_time", "settling_time", "bound_reaching", "bound_sliding", "bound_total", "iae", "ise",
     "control_energy", "chattering", "observer_rmse", "gain_condition_time", "max_abs_u",
+    "reaching_last_entry", "settling_last_entry",
 )
+
+#: How the metrics are defined, as ``ftsmc run --json`` states them beside the runs.
+METRIC_DEFINITIONS = {
+    "source": "every integration step (not the thinned trace)",
+    "reaching_time": f"last entry into |s| <= {S_TOL:g} kept to the end of the run, counted only if at least "
+                     f"{DWELL:g} s of the run follow it; null = never",
+    "settling_time": "the same for region R = {|xi1| <= delta, |xi2| <= alpha1 delta + beta1 delta^phi1} "
+                     "of Theorem 2; null = never",
+    "reaching_last_entry": "the last entry kept to the end, before the dwell rule (null: the run ends outside)",
+    "dwell_s": DWELL,
+    "chattering": f"RMS of u above {F_CUT:g} Hz (second-order high-pass) over t >= {CHATTER_FROM:g} t_final, "
+                  "units of u",
+    "iae": "integral of |xi1| dt", "ise": "integral of xi1^2 dt", "control_energy": "integral of u^2 dt",
+    "diverged": "a run with status 'diverged' is not scored: its measured metrics are null",
+}
 
 
 def channel_bounds(
@@ -34,19 +50,12 @@ def channel_bounds(
     sc : Scenario
         Gains and options (``options.reaching_as_printed`` selects the reaching law's bound).
     controller : str
-        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1).
+        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1);
+        for the classical ``smc`` / ``smc_bl`` no bound applies and every value is NaN.
     as_printed : bool, optional
         Use the printed log term of (42)/(45); default ``options.bounds_as_printed``.
     """
-    printed = sc.options.bounds_as_printed if as_printed is None else as_printed
-    out = []
-    for c in range(sc.channels):
-        g = {name: sc.gain(name, c) for name in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}
-        b = theorem2_bounds(
-            **g, controller=controller, as_printed=printed, reaching_as_printed=sc.options.reaching_as_printed
-        )
-        out.append((b.reaching, b.sliding, b.total))
-    return out
+    return [(b.reaching, b.sliding, b.total) for b in scenario_bounds(sc, controller, as_printed=as_printed)]
 
 
 def max_bounds(sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None) -> dict[str, float]:
@@ -92,13 +101,19 @@ def to_jsonable(x: Any) -> Any:
 
 
 def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
-    """One run of ``ftsmc run --json``: label, controller, observer, x0 and the metrics object."""
-    m = all_metrics(tr)
+    """One run of ``ftsmc run --json``: label, controller, observer, x0, status, message and metrics.
+
+    A diverged run's measured metrics are null (its ``message`` says when and why it stopped);
+    the bounds depend on the gains alone and are given either way.
+    """
+    m = all_metrics(tr)  # NaN (null) for every measured metric of a diverged run
     metrics = {**m, **max_bounds(sc, tr.controller)}
     return {
         "label": tr.label,
         "controller": tr.controller,
         "observer": bool(tr.observer),
         "x0": list(tr.x0),
+        "status": tr.status,
+        "message": tr.message,
         "metrics": {k: to_jsonable(metrics[k]) for k in METRIC_KEYS},
     }

@@ -79,3 +79,12 @@ def _no_page_errors(request):
     new = b.errors[before:]
     if new:
         pytest.fail(f"{len(new)} uncaught page error(s): " + " | ".join(new[:5]), pytrace=False)
+
+
+@pytest.fixture(scope="session")
+def dask_cluster():
+    """A client of a real Dask cluster on loopback: a scheduler and 2 worker processes (one thread each)."""
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+        yield client

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
+from collections import OrderedDict
 from typing import Callable, Iterator
 
 import plotly.graph_objects as go
@@ -21,6 +22,7 @@ from ftsmc.core.scenario import ArmParams, Scenario, ScenarioError
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.tour import learn
+from ftsmc.app.dashboard.panels.explore import ExplorePanel
 from ftsmc.app.dashboard.panels.files import ExportPanel
 from ftsmc.app.dashboard.panels.gains import GainsPanel
 from ftsmc.app.dashboard.panels.live import LivePanel
@@ -34,15 +36,26 @@ from ftsmc.app.dashboard.model.state import EditableScenario
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 from ftsmc.app.dashboard.tour.panel import TourPanel
 from ftsmc.app.text import escape_text, plain_text
-from ftsmc.app.dashboard.runtime.worker import Progress, SimResult, SimWorker
+from ftsmc.app.dashboard.runtime.worker import RunProgress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
+#: Uploaded presets a tab keeps in its preset list (the oldest goes first): 600 uploads of 0.93 MB
+#: once took a server to 862 MB, each one kept with its entry in the list.
+MAX_UPLOADS = 8
 #: Seconds between sending a result's plots and its 3D scene. The first scene of a tab waits
 #: longer: its first render compiles the WebGL shaders, which under software rendering stalls the
 #: page for seconds if it lands together with the first plots (measured with bench/latency.py).
 SCENE_DELAY = 0.4
 FIRST_SCENE_DELAY = 1.2
+
+#: Screen layouts: the standard side-by-side one, and two for a projector with one view enlarged.
+LAYOUTS = ("Standard", "Lecture: 3D view large", "Lecture: plots large")
+#: Panel widths in CSS pixels: standard (a 1600 px wide screen leaves the 3D view 560 px) and lecture.
+CONTROLS_WIDTH, PLOTS_WIDTH = 380, 660
+LECTURE_CONTROLS_WIDTH, LECTURE_PLOTS_WIDTH = 300, 700
+#: Larger type for a projector: the UI's rem-based sizes follow the root font size.
+LECTURE_STYLE = "<style>html { font-size: 18px; } .uplot, .u-legend { font-size: 14px; }</style>"
 
 
 class ClientApp:
@@ -58,7 +71,7 @@ class ClientApp:
         self._closed = False
         self.model = EditableScenario.from_scenario(load_preset(preset))
         self.preset_label = preset
-        self.uploaded: dict[str, Scenario] = {}
+        self.uploaded: OrderedDict[str, Scenario] = OrderedDict()  # oldest first, at most MAX_UPLOADS
         self.channel = 0
         self.last: SimResult | None = None
         self.requests = 0  # simulations asked of the worker (tests count these)
@@ -96,7 +109,13 @@ class ClientApp:
     def _build_controls(self, preset: str) -> None:
         gui = self.gui
         gui.main_panel.dock_left()
-        gui.main_panel.set_width(380)
+        gui.main_panel.set_width(CONTROLS_WIDTH)
+        self.layout = gui.add_dropdown(
+            "Screen", LAYOUTS, initial_value=LAYOUTS[0],
+            hint="Standard: controls, 3D view and plots side by side (wide screens). For a projector "
+                 "(1280×720, 1024×768): larger type, narrower controls and one view enlarged at a time.")
+        self.layout.on_update(lambda _: self.set_layout(self.layout.value))
+        self._layout_style = gui.add_html("", visible=False)
         self.status = gui.add_markdown("Starting…")
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
         with gui.add_folder("Playback (3D)"):
@@ -115,6 +134,8 @@ class ClientApp:
         self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
         self.files_tab = tabs.add_tab("Files", viser.Icon.FILES)
         self.live_tab = tabs.add_tab("Live", viser.Icon.ACTIVITY)
+        # The tour sits in the left panel, so a step's text is read beside the plots it names.
+        self.tour_tab = tabs.add_tab("Tour", viser.Icon.SCHOOL)
         with self.scenario_tab:
             options = preset_names()
             self.scenario_panel = ScenarioPanel(gui, self, options, preset)
@@ -123,6 +144,29 @@ class ClientApp:
             self.export_panel = ExportPanel(gui, self.client, self)
         with self.live_tab:
             self.live = LivePanel(gui, self.client, self, self.live_plots_tab)
+        with self.tour_tab:
+            self.tour = TourPanel(gui, self)
+
+    def set_layout(self, name: str) -> None:
+        """Apply one of :data:`LAYOUTS` to this tab: panel widths, collapsed panels and type size."""
+        main, plots = self.gui.main_panel, self.plots
+        if name == LAYOUTS[1]:  # the 3D view large: narrow controls, plots collapsed to a rail
+            main.expand()
+            main.set_width(LECTURE_CONTROLS_WIDTH)
+            plots.minimize()
+        elif name == LAYOUTS[2]:  # the plots large: narrow controls, the 3D view gives way
+            main.expand()
+            main.set_width(LECTURE_CONTROLS_WIDTH)
+            plots.expand()
+            plots.set_width(LECTURE_PLOTS_WIDTH)
+        else:
+            main.expand()
+            main.set_width(CONTROLS_WIDTH)
+            plots.expand()
+            plots.set_width(PLOTS_WIDTH)
+        lecture = name != LAYOUTS[0]
+        self._layout_style.content = LECTURE_STYLE if lecture else ""
+        self._layout_style.visible = lecture
 
     def _build_plots(self) -> None:
         gui = self.gui
@@ -137,16 +181,19 @@ class ClientApp:
         with self.series_tab:
             self.joint_series = gui.add_dropdown("Joint", ["1", "2"], visible=False)
             gui.add_markdown(learn.timeseries_caption(self.model.base))
-            self.series = TimeSeriesPanel(gui, self.series_tab)
+            self.series = TimeSeriesPanel(gui, self.series_tab, on_log=self._redraw_series)
         with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
-        with self.plots.add_tab("Learn", viser.Icon.SCHOOL):
-            self.tour = TourPanel(gui, self)
+        with self.plots.add_tab("Learn", viser.Icon.BOOK):
+            gui.add_markdown("The guided tour is in the left panel's **Tour** tab, beside these plots.")
             self.learn_md = gui.add_markdown("")
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
+        self.explore_tab = self.plots.add_tab("Explore", viser.Icon.MAP)
+        with self.explore_tab:
+            self.explore = ExplorePanel(gui, self, self.client.scene)
         self.plots.dock_right()
-        self.plots.set_width(660)
+        self.plots.set_width(PLOTS_WIDTH)
         self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
         self.joint_series.on_update(lambda _: self._joint_chosen(self.joint_series.value))
 
@@ -197,6 +244,29 @@ class ClientApp:
         if value == old:  # a preset or a revert set the slider to the model's value: no edit
             return
         self.edit(lambda: self.model.set_gain(name, channel, value), lambda: self.model.set_gain(name, channel, old))
+        self.explore.gains_changed()
+
+    def load_gains(self, values: dict[str, float]) -> bool:
+        """Set gains by --set name (``alpha2``: every joint; ``alpha4[1]``: one) and simulate (a map's cell)."""
+        old = {k: list(v) for k, v in self.model.gains.items()}
+
+        def mutate() -> None:
+            for name, v in values.items():
+                g, _, j = name.rstrip("]").partition("[")
+                for c in ([int(j)] if j else range(self.model.channels)):
+                    self.model.set_gain(g, c, v)
+
+        def undo() -> None:
+            for g, vs in old.items():
+                for c, v in enumerate(vs):
+                    self.model.set_gain(g, c, v)
+
+        ok = self.edit(mutate, undo)
+        if ok:
+            with self.suppressed():
+                self.gains_panel.set_values(self.model.gains)
+        self.explore.gains_changed()
+        return ok
 
     def _request(self, sc: Scenario) -> None:
         with self._lock:
@@ -207,18 +277,33 @@ class ClientApp:
         self.bounds_html.content = bounds_html(sc)
 
     def select_preset(self, label: str) -> None:
-        if self.applying or label == self.preset_label:
+        """Show preset (or upload) ``label``; called with the newest pick only, one at a time.
+
+        Waits for a preset, upload or tour step being shown (it used to drop the pick instead)."""
+        if self._closed:
             return
-        sc = self.uploaded.get(label) or load_preset(label)
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            if label == self.preset_label:
+                return  # this tab's own dropdown write-back, or a pick superseded and re-picked
+            sc = self.uploaded.get(label)
+            if sc is None:
+                if label not in preset_names():
+                    return  # an upload dropped from the list meanwhile
+                sc = load_preset(label)
+            self._apply(EditableScenario.from_scenario(sc), label)
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name
-        self.uploaded[label] = sc
-        opts = list(self.scenario_panel.preset.options)
-        if label not in opts:
-            self.scenario_panel.preset.options = opts + [label]
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            self.uploaded[label] = sc
+            self.uploaded.move_to_end(label)
+            while len(self.uploaded) > MAX_UPLOADS:
+                self.uploaded.popitem(last=False)
+            opts = list(preset_names()) + list(self.uploaded)
+            if list(self.scenario_panel.preset.options) != opts:
+                with self.suppressed():  # a dropped label that was shown makes viser pick another
+                    self.scenario_panel.preset.options = opts
+            self._apply(EditableScenario.from_scenario(sc), label)
         self.notify("Preset loaded", f"{filename}: {sc.title or sc.name}")
 
     def show_scenario(self, sc: Scenario, label: str) -> None:
@@ -243,6 +328,7 @@ class ClientApp:
                 d.value = "1"
                 d.visible = arm
             self._ensure_scene(m.base)
+            self.explore.scenario_replaced()
             self.warn("")
             if simulate:
                 sc = m.to_scenario(for_ui=True)
@@ -263,7 +349,7 @@ class ClientApp:
             params = sc.plant.params if isinstance(sc.plant.params, ArmParams) else ArmParams()
             self._scene = ArmScene(self.client.scene, params)
         else:
-            self._scene = VdpScene(self.client.scene)
+            self._scene = VdpScene(self.client.scene, on_pick=self.start_from)
         self._scene.prepare(sc)
         self._scene_kind = kind
         self._camera_set = False
@@ -276,7 +362,7 @@ class ClientApp:
         last = self.last
         return None if last is None else (last.scenario, last.traces)
 
-    def _progress(self, p: Progress) -> None:
+    def _progress(self, p: RunProgress) -> None:
         if not self._ready.is_set():
             return  # the first simulation starts before the progress bar exists
         if p.slow and not p.finished:
@@ -301,7 +387,7 @@ class ClientApp:
             t0 = time.perf_counter()
             # The uPlot series first (small binary arrays, drawn in a few ms), then the phase
             # plane (the default tab; plotly redraws slower), each in a frame of its own.
-            self.series.show(build_plots(sc, traces, c), self.client.atomic)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
             self.client.flush()
             self.phase_plot.figure = phase_figure(sc, traces, c, res.rev)
             self.client.flush()
@@ -378,6 +464,27 @@ class ClientApp:
             self._fig1_key = None
             self._publish(self.last, rev_check=False)
 
+    def start_from(self, x0: tuple[float, ...]) -> None:
+        """A click on the 3D valley: the runs start from the clicked state (rounded to 3 digits)."""
+        m = self.model
+        if m.plant != "vdp":
+            return
+        new = tuple(float(f"{v:.3g}") for v in x0)
+        old = m.x0s[0]
+        if self.edit(lambda: m.set_primary_x0(new), lambda: m.set_primary_x0(old)):
+            with self.suppressed():
+                self.scenario_panel.show_x0(m)
+
+    def _redraw_series(self) -> None:
+        """A log toggle changed: redraw the time series of the last result (no new simulation)."""
+        last = self.last
+        if last is None or self._closed:
+            return
+        with SCHEDULING.drawing(), self._publish_lock:
+            sc, traces = last.scenario, last.traces
+            c = min(self.channel, sc.channels - 1)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
+
     # -- playback ---------------------------------------------------------------------------
 
     def _toggle_play(self) -> None:
@@ -431,12 +538,16 @@ class ClientApp:
 
     # -- misc -------------------------------------------------------------------------------
 
+    def download(self, name: str, data: bytes) -> None:
+        self.client.send_file_download(name, data, save_immediately=True)
+
     def notify(self, title: str, body: str, error: bool = False) -> None:
         self.client.add_notification(plain_text(title), plain_text(body), color="red" if error else "green",
                                      auto_close_seconds=None if error else 4.0)
 
     def close(self) -> None:
         self._closed = True
+        self.explore.close()
         self.live.close()
         self.worker.close()
         self.playback.close()

@@ -15,7 +15,9 @@ import threading
 from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
-from ftsmc.core.scenario import GAIN_NAMES, LoadChange, Options, Run, Scenario, Term, scenario_from_dict
+from ftsmc.core.scenario import (
+    GAIN_NAMES, MAX_RUNS, LoadChange, Options, Run, Scenario, ScenarioError, Term, scenario_from_dict,
+)
 
 from ftsmc.app.dashboard.views.style import UI_MAX_SAMPLES
 
@@ -35,6 +37,8 @@ VARIANTS: tuple[Variant, ...] = (
     Variant("NFNTSMC", "nfntsmc", False, "(54)-(55)"),
     Variant("FNTSMC", "fntsmc", False, "(56)-(57)"),
     Variant("NTSMC", "ntsmc", False, "(58)-(59)"),
+    Variant("SMC", "smc", False, "classical baseline: s = e2 + c e1, equivalent control − K sign(s)"),
+    Variant("SMC-BL", "smc_bl", False, "classical baseline with a boundary layer: − K sat(s/ε)"),
 )
 _VARIANT_BY_KEY = {(v.controller, v.observer): v for v in VARIANTS}
 
@@ -42,6 +46,23 @@ _VARIANT_BY_KEY = {(v.controller, v.observer): v for v in VARIANTS}
 AS_PRINTED_FLAGS: tuple[str, ...] = tuple(
     f.name for f in fields(Options) if f.type in ("bool", bool)
 )
+
+#: Steps one dashboard request may simulate, summed over its runs: four runs at the per-run cap
+#: (ftsmc.core.scenario.MAX_STEPS), about 25 s of kernel time on one core. Sixteen such runs (80 s)
+#: were accepted before, and however fairly the cores are shared, that is a minute of a 2-core
+#: server's time for one click.
+REQUEST_STEPS = 20_000_000
+
+
+def check_request(sc: Scenario) -> Scenario:
+    """``sc`` if the dashboard may simulate it (:data:`REQUEST_STEPS`); a one-line ScenarioError otherwise."""
+    total = len(sc.runs) * sc.n_steps
+    if total > REQUEST_STEPS:
+        raise ScenarioError(
+            f"steps: {len(sc.runs)} runs × {sc.n_steps:,} steps = {total:,} in one request; the dashboard "
+            f"simulates at most {REQUEST_STEPS:,} (fewer runs or initial states, a larger dt or a shorter duration)")
+    return sc
+
 
 #: Most disturbance terms per channel the panel shows.
 MAX_TERMS = 4
@@ -53,7 +74,7 @@ def variant_of(run: Run) -> Variant:
     """The variant a run belongs to (an NTSMC or FNTSMC run with the observer counts as its own)."""
     v = _VARIANT_BY_KEY.get((run.controller, run.observer))
     if v is None:
-        label = run.controller.upper() + ("-ADO" if run.observer else "")
+        label = run.controller.upper().replace("_", "-") + ("-ADO" if run.observer else "")
         return Variant(label, run.controller, run.observer, "")
     return v
 
@@ -62,28 +83,42 @@ def format_x0(x0: tuple[float, ...]) -> str:
     return "(" + ", ".join(f"{x:g}" for x in x0) + ")"
 
 
+#: Longest "more x(0)" text parsed (16 arm states of four long numbers fit in a quarter of it):
+#: a 1 MB entry took 6 - 20 s of the server's time before this cap, every tab waiting.
+MAX_X0_TEXT = 4000
+
+
+def _quoted(chunk: str, limit: int = 40) -> str:
+    return repr(chunk if len(chunk) <= limit else chunk[:limit] + "…")
+
+
 def parse_x0_list(text: str, channels: int) -> list[tuple[float, ...]]:
     """``"5, -2; 8, -1"`` -> [(5, -2), (8, -1)]; an arm state may give q only (then at rest).
 
-    Raises ValueError with a one-line message naming the bad entry.
+    Raises ValueError with a one-line message naming the bad entry (quoted, cut to 40 characters).
+    The length of the text and the number of states (:data:`ftsmc.core.scenario.MAX_RUNS`) are
+    checked before any state is parsed.
     """
+    if len(text) > MAX_X0_TEXT:
+        raise ValueError(f"initial states: {len(text):,} characters; at most {MAX_X0_TEXT:,}")
+    chunks = [c.strip().strip("()[]") for c in text.replace("\n", ";").split(";")]
+    chunks = [c for c in chunks if c]
+    if len(chunks) > MAX_RUNS:
+        raise ValueError(f"initial states: {len(chunks)} given; at most {MAX_RUNS} (runs per scenario)")
     out: list[tuple[float, ...]] = []
     n_full = 2 * channels
-    for k, chunk in enumerate(c for c in text.replace("\n", ";").split(";")):
-        chunk = chunk.strip().strip("()[]")
-        if not chunk:
-            continue
+    for k, chunk in enumerate(chunks):
         try:
             values = [float(v) for v in chunk.replace(" ", ",").split(",") if v.strip()]
         except ValueError:
-            raise ValueError(f"initial state {k + 1}: {chunk!r} is not a list of numbers") from None
+            raise ValueError(f"initial state {k + 1}: {_quoted(chunk)} is not a list of numbers") from None
         if channels == 2 and len(values) == 2:
             values += [0.0, 0.0]
         if len(values) != n_full:
             want = "x1, x2" if channels == 1 else "q1, q2 or q1, q2, dq1, dq2"
-            raise ValueError(f"initial state {k + 1}: {chunk!r} should be {want}")
+            raise ValueError(f"initial state {k + 1}: {_quoted(chunk)} should be {want}")
         if not all(abs(v) < 1e6 for v in values):
-            raise ValueError(f"initial state {k + 1}: {chunk!r} has a value beyond 1e6")
+            raise ValueError(f"initial state {k + 1}: {_quoted(chunk)} has a value beyond 1e6")
         out.append(tuple(values))
     return out
 
@@ -141,13 +176,19 @@ class EditableScenario:
         return self.base.plant.kind
 
     def variant_list(self) -> list[Variant]:
-        """The variants to run: the paper's four in their order, then any others of the scenario."""
+        """The variants to run: the paper's four and the classical two in their order, then any others."""
         known = [v for v in VARIANTS if v.label in self.variants]
         extra = {variant_of(r).label: variant_of(r) for r in self.base.runs}
         return known + [extra[k] for k in self.variants if k in extra and k not in {v.label for v in known}]
 
     def runs(self) -> list[Run]:
-        """Every chosen variant from every initial state; a preset's own label is kept where it matches."""
+        """Every chosen variant from every initial state; a preset's own label is kept where it matches.
+
+        Raises ScenarioError before building them if there would be more than MAX_RUNS."""
+        n_runs = len(self.variant_list()) * len(self.x0s)
+        if n_runs > MAX_RUNS:
+            raise ScenarioError(f"runs: {len(self.variant_list())} controllers × {len(self.x0s)} initial states = "
+                                f"{n_runs} runs; at most {MAX_RUNS}")
         named = {(r.controller, r.observer, r.x0): r.label for r in self.base.runs}
         out = []
         for v in self.variant_list():
@@ -181,8 +222,10 @@ class EditableScenario:
             return d
 
     def to_scenario(self, *, for_ui: bool = False) -> Scenario:
-        """Validate the current state; raises ScenarioError (one line) if something is out of range."""
-        return scenario_from_dict(self.to_dict(for_ui=for_ui))
+        """Validate the current state; raises ScenarioError (one line) if something is out of range
+        (``for_ui``: also beyond the dashboard's step budget per request)."""
+        sc = scenario_from_dict(self.to_dict(for_ui=for_ui))
+        return check_request(sc) if for_ui else sc
 
     # Small setters, each under the lock, so concurrent callbacks never interleave a half edit.
 

@@ -15,6 +15,7 @@ from ftsmc.core.scenario import MAX_FILE_BYTES, Scenario, ScenarioError, parse_s
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.text import safe_name
+from ftsmc.app.dashboard.model.state import check_request
 
 
 class Host(Protocol):
@@ -66,7 +67,7 @@ class ExportPanel:
     def _received(self) -> None:
         f = self.upload.value
         try:
-            sc = parse_scenario_json(f.content)
+            sc = check_request(parse_scenario_json(f.content))
         except ScenarioError as exc:
             self._host.notify(f"{f.name or 'upload'}: not loaded", str(exc), error=True)
             return
