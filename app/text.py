@@ -3,9 +3,10 @@
 viser renders ``add_markdown`` as Markdown with raw HTML enabled and ``add_html`` as raw HTML,
 neither sanitized, and plotly reads its own subset of HTML (``<b>``, ``<a href>``, ``<br>``) in
 titles, trace names and hover text. :func:`escape_text` is the one encoder for all three: every
-character that Markdown, HTML or plotly could read as markup becomes a numeric character
-reference (``&#60;`` for ``<``), which CommonMark and HTML show as the literal character and plotly
-decodes only after it has split its tags. So a title ``<img src=x onerror=...>`` or
+character that Markdown, HTML or plotly could read as markup (``< > & * _ [ ] ` ! | ~ % \\``
+anywhere, ``# - + = >`` and ``1.`` at the start of a line) becomes a numeric character reference
+(``&#60;`` for ``<``), which CommonMark and HTML show as the literal character and plotly decodes
+only after it has split its tags; a word joiner breaks GFM's autolinks (``www.``, ``://``, ``@``). So a title ``<img src=x onerror=...>`` or
 ``[link](javascript:...)`` shows as exactly those characters, never as an element or a link.
 
 Where the text lands in a plain React text node (notification title and body, dropdown options,
@@ -20,15 +21,23 @@ import re
 
 __all__ = ["escape_text", "plain_text", "safe_name"]
 
-# Markdown's ASCII punctuation (CommonMark escapable set), HTML's specials, and the characters
-# that make GFM autolinks (``www.``, ``http://``, ``a@b.c``) and table cells; letters, digits,
-# spaces and non-ASCII characters pass unchanged.
-_SPECIAL = frozenset("!\"#$%&'()*+,-./:;<=>?@[\\]^_`{|}~")
-_TABLE = {ord(c): f"&#{ord(c)};" for c in _SPECIAL}
+# Characters that are markup anywhere: HTML's tags and references, Markdown's emphasis, code,
+# links and images, GFM's tables and strikethrough, and plotly's hovertemplate fields. Other
+# punctuation is inert inside a line and stays readable ("1,050,000", "gains.phi1").
+_ALWAYS = frozenset("&<>\\`*_[]!|~%")
+_TABLE = {ord(c): f"&#{ord(c)};" for c in _ALWAYS}
+# At the start of a line Markdown also reads headings (#), lists (-, +, 1. 1)), setext rules (=)
+# and quotes (>).
+_LINE_START = re.compile(r"(?m)^([ \t]*)([#+=>-]|\d+[.)])")
 # GFM's autolink literals (``www.x``, ``https://x``, ``a@b.c``) are found in text after character
 # references are decoded, so a word joiner (U+2060, invisible) breaks each trigger instead.
 _AUTOLINK = re.compile(r"(?i)(www)(\.)|(:)(//)|(@)")
 _WJ = "\u2060"
+
+
+def _line_start(m: re.Match) -> str:
+    lead, mark = m.group(1), m.group(2)
+    return lead + mark[:-1] + f"&#{ord(mark[-1])};"
 
 
 def escape_text(text: object, *, newlines: bool = False) -> str:
@@ -43,6 +52,7 @@ def escape_text(text: object, *, newlines: bool = False) -> str:
         s = s.replace("\n", " ")
     s = _AUTOLINK.sub(lambda m: _WJ.join(g for g in m.groups() if g) + (_WJ if m.group(5) else ""), s)
     s = s.translate(_TABLE)
+    s = _LINE_START.sub(_line_start, s)
     if newlines:
         # A lone newline joins lines in Markdown; two spaces before it keep the break.
         s = s.replace("\n", "  \n")

@@ -102,14 +102,15 @@ class ClientApp:
 
     def _build_layout(self, preset: str) -> None:
         # The plot panel first: its first plotly element ships plotly.js (3 MB), which the browser
-        # then parses while the rest of the GUI is still being built.
+        # then parses while the rest of the GUI is still being built. Both panels are placed first
+        # (see _build_plots).
+        self.gui.main_panel.dock_left()
+        self.gui.main_panel.set_width(CONTROLS_WIDTH)
         self._build_plots()
         self._build_controls(preset)
 
     def _build_controls(self, preset: str) -> None:
         gui = self.gui
-        gui.main_panel.dock_left()
-        gui.main_panel.set_width(CONTROLS_WIDTH)
         self.layout = gui.add_dropdown(
             "Screen", LAYOUTS, initial_value=LAYOUTS[0],
             hint="Standard: controls, 3D view and plots side by side (wide screens). For a projector "
@@ -171,6 +172,11 @@ class ClientApp:
     def _build_plots(self) -> None:
         gui = self.gui
         self.plots = gui.add_panel()
+        # Placed before it holds anything: docking a panel that already shows plots re-mounts
+        # them in the browser, and viser's unmount purges a plot whose Plotly.react is still
+        # finishing, which throws "reading '_redrawFromAutoMarginCount'" (issue 14, item 17).
+        self.plots.dock_right()
+        self.plots.set_width(PLOTS_WIDTH)
         with self.plots.add_tab("Phase plane", viser.Icon.CHART_DOTS):
             self.joint_phase = gui.add_dropdown("Joint", ["1", "2"], visible=False)
             self.phase_plot = gui.add_plotly(go.Figure(), aspect=0.78, config=_PLOTLY_CONFIG)
@@ -192,8 +198,6 @@ class ClientApp:
         self.explore_tab = self.plots.add_tab("Explore", viser.Icon.MAP)
         with self.explore_tab:
             self.explore = ExplorePanel(gui, self, self.client.scene)
-        self.plots.dock_right()
-        self.plots.set_width(PLOTS_WIDTH)
         self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
         self.joint_series.on_update(lambda _: self._joint_chosen(self.joint_series.value))
 
