@@ -6,7 +6,7 @@ titles, trace names and hover text. :func:`escape_text` is the one encoder for a
 character that Markdown, HTML or plotly could read as markup (``< > & * _ [ ] ` ! | ~ % \\``
 anywhere, ``# - + = >`` and ``1.`` at the start of a line) becomes a numeric character reference
 (``&#60;`` for ``<``), which CommonMark and HTML show as the literal character and plotly decodes
-only after it has split its tags; a word joiner breaks GFM's autolinks (``www.``, ``://``, ``@``). So a title ``<img src=x onerror=...>`` or
+only after it has split its tags; a word joiner breaks GFM's autolinks (``www.``, ``http(s)://``, ``@``). So a title ``<img src=x onerror=...>`` or
 ``[link](javascript:...)`` shows as exactly those characters, never as an element or a link.
 
 Where the text lands in a plain React text node (notification title and body, dropdown options,
@@ -29,9 +29,9 @@ _TABLE = {ord(c): f"&#{ord(c)};" for c in _ALWAYS}
 # At the start of a line Markdown also reads headings (#), lists (-, +, 1. 1)), setext rules (=)
 # and quotes (>).
 _LINE_START = re.compile(r"(?m)^([ \t]*)([#+=>-]|\d+[.)])")
-# GFM's autolink literals (``www.x``, ``https://x``, ``a@b.c``) are found in text after character
+# GFM's autolink literals (``www.x``, ``http(s)://x``, ``a@b.c``) are found in text after character
 # references are decoded, so a word joiner (U+2060, invisible) breaks each trigger instead.
-_AUTOLINK = re.compile(r"(?i)(www)(\.)|(:)(//)|(@)")
+_AUTOLINK = re.compile(r"(?i)(www)(\.)|(https?:)(//)|(@)")
 _WJ = "\u2060"
 
 

@@ -24,8 +24,9 @@ def test_escaped_text_has_no_markup_character_and_decodes_back(s: str) -> None:
 
 def test_autolink_triggers_are_broken_and_paragraphs_kept() -> None:
     out = escape_text("see www.example.com, https://x.org or a@b.co\n\nnext", newlines=True)
-    for trigger in ("www.", "://", "@b"):
+    for trigger in ("www.", "https://", "@b"):
         assert trigger not in html.unescape(out)
+    assert escape_text("tcp://127.0.0.1:8786") == "tcp://127.0.0.1:8786"  # not an autolink
     assert "  \n  \n" in out
 
 
