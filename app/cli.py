@@ -316,6 +316,7 @@ def _safe_stem(name: str) -> str:
 
 def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from ftsmc.core.batch import METRIC_NAMES
+    from ftsmc.core.bounds import has_theorem2_bounds
     from ftsmc.core.gainmap import parse_axis, run_map
 
     from .figures import figure_html
@@ -331,7 +332,12 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
     run = labels.index(args.run) if args.run is not None else 0
     observer = sc.runs[run].observer
-    metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if observer or m != "observer_rmse"]
+    bounded = has_theorem2_bounds(sc.runs[run].controller)
+    metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if (observer or m != "observer_rmse")
+                                                   and (bounded or not m.startswith("bound_"))]
+    if not bounded and any(m.startswith("bound_") for m in metrics):
+        raise UsageError(f"--metric: Theorem 2 gives no bound for run {labels[run]!r} ({sc.runs[run].controller}); "
+                         "choose a run of nfntsmc, fntsmc or ntsmc (--run)")
     if not observer and any(m in ("observer_rmse", "gain_condition_time") for m in metrics):
         raise UsageError(f"--metric: run {labels[run]!r} has no observer, so observer_rmse and gain_condition_time "
                          "do not exist; choose a run with the observer (--run)")

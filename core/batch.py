@@ -406,7 +406,6 @@ def dask_client(address: str, *, timeout: float = 10.0):
 
 def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
     from distributed import Event  # noqa: PLC0415
-    from distributed import wait as dask_wait  # noqa: PLC0415
 
     batch_id = uuid.uuid4().hex
     event_name = f"ftsmc-cancel-{batch_id}"
@@ -420,11 +419,12 @@ def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, l
     done = 0
     try:
         while pending:
-            try:
-                finished, not_done = dask_wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
-                pending = list(not_done)
-            except TimeoutError:
-                finished = set()
+            # A future's state is kept current by the client's own event loop: polling it needs no
+            # default client (distributed.wait does), so a client made with set_as_default=False works.
+            time.sleep(POLL_S)
+            states = [(f, f.done()) for f in pending]
+            finished = [f for f, d in states if d]
+            pending = [f for f, d in states if not d]
             for f in finished:
                 results.update(f.result())  # re-raises a task's error here
                 done += size[f.key]
@@ -517,7 +517,7 @@ def run_batch(
             client = dask_client(scheduler) if own else scheduler
             try:
                 where = str(client.scheduler.address)
-                size = chunk or max(1, math.ceil(len(jobs) / (4 * _dask_threads(client))))
+                size = chunk or max(1, math.ceil(len(jobs) / (8 * _dask_threads(client))))
                 results = _run_dask(jobs, run_idx, client, size, progress, cancel, total)
             finally:
                 if own:

@@ -47,5 +47,5 @@ def dask_cluster():
     """A client of a real Dask cluster on loopback: a scheduler and 2 worker processes (one thread each)."""
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                  dashboard_address=None) as cluster, distributed.Client(cluster) as client:
+                                  dashboard_address=None) as cluster, distributed.Client(cluster, set_as_default=False) as client:
         yield client
