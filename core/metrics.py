@@ -47,8 +47,9 @@ S_TOL = 1e-3
 #: Default dwell (s): a reaching / settling time counts only if the run goes on this long after it.
 DWELL = 1.0
 #: Default corner frequency (Hz) above which u's content counts as chattering. The paper's
-#: disturbances are at most 1 Hz (their residual above 20 Hz is under 5e-4 of their RMS), and the
-#: step's Nyquist frequency is 500 Hz or more for every dt the validator accepts below 1e-3 s.
+#: disturbances are at most 1 Hz (their residual above 20 Hz is under 5e-4 of their RMS). The
+#: measure needs the step's Nyquist frequency 1 / (2 dt) well above it: 500 Hz at dt = 1e-3 s,
+#: 5 kHz at the presets' 1e-4 s (with dt near 1 / (2 f_cut) = 25 ms it means little).
 F_CUT = 20.0
 #: Chattering is measured from this fraction of t_final on: the same window for every run of a
 #: scenario, so controllers are compared over the same time, after the transient.
