@@ -52,13 +52,13 @@ def single_us_per_step(sc, reps: int) -> float:
     return statistics.median(times) / (sc.n_steps + 1) * 1e6
 
 
-def bench_map(name, overrides, xs, ys, n, reps, cores, scheduler=None):
+def bench_map(name, overrides, xs, ys, n, reps, cores):
     sc = apply_overrides(load_preset(name), list(overrides))
     us = single_us_per_step(sc, reps)
     x, y = parse_axis(xs.format(n=n)), parse_axis(ys.format(n=n))
     walls = []
     for _ in range(max(1, reps // 2)):
-        res = run_map(sc, x, y, scheduler=scheduler)
+        res = run_map(sc, x, y)
         walls.append(res.batch.elapsed)
     wall = statistics.median(walls)
     ideal = res.batch.steps * us * 1e-6 / cores
@@ -105,7 +105,7 @@ def bench_cancel(attempts: int) -> dict:
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="20 x 20 maps instead of 40 x 40")
-    ap.add_argument("--reps", type=int, default=3, help="repetitions of each single-run timing (median)")
+    ap.add_argument("--reps", type=int, default=4, help="repetitions of each single-run timing (median)")
     ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster comparison")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
     args = ap.parse_args(argv)
@@ -129,13 +129,20 @@ def main(argv: list[str] | None = None) -> int:
         import distributed
 
         name, ov, xs, ys, _ = MAPS[0]
+        sc = apply_overrides(load_preset(name), list(ov))
+        x, y = parse_axis(xs.format(n=n)), parse_axis(ys.format(n=n))
         with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-                                      dashboard_address=None) as cluster, distributed.Client(cluster) as client:
-            run_batch(apply_overrides(load_preset(name), ["t_final=0.01"]), [{}], scheduler=client)  # warm workers
-            local = bench_map(name, ov, xs, ys, n, args.reps, cores)
-            remote = bench_map(name, ov, xs, ys, n, args.reps, cores, scheduler=client)
-        d = {"preset": name, "cells": n * n, "threads_s": local["map_s"], "dask_s": remote["map_s"],
-             "dask_over_threads": round(remote["map_s"] / local["map_s"], 3)}
+                                      dashboard_address=None) as cluster, \
+                distributed.Client(cluster, set_as_default=False) as client:
+            run_batch(apply_overrides(sc, ["t_final=0.01"]), [{}], scheduler=client)  # workers warm
+            # alternate the two, so that a change in the machine's load hits both alike
+            local, remote = [], []
+            for _ in range(max(1, args.reps // 2)):
+                local.append(run_map(sc, x, y).batch.elapsed)
+                remote.append(run_map(sc, x, y, scheduler=client).batch.elapsed)
+        d = {"preset": name, "cells": n * n, "threads_s": round(statistics.median(local), 2),
+             "dask_s": round(statistics.median(remote), 2), "threads_runs": local, "dask_runs": remote}
+        d["dask_over_threads"] = round(d["dask_s"] / d["threads_s"], 3)
         report["dask"] = d
         print(f"dask: {name} {n}x{n} on a LocalCluster of 2 processes {d['dask_s']:.2f} s against threads "
               f"{d['threads_s']:.2f} s: {d['dask_over_threads']:.3f}x (target <= 1.25x)")

@@ -152,3 +152,10 @@ def test_map_and_sweep_on_a_dask_cluster_equal_local_threads(tmp_path, dask_clus
     assert (local / "sweep-vdp-test3.csv").read_bytes() == (remote / "sweep-vdp-test3.csv").read_bytes()
     code, _, err = cli(*argv, "--out", str(tmp_path / "x"), "--scheduler", "tcp://127.0.0.1:9")
     assert code == 2 and "cannot connect to 'tcp://127.0.0.1:9'" in err and err.count("\n") == 1
+
+
+def test_map_help_names_the_axis_syntax_and_the_files():
+    code, out, _ = cli("map", "--help")
+    assert code == 0
+    for text in ("NAME=LO:HI:N[:log]", "map-NAME.csv", "map-NAME-METRIC.html", "--scheduler", "alpha4[1]"):
+        assert text in out, text
