@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Sequence, TextIO
 
 from ftsmc.core.metrics import DWELL, F_CUT, S_TOL
+from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
 from ftsmc.core.presets import load_preset, preset_names, resolve_scenario
@@ -25,7 +26,7 @@ from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, scenario_f
 from ftsmc.core.simulate import simulate_all
 
 from .progress import progress_bar, stepper
-from .summary import METRIC_DEFINITIONS, bounds_report, channel_bounds, run_summary, to_jsonable
+from .summary import METRIC_DEFINITIONS, bounds_report, run_summary, to_jsonable
 
 
 #: Largest sweep: runs (steps summed over the runs: ftsmc.core.batch.BATCH_STEP_BUDGET).
@@ -205,10 +206,10 @@ def cmd_bounds(args: argparse.Namespace, out: TextIO) -> int:
     reach = "beta2 sig(s)^phi2, Lemma 2" if sc.options.reaching_as_printed else "(37)"
     out.write(f"{sc.name}: Theorem 2 bounds for NFNTSMC (reaching law {reach})\n")
     out.write(_table(header, rows) + "\n")
-    per = channel_bounds(sc)
+    per = scenario_bounds(sc)
     if sc.channels > 1 and len(set(per)) > 1:
-        for c, (tr, ts, tt) in enumerate(per):
-            out.write(f"  joint {c + 1}: T_r {tr:.3f}  T_s {ts:.3f}  T {tt:.3f}\n")
+        for c, b in enumerate(per):
+            out.write(f"  joint {c + 1}: T_r {b.reaching:.3f}  T_s {b.sliding:.3f}  T {b.total:.3f}\n")
         out.write("  (the table shows the largest value over the joints)\n")
     if other_key:
         out.write("alpha != beta: the printed log term ln(1 + alpha/beta)/(beta (1 - phi)) differs from the "

@@ -40,27 +40,9 @@ METRIC_DEFINITIONS = {
 }
 
 
-def channel_bounds(
-    sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None
-) -> list[tuple[float, float, float]]:
-    """(T_r, T_s, T) of Theorem 2 for each channel, for ``controller``.
-
-    Parameters
-    ----------
-    sc : Scenario
-        Gains and options (``options.reaching_as_printed`` selects the reaching law's bound).
-    controller : str
-        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1);
-        for the classical ``smc`` / ``smc_bl`` no bound applies and every value is NaN.
-    as_printed : bool, optional
-        Use the printed log term of (42)/(45); default ``options.bounds_as_printed``.
-    """
-    return [(b.reaching, b.sliding, b.total) for b in scenario_bounds(sc, controller, as_printed=as_printed)]
-
-
 def max_bounds(sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None) -> dict[str, float]:
     """``{"bound_reaching", "bound_sliding", "bound_total"}``, each the largest over the channels."""
-    per = np.array(channel_bounds(sc, controller, as_printed=as_printed))
+    per = np.array([(b.reaching, b.sliding, b.total) for b in scenario_bounds(sc, controller, as_printed=as_printed)])
     return {
         "bound_reaching": float(per[:, 0].max()),
         "bound_sliding": float(per[:, 1].max()),

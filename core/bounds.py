@@ -83,6 +83,11 @@ class Bounds:
     def total(self) -> float:
         return self.reaching + self.sliding
 
+    @property
+    def applies(self) -> bool:
+        """False for a controller Theorem 2 does not cover (the classical SMC baseline): the values are NaN."""
+        return not (math.isnan(self.reaching) or math.isnan(self.sliding))
+
 
 def _lemma(table: dict, controller: str, alpha: float, beta: float, psi: float, phi: float, as_printed: bool) -> float:
     fn = table[controller]

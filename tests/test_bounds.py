@@ -11,7 +11,7 @@ from hypothesis import strategies as st
 from scipy.integrate import quad, solve_ivp
 
 from ftsmc.core import load_preset
-from ftsmc.core.bounds import lemma1_bound, lemma2_bound, lemma3_bound, theorem2_bounds
+from ftsmc.core.bounds import BOUND_GAINS, lemma1_bound, lemma2_bound, lemma3_bound, theorem2_bounds
 from ftsmc.core.functions import gamma, kappa, sig
 
 gain = st.floats(0.2, 8.0)
@@ -108,7 +108,7 @@ def test_lemma3_bound_against_an_ode_solver() -> None:
 
 def _bounds_of(preset: str):
     sc = load_preset(preset)
-    g = {k: sc.gain(k, 0) for k in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}
+    g = {k: sc.gain(k, 0) for k in BOUND_GAINS}
     return theorem2_bounds(**g)
 
 

@@ -17,7 +17,7 @@ import pytest
 
 from ftsmc.app.cli import main
 from ftsmc.core import load_preset, load_scenario, simulate_all
-from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.bounds import BOUND_GAINS, theorem2_bounds
 from ftsmc.core.export import load_traces
 from ftsmc.core.overrides import apply_overrides
 
@@ -83,7 +83,7 @@ def test_run_json_has_exactly_the_documented_shape():
 def test_run_json_bounds_follow_each_runs_controller():
     data = run_json("vdp-test1")
     sc = load_preset("vdp-test1")
-    g = {k: sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}
+    g = {k: sc.gain(k) for k in BOUND_GAINS}
     for r in data["runs"]:
         b = theorem2_bounds(**g, controller=r["controller"])
         assert r["metrics"]["bound_reaching"] == pytest.approx(b.reaching)

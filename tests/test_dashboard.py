@@ -20,7 +20,7 @@ from ftsmc.app.dashboard.model.ranges import GAIN_GROUPS, RANGES, SPECS
 from ftsmc.app.dashboard.model.state import VARIANTS, EditableScenario, parse_x0_list
 from ftsmc.app.dashboard.panels.timeseries import build_plots, minmax_decimate
 from ftsmc.app.dashboard.runtime.worker import SimWorker
-from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.bounds import BOUND_GAINS, theorem2_bounds
 from ftsmc.core.export import scenario_to_json
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
@@ -275,7 +275,7 @@ def test_time_series_mark_theorem2_bounds() -> None:
     sc = load_preset("vdp-test3")
     traces = simulate_all(replace(sc, t_final=3.0, options=replace(sc.options, max_samples=1500)))
     specs = {s.key: s for s in build_plots(sc, traces)}
-    b = theorem2_bounds(*(sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")))
+    b = theorem2_bounds(*(sc.gain(k) for k in BOUND_GAINS))
     assert b.reaching == pytest.approx(0.744, abs=1e-3) and b.total == pytest.approx(1.86, abs=1e-2)
     for key, t_mark in (("s", b.reaching), ("x1", b.total)):
         spec = specs[key]

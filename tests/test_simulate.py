@@ -8,13 +8,13 @@ import numpy as np
 import pytest
 
 from ftsmc.core import ScenarioError, load_preset, scenario_from_dict, simulate, simulate_all
-from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.bounds import BOUND_GAINS, theorem2_bounds
 from ftsmc.core.metrics import gain_condition_time, observer_rmse, reaching_time, settling_time
 from ftsmc.core.scenario import MAX_STEPS
 
 
 def _bounds(sc, c=0):
-    g = {k: sc.gain(k, c) for k in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}
+    g = {k: sc.gain(k, c) for k in BOUND_GAINS}
     return theorem2_bounds(**g)
 
 

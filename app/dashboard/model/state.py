@@ -17,6 +17,7 @@ from typing import Any
 
 from ftsmc.core.scenario import (
     GAIN_NAMES, MAX_RUNS, LoadChange, Options, Run, Scenario, ScenarioError, Term, scenario_from_dict,
+    scenario_to_dict,
 )
 
 from ftsmc.app.dashboard.views.style import UI_MAX_SAMPLES
@@ -202,24 +203,21 @@ class EditableScenario:
     def to_dict(self, *, for_ui: bool = False) -> dict[str, Any]:
         """The preset mapping of the current state; ``for_ui`` caps the samples per run."""
         with self.lock:
-            d = copy.deepcopy(self.base.to_dict())
-            d["gains"] = {k: (v[0] if len(set(v)) == 1 else list(v)) for k, v in self.gains.items()}
-            d["runs"] = [
-                {"label": r.label, "controller": r.controller, "observer": r.observer, "x0": list(r.x0)}
-                for r in self.runs()
-            ]
-            d["disturbance"] = [
-                [{k: v for k, v in asdict(t).items()} for t in ch if t.amp != 0.0] for ch in self.disturbance
-            ]
+            plant = self.base.plant
             if self.plant == "arm":
-                d["plant"]["load_change"] = asdict(self.load) if self.load_on else None
-            d["dt"] = self.dt
-            d["t_final"] = self.t_final
-            opts = asdict(self.options)
-            if for_ui:
-                opts["max_samples"] = UI_MAX_SAMPLES
-            d["options"] = opts
-            return d
+                plant = replace(plant, load_change=self.load if self.load_on else None)
+            # Not validated here: scenario_to_dict only writes; to_scenario validates what it wrote.
+            edited = replace(
+                self.base,
+                plant=plant,
+                gains={k: tuple(v) for k, v in self.gains.items()},
+                runs=tuple(self.runs()),
+                disturbance=tuple(tuple(t for t in ch if t.amp != 0.0) for ch in self.disturbance),
+                dt=self.dt,
+                t_final=self.t_final,
+                options=replace(self.options, max_samples=UI_MAX_SAMPLES) if for_ui else self.options,
+            )
+            return scenario_to_dict(edited)
 
     def to_scenario(self, *, for_ui: bool = False) -> Scenario:
         """Validate the current state; raises ScenarioError (one line) if something is out of range

@@ -22,7 +22,7 @@ from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.tour import steps as tour_steps
-from ftsmc.app.dashboard.views.phase import _axis, _layout, _line
+from ftsmc.app.dashboard.views.phase import axis_spec, layout_spec, line_trace
 from ftsmc.app.dashboard.views.style import BOUND_COLOUR, run_colour
 from ftsmc.app.dashboard.tour.notes import sections
 from ftsmc.app.dashboard.tour.steps import NEAR_LINEAR, PSI_LIN, STEPS, TourStep, fill
@@ -50,12 +50,12 @@ def sweep_figure() -> go.Figure:
                                      (linear, f"ψ1 = ψ2 = {PSI_LIN:g} (almost linear far field)"))):
         order = np.argsort(res.norm)
         ok = np.isfinite(res.reaching[order])
-        data.append(_line(res.norm[order][ok], res.reaching[order][ok], name, run_colour(i), 1.0,
+        data.append(line_trace(res.norm[order][ok], res.reaching[order][ok], name, run_colour(i), 1.0,
                           mode="markers+lines", marker={"size": 6}))
-        data.append(_line(res.norm[order][[0, -1]], [res.bound_reaching] * 2, f"T_r (42) = {res.bound_reaching:.3f} s",
+        data.append(line_trace(res.norm[order][[0, -1]], [res.bound_reaching] * 2, f"T_r (42) = {res.bound_reaching:.3f} s",
                           run_colour(i), 1.2, line={"dash": "dash"}))
-    layout = _layout("Reaching time against the distance of the initial state",
-                     xaxis=_axis("|x(0)|", type="log"), yaxis=_axis("reaching time (s)", rangemode="tozero"),
+    layout = layout_spec("Reaching time against the distance of the initial state",
+                     xaxis=axis_spec("|x(0)|", type="log"), yaxis=axis_spec("reaching time (s)", rangemode="tozero"),
                      shapes=[], annotations=[])
     layout["yaxis"]["range"] = [0.0, 1.15 * max(linear.bound_reaching, float(np.nanmax(linear.reaching)))]
     layout["legend"]["y"] = -0.22

@@ -333,10 +333,6 @@ LOAD_WINDOW = 2.0
 SWING_SECONDS = 3.0
 
 
-def _bounds(sc: Scenario, channel: int = 0, controller: str = "nfntsmc"):
-    return channel_bounds(sc, channel, controller)
-
-
 def _reach(tr: Trace, channel: int = 0) -> float:
     """The run's reaching time on one channel (NaN if it never reaches)."""
     return float(reaching_time(tr)[channel])
@@ -382,7 +378,7 @@ def sweep(overrides: tuple[str, ...] = ()) -> Sweep:
     sc = apply_overrides(load_preset(SWEEP_PRESET), ["t_final=6", "options.max_samples=3000", *overrides])
     states = [(r * a, r * b) for a, b in SWEEP_DIRECTIONS for r in SWEEP_RADII]
     res = run_batch(sc, [{"x0": x0} for x0 in states], runs=[0])
-    b = _bounds(sc)
+    b = channel_bounds(sc, 0, "nfntsmc")
     return Sweep(
         norm=np.array([math.hypot(*x) for x in states]),
         reaching=res.value("reaching_time", 0)[:, 0],
@@ -399,13 +395,13 @@ def sweep(overrides: tuple[str, ...] = ()) -> Sweep:
 
 def _tr_text(sc: Scenario, channel: int = 0, controller: str = "nfntsmc") -> str:
     """T_r (42) as the Metrics tab's bound table shows it."""
-    return g3(_bounds(sc, channel, controller).reaching)
+    return g3(channel_bounds(sc, channel, controller).reaching)
 
 
 def facts_welcome() -> Facts:
     sh = shown("arm-test1")
     sc = sh.scenario
-    b = [_bounds(sc, c) for c in (0, 1)]
+    b = [channel_bounds(sc, c, "nfntsmc") for c in (0, 1)]
     f = Facts({"Tr": g3(b[0].reaching), "T": g3(b[0].total), "n_steps": f"{sc.n_steps:,}", "dt": g3(sc.dt),
                "s_tol": g3(S_TOL), "delta": g3(sc.gain("delta"))})
     f.cell("r1", sh, "NFNTSMC", "reaching", 0)
@@ -482,8 +478,8 @@ def facts_fixed_time() -> Facts:
     ok_f, ok_l = np.isfinite(fixed.reaching), np.isfinite(linear.reaching)
     reach = [r["reaching"] for r in sh.rows]
     settle = [r["settling"] for r in sh.rows]
-    b = _bounds(sc)
-    bl = _bounds(apply_overrides(sc, list(NEAR_LINEAR)))
+    b = channel_bounds(sc, 0, "nfntsmc")
+    bl = channel_bounds(apply_overrides(sc, list(NEAR_LINEAR)), 0, "nfntsmc")
     return Facts({
         "n": str(fixed.norm.size), "rmin": g3(fixed.norm.min()), "rmax": g3(fixed.norm.max()),
         "f_small": f3(fixed.reaching[small]), "f_large": f3(fixed.reaching[large]),
@@ -606,7 +602,7 @@ def facts_critical() -> Facts:
     a2, b2, phi2 = sc.gain("alpha2"), sc.gain("beta2"), sc.gain("phi2")
     f.update({"a2": g3(a2), "b2": g3(b2), "ratio": g3(b2 / a2),
               "Tr_d": _tr_text(sc), "Tr_p": _tr_text(log_p.scenario),
-              "Tr_ratio": f"{_bounds(sc).reaching / _bounds(log_p.scenario).reaching:.1f}",
+              "Tr_ratio": f"{channel_bounds(sc, 0, 'nfntsmc').reaching / channel_bounds(log_p.scenario, 0, 'nfntsmc').reaching:.1f}",
               "log_d": g3(_log_term(a2, b2, phi2, False)), "log_p": g3(_log_term(a2, b2, phi2, True))})
     f.cell("log_reach", log_d, "NFNTSMC", "reaching", version=1)
     # 2. ω̇
@@ -617,7 +613,7 @@ def facts_critical() -> Facts:
     f.cell("od_u", od_p, "NFNTSMC", "max_u", version=3)
     # 3. the reaching exponent
     rx_d, rx_p = shown("vdp-test3"), shown("vdp-test3", ("options.reaching_as_printed=true",))
-    tr3 = _bounds(rx_d.scenario).reaching
+    tr3 = channel_bounds(rx_d.scenario, 0, "nfntsmc").reaching
     f["Tr3"] = g3(tr3)
     f["Tr_l2"] = _tr_text(rx_p.scenario)
     rp = [r for r in rx_p.rows]
@@ -715,7 +711,7 @@ def facts_observer_init() -> Facts:
 
 def facts_live() -> Facts:
     sc = load_preset("arm-test2")
-    b = [_bounds(sc, c) for c in (0, 1)]
+    b = [channel_bounds(sc, c, "nfntsmc") for c in (0, 1)]
     return Facts({"Tr": g3(max(x.reaching for x in b)), "m2": g3(sc.plant.params.m2)})  # type: ignore[union-attr]
 
 

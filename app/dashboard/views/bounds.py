@@ -1,31 +1,13 @@
-"""Theorem 2's time bounds for the current gains, per channel and controller (no simulation needed)."""
+"""Theorem 2's time bounds for the current gains, per channel and controller (no simulation needed).
+
+The bounds themselves are :func:`ftsmc.core.bounds.scenario_bounds`; this module only picks the
+controller the dashboard's charts mark.
+"""
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
-import math
-
-from ftsmc.core.bounds import has_theorem2_bounds, theorem2_bounds
+from ftsmc.core.bounds import Bounds, scenario_bounds
 from ftsmc.core.scenario import Scenario
-
-_BOUND_GAINS = ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")
-
-
-@dataclass(frozen=True)
-class ChannelBounds:
-    controller: str
-    reaching: float  # T_r (42)
-    sliding: float  # T_s (45)
-
-    @property
-    def applies(self) -> bool:
-        """False for the classical SMC baseline: no fixed-time bound exists, the values are NaN."""
-        return has_theorem2_bounds(self.controller)
-
-    @property
-    def total(self) -> float:  # T (47)
-        return self.reaching + self.sliding
 
 
 def headline_controller(sc: Scenario) -> str:
@@ -34,14 +16,6 @@ def headline_controller(sc: Scenario) -> str:
     return "nfntsmc" if "nfntsmc" in ctrls or not ctrls else ctrls[0]
 
 
-def channel_bounds(sc: Scenario, channel: int, controller: str | None = None) -> ChannelBounds:
-    ctrl = controller or headline_controller(sc)
-    if not has_theorem2_bounds(ctrl):
-        return ChannelBounds(ctrl, math.nan, math.nan)
-    b = theorem2_bounds(
-        **{k: sc.gain(k, channel) for k in _BOUND_GAINS},
-        controller=ctrl,
-        as_printed=sc.options.bounds_as_printed,
-        reaching_as_printed=sc.options.reaching_as_printed,
-    )
-    return ChannelBounds(ctrl, b.reaching, b.sliding)
+def channel_bounds(sc: Scenario, channel: int, controller: str | None = None) -> Bounds:
+    """T_r (42), T_s (45), T (47) of one channel for ``controller`` (default: :func:`headline_controller`)."""
+    return scenario_bounds(sc, controller or headline_controller(sc))[channel]

@@ -33,7 +33,8 @@ def _axis_names(sc: Scenario, channel: int) -> tuple[str, str]:
     return "x1", "x2"
 
 
-def _axis(title: str, rng: tuple[float, float] | None = None, **extra) -> dict:
+def axis_spec(title: str, rng: tuple[float, float] | None = None, **extra) -> dict:
+    """A plotly axis in the dashboard's look: titled, light grid, zero line; ``rng`` fixes the range."""
     ax = {"title": {"text": title}, "showgrid": True, "gridcolor": "#eee", "zeroline": True,
           "zerolinecolor": "#bbb", **extra}
     if rng is not None:
@@ -41,7 +42,8 @@ def _axis(title: str, rng: tuple[float, float] | None = None, **extra) -> dict:
     return ax
 
 
-def _layout(title: str, **extra) -> dict:
+def layout_spec(title: str, **extra) -> dict:
+    """A plotly layout in the dashboard's look: small left title, legend under the plot."""
     return {
         "title": {"text": title, "x": 0.01, "font": {"size": 14}},
         "margin": _MARGIN,
@@ -53,7 +55,8 @@ def _layout(title: str, **extra) -> dict:
     }
 
 
-def _line(x: np.ndarray, y: np.ndarray, name: str, colour: str, width: float = 2.0, **extra) -> dict:
+def line_trace(x: np.ndarray, y: np.ndarray, name: str, colour: str, width: float = 2.0, **extra) -> dict:
+    """A plotly line as a plain dict (validated once by ``go.Figure``, ten times cheaper than the object API)."""
     return {"type": "scatter", "mode": "lines", "x": x, "y": y, "name": name,
             "line": {"color": colour, "width": width, **extra.pop("line", {})}, **extra}
 
@@ -95,7 +98,7 @@ def _surface_pieces(sc: Scenario, channel: int, x_lo: float, x_hi: float, n: int
     for k, lo, hi in region_bounds(delta, x_lo, x_hi):
         # The inner region is tiny at full scale: sample each piece on its own so it keeps its shape.
         x = np.linspace(lo, hi, max(24, int(n * (hi - lo) / (x_hi - x_lo))))
-        out.append(_line(x, surface_x2(sc, "nfntsmc", x, channel), f"s = 0 (17), {REGION_SHORT[k]}",
+        out.append(line_trace(x, surface_x2(sc, "nfntsmc", x, channel), f"s = 0 (17), {REGION_SHORT[k]}",
                          REGION_LINE_COLOURS[k], 4.5, legendgroup=f"region{k}", showlegend=k not in shown, opacity=0.75,
                          hovertemplate=f"{REGION_TEXT[k]} = 0<extra>{REGION_SHORT[k]}</extra>"))
         shown.add(k)
@@ -104,7 +107,7 @@ def _surface_pieces(sc: Scenario, channel: int, x_lo: float, x_hi: float, n: int
 
 def _rival_surfaces(sc: Scenario, channel: int, x: np.ndarray) -> list[dict]:
     return [
-        _line(x, surface_x2(sc, ctrl, x, channel), _SURFACE_NAME[ctrl], "#777", 1.5,
+        line_trace(x, surface_x2(sc, ctrl, x, channel), _SURFACE_NAME[ctrl], "#777", 1.5,
               line={"dash": "dash" if ctrl == "fntsmc" else "dot"}, hoverinfo="skip")
         for ctrl in ("fntsmc", "ntsmc") if any(r.controller == ctrl for r in sc.runs)
     ]
@@ -116,7 +119,7 @@ def _trajectories(traces: list[Trace], channel: int, max_points: int) -> list[di
         idx = stride_indices(tr.t.size, max_points)
         e1, e2 = tr["e1"][idx, channel], tr["e2"][idx, channel]
         colour = run_colour(i)
-        out.append(_line(e1, e2, tr.label, colour, 2.0, legendgroup=tr.label,
+        out.append(line_trace(e1, e2, tr.label, colour, 2.0, legendgroup=tr.label,
                          hovertemplate="x1 = %{x:.4g}<br>x2 = %{y:.4g}"))
         out.append({"type": "scatter", "mode": "markers", "x": e1[:1], "y": e2[:1], "legendgroup": tr.label,
                     "marker": {"color": colour, "size": 9}, "showlegend": False, "hoverinfo": "skip"})
@@ -146,8 +149,8 @@ def phase_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int =
         traces, channel, PLOT_POINTS)
     ax1, ax2 = _axis_names(sc, channel)
     joint = f", joint {channel + 1}" if sc.channels > 1 else ""
-    layout = _layout(f"Phase plane{joint}: reach s = 0, then slide along it (Fig. 2)",
-                     xaxis=_axis(ax1, (x_lo, x_hi)), yaxis=_axis(ax2, (y_lo, y_hi)), shapes=shapes,
+    layout = layout_spec(f"Phase plane{joint}: reach s = 0, then slide along it (Fig. 2)",
+                     xaxis=axis_spec(ax1, (x_lo, x_hi)), yaxis=axis_spec(ax2, (y_lo, y_hi)), shapes=shapes,
                      annotations=annotations, datarevision=rev)
     return go.Figure({"data": data, "layout": layout})
 
@@ -183,10 +186,10 @@ def zoom_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 
     data = _surface_pieces(sc, channel, -x_lim, x_lim, n=300)
     for i, tr in enumerate(traces):
         x, y = _inside_window(tr["e1"][:, channel], tr["e2"][:, channel], 1.2 * x_lim, 1.2 * y_lim, PLOT_POINTS)
-        data.append(_line(x, y, tr.label, run_colour(i), 1.5, connectgaps=False))
+        data.append(line_trace(x, y, tr.label, run_colour(i), 1.5, connectgaps=False))
     ax1, ax2 = _axis_names(sc, channel)
-    layout = _layout(f"Zoom on |x1| ≤ δ = {delta:g}: the sine patch (16) and region R",
-                     xaxis=_axis(ax1, (-x_lim, x_lim)), yaxis=_axis(ax2, (-y_lim, y_lim)), shapes=shapes,
+    layout = layout_spec(f"Zoom on |x1| ≤ δ = {delta:g}: the sine patch (16) and region R",
+                     xaxis=axis_spec(ax1, (-x_lim, x_lim)), yaxis=axis_spec(ax2, (-y_lim, y_lim)), shapes=shapes,
                      annotations=annotations, showlegend=False, datarevision=rev)
     return go.Figure({"data": data, "layout": layout})
 
@@ -220,11 +223,11 @@ def fig1_figure(sc: Scenario, channel: int = 0) -> go.Figure:
     x, w0, w1, ref, xs, t0, t1 = fig1_data(g["phi1"], g["delta"], g["theta"], g["alpha1"], g["beta1"])
     c0, c1 = "#D55E00", "#0072B2"
     data = [
-        _line(x, ref, "sig(x1)^φ1: infinite slope at 0 (singular)", "#999", 1.5, line={"dash": "dot"}),
-        _line(x, w0, "ω0 (13): FNTSMC, NTSMC", c0, 2.5),
-        _line(x, w1, "ω1 (14): NFNTSMC", c1, 2.5),
-        _line(t0, xs, "x1(t) with ω0", c0, 2.5, xaxis="x2", yaxis="y2", showlegend=False),
-        _line(t1, xs, "x1(t) with ω1", c1, 2.5, xaxis="x2", yaxis="y2", showlegend=False),
+        line_trace(x, ref, "sig(x1)^φ1: infinite slope at 0 (singular)", "#999", 1.5, line={"dash": "dot"}),
+        line_trace(x, w0, "ω0 (13): FNTSMC, NTSMC", c0, 2.5),
+        line_trace(x, w1, "ω1 (14): NFNTSMC", c1, 2.5),
+        line_trace(t0, xs, "x1(t) with ω0", c0, 2.5, xaxis="x2", yaxis="y2", showlegend=False),
+        line_trace(t1, xs, "x1(t) with ω1", c1, 2.5, xaxis="x2", yaxis="y2", showlegend=False),
     ]
     shapes = [{"type": "line", "xref": "x", "yref": "y domain", "x0": g["delta"], "x1": g["delta"], "y0": 0, "y1": 1,
                "line": {"color": BOUND_COLOUR, "dash": "dash", "width": 1}}]
@@ -236,11 +239,11 @@ def fig1_figure(sc: Scenario, channel: int = 0) -> go.Figure:
         {"text": "δ", "x": g["delta"], "xref": "x", "y": 0.02, "yref": "y domain", "showarrow": False,
          "xanchor": "left", "font": {"color": BOUND_COLOUR}},
     ]
-    layout = _layout(
+    layout = layout_spec(
         f"Fig. 1 (δ = {g['delta']:g}, φ1 = {g['phi1']:g}, θ = {g['theta']:g})",
-        xaxis=_axis("x1", domain=[0.0, 0.43]), yaxis=_axis("ω(x1)"),
-        xaxis2=_axis("t (s)", domain=[0.57, 1.0], anchor="y2"),
-        yaxis2=_axis("x1", anchor="x2", type="log", exponentformat="power"),
+        xaxis=axis_spec("x1", domain=[0.0, 0.43]), yaxis=axis_spec("ω(x1)"),
+        xaxis2=axis_spec("t (s)", domain=[0.57, 1.0], anchor="y2"),
+        yaxis2=axis_spec("x1", anchor="x2", type="log", exponentformat="power"),
         shapes=shapes, annotations=annotations, margin={**_MARGIN, "t": 60},
     )
     layout["legend"]["y"] = -0.2
