@@ -62,6 +62,16 @@ def test_every_view_is_usable_on_a_projector(dash, browser, size) -> None:
         shot(page, f"lecture-{w}x{h}-3d")
         big_3d = _canvas_width(page)
         assert big_3d >= USABLE_WIDTH and big_3d >= standard_3d + 200, (standard_3d, big_3d)
+        png = page.locator("canvas").first.screenshot()
+        from PIL import Image  # noqa: PLC0415 - Pillow comes with viser
+        import io  # noqa: PLC0415
+        import numpy as np  # noqa: PLC0415
+
+        img = np.asarray(Image.open(io.BytesIO(png)).convert("RGB")).astype(int)
+        assert img.std() > 5.0, "the enlarged 3D view is blank"
+        # the valley's |x1| > 1 region: its purple (84, 39, 143) at opacity 0.45 on white, about (175, 145, 205)
+        purple = np.all(np.abs(img - np.array((175, 145, 205))) < 30, axis=-1)
+        assert purple.mean() > 0.01, "the Lyapunov valley is not drawn"
         font = page.evaluate("() => parseFloat(getComputedStyle(document.documentElement).fontSize)")
         assert font >= 1.1 * base_font  # larger type
         assert page.get_by_text("Screen", exact=True).first.is_visible()  # the way back stays on screen
@@ -77,6 +87,11 @@ def test_every_view_is_usable_on_a_projector(dash, browser, size) -> None:
         shot(page, f"lecture-{w}x{h}-series")
         series = _visible_width(page, ".uplot")
         assert series >= USABLE_WIDTH, series
+        page.get_by_role("tab", name="Metrics").click()
+        page.wait_for_timeout(600)
+        shot(page, f"lecture-{w}x{h}-metrics")
+        table = _visible_width(page, "table")
+        assert table >= USABLE_WIDTH, table
 
         _layout(page, "Standard")
         assert abs(_canvas_width(page) - standard_3d) < 30
