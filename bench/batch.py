@@ -7,7 +7,10 @@ Every figure is a ratio against the kernel measured in the same run, because the
   µs per step (the kernel's single-run speed, metrics not included);
 * map: ``ftsmc.core.gainmap.run_map`` of ``arm-test1`` (NFNTSMC, t_final 3 s, dt 1e-4) and of
   ``vdp-test1`` (NFNTSMC, 5 s), 40 x 40 cells over (alpha2, beta2); the ideal time is cells x
-  steps x single-run µs/step / cores, and the ratio map / ideal is reported (target <= 1.2);
+  steps x single-run µs/step / cores, and the ratio map / ideal is reported (target <= 1.2).
+  Because other processes take cores on a shared machine, the same ratio is also given in CPU
+  time (process CPU of the map against CPU µs/step x steps): the batch's own overhead
+  (validation, metrics, pool), which the load does not change, and the cores it kept busy;
 * threads: throughput of one batch on all cores against the same batch on one thread (target >= 1.8
   on 2 cores);
 * Dask: the same map on a ``distributed.LocalCluster`` of 2 worker processes (one thread each)
@@ -41,30 +44,37 @@ MAPS = (
 )
 
 
-def single_us_per_step(sc, reps: int) -> float:
+def single_us_per_step(sc, reps: int) -> tuple[float, float]:
+    """Median wall and CPU µs per step of one run (CPU time does not count waiting for a core)."""
     run = sc.runs[0]
     simulate(sc, run)  # warm: compile or cache load
-    times = []
+    wall, cpu = [], []
     for _ in range(reps):
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         simulate(sc, run)
-        times.append(time.perf_counter() - t0)
-    return statistics.median(times) / (sc.n_steps + 1) * 1e6
+        wall.append(time.perf_counter() - t0)
+        cpu.append(time.process_time() - c0)
+    n = sc.n_steps + 1
+    return statistics.median(wall) / n * 1e6, statistics.median(cpu) / n * 1e6
 
 
 def bench_map(name, overrides, xs, ys, n, reps, cores):
     sc = apply_overrides(load_preset(name), list(overrides))
-    us = single_us_per_step(sc, reps)
+    us, us_cpu = single_us_per_step(sc, reps)
     x, y = parse_axis(xs.format(n=n)), parse_axis(ys.format(n=n))
-    walls = []
+    walls, cpus = [], []
     for _ in range(max(1, reps // 2)):
+        c0 = time.process_time()
         res = run_map(sc, x, y)
+        cpus.append(time.process_time() - c0)
         walls.append(res.batch.elapsed)
-    wall = statistics.median(walls)
+    wall, cpu = statistics.median(walls), statistics.median(cpus)
     ideal = res.batch.steps * us * 1e-6 / cores
+    cpu_ideal = res.batch.steps * us_cpu * 1e-6
     return {"preset": name, "cells": n * n, "steps": res.batch.steps, "single_us_per_step": round(us, 4),
-            "map_s": round(wall, 2), "ideal_s": round(ideal, 2), "ratio_to_ideal": round(wall / ideal, 3),
-            "us_per_step_per_core": round(wall * cores / res.batch.steps * 1e6, 4),
+            "single_cpu_us_per_step": round(us_cpu, 4), "map_s": round(wall, 2), "ideal_s": round(ideal, 2),
+            "ratio_to_ideal": round(wall / ideal, 3), "map_cpu_s": round(cpu, 2),
+            "cpu_ratio": round(cpu / cpu_ideal, 3), "cores_used": round(cpu / wall, 2),
             "diverged": int((res.cell_status() == "diverged").sum()), "runs": walls}
 
 
@@ -120,7 +130,9 @@ def main(argv: list[str] | None = None) -> int:
         report["maps"].append(r)
         print(f"map {name} {n}x{n}: {r['map_s']:.2f} s for {r['steps']:.3g} steps; kernel single run "
               f"{r['single_us_per_step']:.3f} us/step -> ideal {r['ideal_s']:.2f} s on {cores} cores; "
-              f"ratio {r['ratio_to_ideal']:.3f} (target <= 1.2; {target:g} s target for 40x40)")
+              f"ratio {r['ratio_to_ideal']:.3f} (target <= 1.2; {target:g} s target for 40x40); CPU: "
+              f"{r['map_cpu_s']:.1f} s against {r['single_cpu_us_per_step']:.3f} CPU us/step x steps = "
+              f"ratio {r['cpu_ratio']:.3f} (the batch's own overhead), {r['cores_used']:.2f} cores busy on average")
     t = bench_threads(args.reps)
     report["threads"] = t
     print(f"threads: {t['variants']} arm runs, 1 thread {t['one_thread_s']:.2f} s, 2 threads {t['two_threads_s']:.2f} s, "
