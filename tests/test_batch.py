@@ -145,3 +145,17 @@ def test_unreachable_scheduler_is_one_clear_error() -> None:
         from ftsmc.core.batch import dask_client
 
         dask_client("tcp://127.0.0.1:9", timeout=1)
+
+
+def test_every_kind_of_variant_is_a_single_run_bit_for_bit() -> None:
+    sc = _short("arm-test2", 0.3)
+    variants = [["plant.params.m2=2.0"], ["disturbance.amp=1.5,0.5"], ["disturbance.freq_hz=2"], ["dt=2e-4"],
+                ["x0=0.5,1.0,0.1,0.0"], ["init.v=2"], ["alpha4[0]=3", "options.noise_std=0.01"]]
+    res = run_batch(sc, variants, runs=[0], workers=2, chunk=1)
+    assert list(res.variant_status()) == ["ok"] * len(variants)
+    for i, v in enumerate(variants):
+        one = apply_overrides(sc, v)
+        m = all_metrics(simulate(one, one.runs[0]))
+        for k, name in enumerate(METRICS):
+            np.testing.assert_array_equal(res.values[i, 0, k], np.asarray(m[name], dtype=float), err_msg=f"{v} {name}")
+    assert res.steps == sum(apply_overrides(sc, v).n_steps + 1 for v in variants)
