@@ -176,3 +176,17 @@ def test_the_phase_plane_marks_each_arrival_on_s_0_and_draws_the_linear_surface(
     assert len(lines) == 1  # one line for smc and smc_bl, which share it
     c = sc.gain("smc_c")
     assert np.allclose(lines[0].y, -c * np.asarray(lines[0].x))
+
+
+def test_log_axes_are_labelled_at_powers_of_ten(arm2) -> None:
+    sc, traces = arm2
+    for spec in build_plots(sc, traces, log={"s", "D_err"}):
+        if spec.scales["y"].get("distr") != 3:
+            assert "splits" not in spec.axes[1]
+            continue
+        splits, values = spec.axes[1]["splits"], spec.axes[1]["values"]
+        assert 2 <= len(splits) <= 8 and len(values) == len(splits)
+        assert all(float(v) == pytest.approx(x) for v, x in zip(values, splits))  # "1e-6" reads as 1e-6
+        lines = [spec.data[k] for k, s in enumerate(spec.series) if k and s.get("scale") != "mark"]
+        top = max(np.nanmax(y) for y in lines)
+        assert splits[-1] >= top / 10  # the ticks span the data, not a fixed range

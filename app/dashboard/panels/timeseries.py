@@ -201,6 +201,19 @@ def _u_range(lines: list, t: np.ndarray, traces: list[Trace]) -> tuple[tuple[flo
     return (lo - pad, hi + pad), words
 
 
+def _decades(ys: list[np.ndarray], most: int = 8) -> dict:
+    """Ticks at powers of ten spanning the data, labelled 1e-6 ... (uPlot's own labels of a log axis
+    round everything below 1e-3 to "0"); at most ``most`` of them."""
+    vals = np.concatenate([y[np.isfinite(y) & (y > 0)] for y in ys] + [np.zeros(0)])
+    if vals.size == 0:
+        return {}
+    lo, hi = int(np.floor(np.log10(vals.min()))), int(np.ceil(np.log10(vals.max())))
+    every = max(1, -(-(hi - lo + 1) // most))
+    powers = [k for k in range(lo, hi + 1) if (k - hi) % every == 0]
+    return {"splits": tuple(10.0**k for k in powers),
+            "values": tuple("1" if k == 0 else "10" if k == 1 else f"1e{k}" for k in powers)}
+
+
 def _positive(y: np.ndarray) -> np.ndarray:
     """Zeros (and negatives) become gaps: a log axis cannot show them."""
     out = np.array(y, dtype=np.float64)
@@ -348,7 +361,10 @@ def build_plots(sc: Scenario, traces: list[Trace], channel: int = 0, buckets: in
         if x.size > 1 and x[-1] > x[0]:
             x_scale = {"time": False, "auto": False, "range": (float(x[0]), float(x[-1]))}
         scales = {"x": x_scale, "y": y_scale, _MARK_SCALE: {"auto": False, "range": (0.0, 1.0)}}
-        axes = ({"scale": "x", "label": "t (s)"}, {"scale": "y", "label": ch.unit})
+        y_axis: dict = {"scale": "y", "label": ch.unit}
+        if ch.log:
+            y_axis.update(_decades([y for y, sr in zip(data[1:], series[1:]) if sr.get("scale") != _MARK_SCALE]))
+        axes = ({"scale": "x", "label": "t (s)"}, y_axis)
         specs.append(UplotSpec(ch.key, ch.title, tuple(data), tuple(series), scales, axes))
     return specs
 
