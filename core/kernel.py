@@ -1,8 +1,12 @@
 """The sampled-data closed loop: one jitted, allocation-free step loop for both plants.
 
-At each step k (t = k dt) the loop measures the state (optionally with noise on x2), evaluates the
-control law once, evaluates the observer (18) and adaptive law (22)-(24) once, records the signals,
-advances the observer states one Euler step and the plant one RK4 step with u held over the step.
+At each plant step k (t = k h, h = dt) the loop, when k is a controller sample (every Ts = n h),
+measures the state (noise on positions and velocities, encoder quantization, velocities from
+finite differences: all optional), evaluates the control law, the observer (18) and the adaptive
+law (22)-(24) once and holds them; at every plant step it passes the command through the actuator
+(input delay, first-order lag, rate limit, saturation: all optional), records the signals,
+advances the observer one Euler step of Ts at a sample and the plant one RK4 step of h with the
+applied u held. With every option off (n = 1) it is the loop of the paper, sampled at h.
 Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`ftsmc.core.simulate`.
 """
 
@@ -15,11 +19,13 @@ from numba import njit
 
 from .controllers import reaching, surface
 from .layout import (
-    ARM, EXPLODED, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED, F_GRAVITY_PRINTED,
-    F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED, NONFINITE, OK,
-    S_CHI, S_D, S_D_DOT, S_D_EXT, S_D_HAT, S_E1, S_E2, S_EPS, S_LAMBDA, S_S, S_U, S_V, S_V1, S_X1,
-    S_X2, S_XD1, S_XD2, STATE_LIMIT, TERM_CONST, TERM_COS, TERM_EXP, TERM_SIN, X_CHI, X_D_HAT,
-    X_D_PREV, X_DQ, X_E_PREV, X_PHI, X_Q, X_V, X_V1,
+    A_LAG, A_QUANTUM, A_RATE_MAX, A_U_MAX, ARM, EXPLODED, F_ACTUATOR, F_CORIOLIS_PRINTED, F_DELAY,
+    F_DIST_ACCEL, F_FEEDFORWARD_PRINTED, F_GRAVITY_PRINTED, F_LAMBDA_DIFF, F_NOISE, F_NS, F_OBS_COMMANDED,
+    F_OBSERVER, F_OMEGA_DOT_PRINTED, F_POS_NOISE, F_REACHING_PRINTED, F_SENSOR, F_VEL_DIFF, N_STATE,
+    NONFINITE, OK, S_CHI, S_D, S_D_DOT, S_D_EXT, S_D_HAT, S_E1, S_E2, S_EPS, S_LAMBDA, S_S, S_U, S_U_CMD,
+    S_V, S_V1, S_X1, S_X2, S_XD1, S_XD2, STATE_LIMIT, TERM_CONST, TERM_COS, TERM_EXP, TERM_SIN, X_CHI,
+    X_D_HAT, X_D_PREV, X_DQ, X_E1, X_E2, X_E_PREV, X_EPS, X_LAM, X_N_RATE, X_N_SAT, X_PHI, X_Q, X_S,
+    X_U_APP, X_U_CMD, X_U_TGT, X_V, X_V1, X_Y1_PREV,
 )
 from .observer import adaptive_rates, e_loop, estimate_rate
 from .plants import arm_accel, arm_bias, arm_mass, solve2, vdp_drift
@@ -116,6 +122,7 @@ def run_kernel(
     p_nom: np.ndarray,
     dist: np.ndarray,
     des: np.ndarray,
+    A: np.ndarray,
     X: np.ndarray,
     k0: int,
     dt: float,
@@ -126,13 +133,19 @@ def run_kernel(
     out: np.ndarray,
     tout: np.ndarray,
 ) -> tuple[int, int, int]:
-    """Evaluate the loop at steps k0 ... k0 + n_eval - 1, advancing the state ``X`` in place.
+    """Evaluate the loop at plant steps k0 ... k0 + n_eval - 1, advancing the state ``X`` in place.
 
-    ``X[row, channel]`` (rows in ftsmc.core.layout: X_Q ... X_D_PREV) is the resumable state, so a run
-    can be continued chunk by chunk with new gains or flags in between (live mode). The state is
-    advanced after every evaluation except the last one when ``advance_last`` is false (a whole
-    run then ends with a recorded sample at t_final). ``out[row, signal, channel]`` is filled every
-    ``stride`` evaluations; ``noise`` has one row per evaluation when noise is on.
+    ``X[row, channel]`` (rows in ftsmc.core.layout: X_Q ... X_N_RATE, then the delay line) is the
+    resumable state, so a run can be continued chunk by chunk with new gains or flags in between
+    (live mode). The state is advanced after every evaluation except the last one when
+    ``advance_last`` is false (a whole run then ends with a recorded sample at t_final).
+    ``out[row, signal, channel]`` is filled every ``stride`` evaluations; ``noise[step, kind,
+    channel]`` holds the velocity (kind 0) and position (kind 1) noise of each step when it is on.
+
+    The controller, observer and adaptive law run at the plant steps that are multiples of
+    ``flags[F_NS]`` (Ts = F_NS dt) and are held in between; the actuator (delay line, lag, rate
+    limit, saturation: ``A``) acts at every plant step, and RK4 integrates the plant with the
+    applied input held over each step.
 
     Returns (status, evaluations done, rows written); status is OK, NONFINITE or EXPLODED
     (|state| > STATE_LIMIT).
@@ -146,6 +159,16 @@ def run_kernel(
     has_noise = flags[F_NOISE] != 0
     cor, grav = flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0
     dist_accel = flags[F_DIST_ACCEL] != 0
+    ns = max(1, flags[F_NS])
+    delay = flags[F_DELAY]
+    has_act = flags[F_ACTUATOR] != 0
+    has_sens = flags[F_SENSOR] != 0
+    pos_noise = flags[F_POS_NOISE] != 0
+    vel_diff = flags[F_VEL_DIFF] != 0
+    obs_cmd = flags[F_OBS_COMMANDED] != 0
+    # The observer's input differs from the u just computed: re-evaluate its model with it.
+    shaped_input = has_act or delay > 0 or obs_cmd
+    dtc = ns * dt  # the controller's sample time Ts (exactly dt when ns = 1)
     exact_model = p_true.shape == p_nom.shape  # the simulated plant is the controller's model
     for i in range(p_true.shape[0]):
         exact_model = exact_model and p_true[i] == p_nom[i]
@@ -160,54 +183,123 @@ def run_kernel(
     chi = X[X_CHI]
     e_prev = X[X_E_PREV]
     d_prev = X[X_D_PREV]
+    u_cmd = X[X_U_CMD]
+    u_tgt = X[X_U_TGT]
+    u = X[X_U_APP]
+    y1_prev = X[X_Y1_PREV]
     y1 = np.zeros(2)
     y2 = np.zeros(2)
     a_cmd = np.zeros(2)
-    u = np.zeros(2)
     rates = np.zeros((5, 2))  # phi', D_hat', v', v1', chi'
     row = 0
     status = OK
     k = 0
+    m1 = m2 = 0.0
     for k in range(n_eval):
-        t = (k0 + k) * dt
-        first = k0 + k == 0
+        kk = k0 + k
+        t = kk * dt
+        first = kk == 0
+        sample = ns == 1 or kk % ns == 0
         # every stride-th evaluation, and the last of a run, so a trace ends at t_final
-        record = row < out.shape[0] and ((k0 + k) % stride == 0 or (k == n_eval - 1 and not advance_last))
-        for c in range(nc):
-            y1[c] = q[c]
-            y2[c] = dq[c] + (noise[k, c] if has_noise else 0.0)
+        record = row < out.shape[0] and (kk % stride == 0 or (k == n_eval - 1 and not advance_last))
+        h1 = h2 = m11 = m12 = m22 = 0.0
+        if sample:
+            for c in range(nc):
+                if has_sens:
+                    yq = q[c] + (noise[k, 1, c] if pos_noise else 0.0)
+                    if A[A_QUANTUM, c] > 0.0:
+                        yq = A[A_QUANTUM, c] * math.floor(yq / A[A_QUANTUM, c] + 0.5)
+                    y1[c] = yq
+                    if vel_diff:
+                        # The first sample has no predecessor: it reads the initial velocity.
+                        y2[c] = dq[c] if first else (yq - y1_prev[c]) / dtc
+                    else:
+                        y2[c] = dq[c] + (noise[k, 0, c] if has_noise else 0.0)
+                    y1_prev[c] = yq
+                else:
+                    y1[c] = q[c]
+                    y2[c] = dq[c] + (noise[k, 0, c] if has_noise else 0.0)
 
-        # Control law, evaluated once per step on the measurement.
-        for c in range(nc):
-            xd, dxd, ddxd = signal(des, c, t)
-            e1 = y1[c] - xd
-            e2 = y2[c] - dxd
-            s, n_a, n_b = surface(ctrl, e1, e2, G, K, c)
-            r = reaching(ctrl, s, G, c, reach_pr)
-            shaped = (n_a + n_b * (e2 if omdot_pr else 1.0)) * e2
-            a_cmd[c] = (dxd if ff_pr else ddxd) - d_hat[c] - shaped - r
-            if record:
+            # Control law, evaluated once per sample on the measurement.
+            for c in range(nc):
+                xd, dxd, ddxd = signal(des, c, t)
+                e1 = y1[c] - xd
+                e2 = y2[c] - dxd
+                s, n_a, n_b = surface(ctrl, e1, e2, G, K, c)
+                r = reaching(ctrl, s, G, c, reach_pr)
+                shaped = (n_a + n_b * (e2 if omdot_pr else 1.0)) * e2
+                a_cmd[c] = (dxd if ff_pr else ddxd) - d_hat[c] - shaped - r
+                X[X_E1, c] = e1
+                X[X_E2, c] = e2
+                X[X_S, c] = s
+                if record:
+                    out[row, S_XD1, c] = xd
+                    out[row, S_XD2, c] = dxd
+            if plant == ARM:
+                h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], p_nom, cor, grav)
+                m11, m12, m22 = arm_mass(y1[1], p_nom)
+                u_cmd[0] = h1 + m11 * a_cmd[0] + m12 * a_cmd[1]
+                u_cmd[1] = h2 + m12 * a_cmd[0] + m22 * a_cmd[1]
+                # The nominal model at the measurement, from the terms just computed (as nominal_accel would).
+                m1, m2 = solve2(m11, m12, m22, u_cmd[0] - h1, u_cmd[1] - h2)
+            else:
+                f0 = vdp_drift(y1[0], y2[0], p_nom)
+                u_cmd[0] = a_cmd[0] - f0
+                m1, m2 = f0 + u_cmd[0], 0.0
+            # The input delay line: the actuator receives the command of `delay` samples ago
+            # (zero before the first one arrives).
+            if delay > 0:
+                slot = N_STATE + (kk // ns) % delay
+                for c in range(nc):
+                    u_tgt[c] = X[slot, c]
+                    X[slot, c] = u_cmd[c]
+            else:
+                for c in range(nc):
+                    u_tgt[c] = u_cmd[c]
+            if not has_act:
+                for c in range(nc):
+                    u[c] = u_tgt[c]
+        elif record:
+            for c in range(nc):
+                xd, dxd = signal(des, c, t)[:2]
                 out[row, S_XD1, c] = xd
                 out[row, S_XD2, c] = dxd
-                out[row, S_E1, c] = e1
-                out[row, S_E2, c] = e2
-                out[row, S_S, c] = s
-        h1 = h2 = m11 = m12 = m22 = 0.0
-        if plant == ARM:
-            h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], p_nom, cor, grav)
-            m11, m12, m22 = arm_mass(y1[1], p_nom)
-            u[0] = h1 + m11 * a_cmd[0] + m12 * a_cmd[1]
-            u[1] = h2 + m12 * a_cmd[0] + m22 * a_cmd[1]
-            # The nominal model at the measurement, from the terms just computed (as nominal_accel would).
-            m1, m2 = solve2(m11, m12, m22, u[0] - h1, u[1] - h2)
-        else:
-            f0 = vdp_drift(y1[0], y2[0], p_nom)
-            u[0] = a_cmd[0] - f0
-            m1, m2 = f0 + u[0], 0.0
+
+        # The actuator, at every plant step: first-order lag, then rate limit, then saturation.
+        # The output stays within u_max and moves at most rate_max dt per step.
+        if has_act:
+            for c in range(nc):
+                x = u[c] + A[A_LAG, c] * (u_tgt[c] - u[c])
+                step = A[A_RATE_MAX, c] * dt
+                if x - u[c] > step:
+                    x = u[c] + step
+                    X[X_N_RATE, c] += 1.0
+                elif u[c] - x > step:
+                    x = u[c] - step
+                    X[X_N_RATE, c] += 1.0
+                lim = A[A_U_MAX, c]
+                if x > lim:
+                    x = lim
+                    X[X_N_SAT, c] += 1.0
+                elif x < -lim:
+                    x = -lim
+                    X[X_N_SAT, c] += 1.0
+                u[c] = x
+
+        if sample and shaped_input:
+            # The observer sees the applied input (default), or the command (to show windup).
+            w0 = u_cmd[0] if obs_cmd else u[0]
+            w1 = u_cmd[1] if obs_cmd else u[1]
+            if plant == ARM:
+                m1, m2 = solve2(m11, m12, m22, w0 - h1, w1 - h2)
+            else:
+                m1 = vdp_drift(y1[0], y2[0], p_nom) + w0
 
         # True acceleration (also RK4's first stage) and the lumped disturbance D it implies.
         d_t = (signal_value(dist, 0, t), signal_value(dist, 1, t) if nc > 1 else 0.0)
-        if exact_model and not has_noise and t < t_load:
+        # The measurement is the state and u the command: the nominal model's terms are reusable.
+        ideal = sample and not has_noise and not has_sens and not shaped_input
+        if ideal and exact_model and t < t_load:
             # The plant is the nominal model at the measured state: reuse its terms (same numbers).
             if plant != ARM:
                 a1, a2 = m1 + d_t[0], 0.0
@@ -218,46 +310,53 @@ def run_kernel(
         else:
             a1, a2 = true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], t, d_t[0], d_t[1], p_true, p_load,
                                 t_load, flags)
-        if has_noise:
-            n1, n2 = nominal_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], p_nom, flags)
-        else:
+        if ideal:
             n1, n2 = m1, m2  # the measurement is the state
+        else:
+            n1, n2 = nominal_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], p_nom, flags)
         lumped = (a1 - n1, a2 - n2)
         measured_model = (m1, m2)
         true_acc = (a1, a2)
 
         for c in range(nc):
-            lam = 0.0
-            eps = 0.0
-            if use_obs:
-                e = phi[c] - y2[c]
-                loop = e_loop(e, G, c)
-                dphi = measured_model[c] + d_hat[c] - loop
-                if lam_diff:
-                    e_dot = 0.0 if first else (e - e_prev[c]) / dt
-                else:
-                    e_dot = dphi - true_acc[c]
-                e_prev[c] = e
-                lam = e_dot + loop
-                dv, dv1, dchi, eps = adaptive_rates(lam, v[c], v1[c], chi[c], G, c)
-                rates[0, c] = dphi
-                rates[1, c] = estimate_rate(lam, v[c], G, c)
-                rates[2, c] = dv
-                rates[3, c] = dv1
-                rates[4, c] = dchi
+            if sample:
+                lam = 0.0
+                eps = 0.0
+                if use_obs:
+                    e = phi[c] - y2[c]
+                    loop = e_loop(e, G, c)
+                    dphi = measured_model[c] + d_hat[c] - loop
+                    if lam_diff:
+                        e_dot = 0.0 if first else (e - e_prev[c]) / dtc
+                    else:
+                        e_dot = dphi - true_acc[c]
+                    e_prev[c] = e
+                    lam = e_dot + loop
+                    dv, dv1, dchi, eps = adaptive_rates(lam, v[c], v1[c], chi[c], G, c)
+                    rates[0, c] = dphi
+                    rates[1, c] = estimate_rate(lam, v[c], G, c)
+                    rates[2, c] = dv
+                    rates[3, c] = dv1
+                    rates[4, c] = dchi
+                X[X_LAM, c] = lam
+                X[X_EPS, c] = eps
             if record:
                 out[row, S_X1, c] = q[c]
                 out[row, S_X2, c] = dq[c]
+                out[row, S_E1, c] = X[X_E1, c]
+                out[row, S_E2, c] = X[X_E2, c]
+                out[row, S_S, c] = X[X_S, c]
                 out[row, S_U, c] = u[c]
+                out[row, S_U_CMD, c] = u_cmd[c]
                 out[row, S_D_EXT, c] = d_t[c]
                 out[row, S_D, c] = lumped[c]
                 out[row, S_D_DOT, c] = 0.0 if first else (lumped[c] - d_prev[c]) / dt
                 out[row, S_D_HAT, c] = d_hat[c]
-                out[row, S_LAMBDA, c] = lam
+                out[row, S_LAMBDA, c] = X[X_LAM, c]
                 out[row, S_V, c] = v[c]
                 out[row, S_V1, c] = v1[c]
                 out[row, S_CHI, c] = chi[c]
-                out[row, S_EPS, c] = eps
+                out[row, S_EPS, c] = X[X_EPS, c]
             d_prev[c] = lumped[c]
         if record:
             tout[row] = t
@@ -266,14 +365,14 @@ def run_kernel(
             k += 1
             break
 
-        # Observer: one Euler step.
-        if use_obs:
+        # Observer: one Euler step over the sample time.
+        if use_obs and sample:
             for c in range(nc):
-                phi[c] += dt * rates[0, c]
-                d_hat[c] += dt * rates[1, c]
-                v[c] += dt * rates[2, c]
-                v1[c] += dt * rates[3, c]
-                chi[c] += dt * rates[4, c]
+                phi[c] += dtc * rates[0, c]
+                d_hat[c] += dtc * rates[1, c]
+                v[c] += dtc * rates[2, c]
+                v1[c] += dtc * rates[3, c]
+                chi[c] += dtc * rates[4, c]
 
         # Plant: one RK4 step with u held; stage one is the acceleration computed above.
         # Stages two and three share d(t + h).

@@ -34,20 +34,33 @@ TERM_IDS = {"sin": TERM_SIN, "cos": TERM_COS, "exp": TERM_EXP, "const": TERM_CON
 # Option flags.
 (F_OBSERVER, F_LAMBDA_DIFF, F_REACHING_PRINTED, F_OMEGA_DOT_PRINTED, F_FEEDFORWARD_PRINTED,
  F_CORIOLIS_PRINTED, F_GRAVITY_PRINTED, F_DIST_ACCEL, F_NOISE) = range(9)
-N_FLAGS = 9
+# The real loop (ftsmc.core.scenario.RealLoop): integers, not only switches. F_NS is the number of
+# plant steps h per controller sample Ts (1: the controller runs every step, as the paper's
+# continuous law does in the limit); F_DELAY the input delay in controller samples.
+(F_NS, F_DELAY, F_ACTUATOR, F_SENSOR, F_POS_NOISE, F_VEL_DIFF, F_OBS_COMMANDED) = range(9, 16)
+N_FLAGS = 16
+
+# Actuator and sensor parameters A[row, channel] (inf / 0 when a limit is off).
+A_U_MAX, A_RATE_MAX, A_LAG, A_QUANTUM = range(4)  # |u| limit, |du/dt| limit (per s), 1 - exp(-h/tau_a), encoder step
+N_ACT = 4
 
 # Recorded signals, per channel. Order matters only here and in ftsmc.core.trace.
 SIGNALS = (
     "x1", "x2", "xd1", "xd2", "e1", "e2", "s", "u", "d", "D", "D_dot",
-    "D_hat", "Lambda", "v", "v1", "chi", "eps",
+    "D_hat", "Lambda", "v", "v1", "chi", "eps", "u_cmd",
 )
 (S_X1, S_X2, S_XD1, S_XD2, S_E1, S_E2, S_S, S_U, S_D_EXT, S_D, S_D_DOT,
- S_D_HAT, S_LAMBDA, S_V, S_V1, S_CHI, S_EPS) = range(len(SIGNALS))
+ S_D_HAT, S_LAMBDA, S_V, S_V1, S_CHI, S_EPS, S_U_CMD) = range(len(SIGNALS))
 N_SIGNALS = len(SIGNALS)
 
 # Rows of the resumable state X[row, channel] the kernel reads and updates in place.
-(X_Q, X_DQ, X_PHI, X_D_HAT, X_V, X_V1, X_CHI, X_E_PREV, X_D_PREV) = range(9)
-N_STATE = 9
+# Rows X_U_CMD ... X_EPS hold what the controller computed at its last sample (the zero-order hold),
+# so a run resumed between two samples records and applies the same values; X_N_SAT / X_N_RATE
+# count the plant steps in which the saturation / rate limit cut the actuator's output. Rows from
+# N_STATE on are the input delay line (F_DELAY rows, a ring indexed by the sample number).
+(X_Q, X_DQ, X_PHI, X_D_HAT, X_V, X_V1, X_CHI, X_E_PREV, X_D_PREV,
+ X_U_CMD, X_U_TGT, X_U_APP, X_Y1_PREV, X_E1, X_E2, X_S, X_LAM, X_EPS, X_N_SAT, X_N_RATE) = range(20)
+N_STATE = 20
 
 # Kernel exit status.
 OK, NONFINITE, EXPLODED = 0, 1, 2

@@ -12,11 +12,10 @@ from dataclasses import replace
 
 import numpy as np
 
-from .kernel import run_kernel
-from .layout import CONTROLLER_IDS, N_SIGNALS, OK, SIGNALS, X_DQ, X_Q
-from .plants import arm_mass, pack_params
+from .layout import CONTROLLER_IDS, N_SIGNALS, N_STATE, OK, SIGNALS, X_DQ, X_Q, X_U_TGT
+from .plants import arm_mass, pack_params, solve2
 from .scenario import Run, Scenario
-from .simulate import divergence_message, initial_state, pack, pack_flags
+from .simulate import divergence_message, draw_noise, initial_state, loop_counts, pack, pack_flags, step_kernel
 
 
 class LiveRun:
@@ -52,12 +51,19 @@ class LiveRun:
     def _repack(self) -> None:
         # Noise is drawn per chunk in advance(), so the packed scenario carries none.
         sc = self._sc
-        pk = pack(replace(sc, options=replace(sc.options, noise_std=0.0)))
+        pk = pack(replace(sc, options=replace(sc.options, noise_std=0.0), loop=replace(sc.loop, pos_noise_std=0.0)))
         if self._true_m2 is not None:
             p = pack_params(sc.plant.params, m2=self._true_m2)
             pk = replace(pk, p_true=p, p_load=p, t_load=np.inf)
         self._pk = pk
         self._flags = pack_flags(sc, self.run)
+        X = getattr(self, "X", None)
+        if X is not None and X.shape[0] != N_STATE + pk.delay:
+            # A new input delay: a fresh delay line, filled with the command the actuator follows now.
+            new = np.zeros((N_STATE + pk.delay, 2))
+            new[:N_STATE] = X[:N_STATE]
+            new[N_STATE:] = X[X_U_TGT]
+            self.X = new
 
     def set_true_m2(self, m2: float) -> None:
         """Change the simulated arm's second mass now (the controller's nominal model keeps its own)."""
@@ -75,11 +81,13 @@ class LiveRun:
             self.X[X_DQ, 0] += impulse
             return
         m11, m12, m22 = arm_mass(self.X[X_Q, 1], self._pk.p_true)
-        b = np.zeros(2)
-        b[joint] = impulse
-        det = m11 * m22 - m12 * m12
-        self.X[X_DQ, 0] += (m22 * b[0] - m12 * b[1]) / det
-        self.X[X_DQ, 1] += (m11 * b[1] - m12 * b[0]) / det
+        dv1, dv2 = solve2(m11, m12, m22, impulse if joint == 0 else 0.0, impulse if joint == 1 else 0.0)
+        self.X[X_DQ, 0] += dv1
+        self.X[X_DQ, 1] += dv2
+
+    def loop_counts(self) -> dict[str, object]:
+        """Seconds of saturation and rate limiting so far, per channel."""
+        return loop_counts(self._sc, self.X)
 
     def advance(self, n: int) -> tuple[np.ndarray, dict[str, np.ndarray]]:
         """Simulate the next ``n`` steps; return their times and signals, one row per step."""
@@ -87,14 +95,11 @@ class LiveRun:
             raise RuntimeError(self.message)
         sc, pk = self._sc, self._pk
         nc = sc.channels
-        std = sc.options.noise_std
-        noise = self._rng.normal(0.0, std, size=(n, nc)) if std > 0 else np.zeros((1, nc))
+        noise = draw_noise(self._rng, sc, n)
         out = np.zeros((n, N_SIGNALS, nc))
         tout = np.zeros(n)
-        status, done, rows = run_kernel(
-            pk.plant, CONTROLLER_IDS[self.run.controller], self._flags, pk.G, pk.K, pk.p_true, pk.p_load,
-            pk.t_load, pk.p_nom, pk.dist, pk.des, self.X, self.k, sc.dt, n, True, 1, noise, out, tout,
-        )
+        status, done, rows = step_kernel(pk, CONTROLLER_IDS[self.run.controller], self._flags, self.X, self.k,
+                                         sc.dt, n, True, 1, noise, out, tout)
         self.k += done
         if status != OK:
             self.status = "diverged"

@@ -163,6 +163,44 @@ class Options:
     max_samples: int = 20_000  # the trace keeps at most this many samples per run
 
 
+#: Largest input delay, in controller samples (the delay line lives in the kernel's state).
+MAX_DELAY = 1000
+OBSERVER_INPUTS = ("applied", "commanded")
+
+
+@dataclass(frozen=True)
+class RealLoop:
+    """What hardware adds to the paper's loop; every default is the paper (ideal actuator, exact
+    sensors, the controller evaluated at every plant step dt).
+
+    Per-channel limits are one number per channel (``None``: no limit). The actuator acts in the
+    order input delay, first-order lag, rate limit, saturation, so the applied u never exceeds
+    ``u_max`` and never moves faster than ``rate_max``.
+    """
+
+    ts: float | None = None  # controller sample time Ts in s, a multiple of dt; None: Ts = dt
+    u_max: tuple[float, ...] | None = None  # |u_i| <= u_max_i (N m for the arm)
+    rate_max: tuple[float, ...] | None = None  # |du_i/dt| <= rate_max_i (per s)
+    tau_a: float = 0.0  # first-order actuator lag, s (0: none)
+    delay: int = 0  # input delay in controller samples
+    pos_noise_std: float = 0.0  # std of white noise on the measured positions (x1 / q)
+    quantum: float = 0.0  # encoder resolution of the measured positions (0: none)
+    vel_from_diff: bool = False  # velocities from finite differences of the measured positions
+    observer_input: str = "applied"  # the observer and adaptive law see the applied u, or the command
+
+    @property
+    def actuator(self) -> bool:
+        return self.u_max is not None or self.rate_max is not None or self.tau_a > 0.0
+
+    @property
+    def sensor(self) -> bool:
+        return self.pos_noise_std > 0.0 or self.quantum > 0.0 or self.vel_from_diff
+
+    def steps_per_sample(self, dt: float) -> int:
+        """Ts / dt, the plant steps per controller sample."""
+        return 1 if self.ts is None else int(round(self.ts / dt))
+
+
 @dataclass(frozen=True)
 class ObserverInit:
     """Initial states of the observer (18) and adaptive law (22)-(24); ``v`` None means eta1."""
@@ -186,6 +224,7 @@ class Scenario:
     desired: Signal
     options: Options = field(default_factory=Options)
     init: ObserverInit = field(default_factory=ObserverInit)
+    loop: RealLoop = field(default_factory=RealLoop)
     figures: tuple[int, ...] = ()
     description: str = ""
     notes: Mapping[str, str] = field(default_factory=dict)
@@ -197,6 +236,11 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         return int(round(self.t_final / self.dt))
+
+    @property
+    def ts(self) -> float:
+        """The controller's sample time Ts (dt unless ``loop.ts`` says otherwise)."""
+        return self.dt * self.loop.steps_per_sample(self.dt)
 
     def gain(self, name: str, channel: int = 0) -> float:
         return self.gains[name][channel]
@@ -411,10 +455,51 @@ def _init(v: Any) -> ObserverInit:
     )
 
 
+def _per_channel(key: str, v: Any, nc: int) -> tuple[float, ...] | None:
+    if v is None:
+        return None
+    if isinstance(v, list):
+        if len(v) != nc:
+            raise _fail(key, v, f"one number or a list of {nc} (one per channel)")
+        return tuple(_positive(f"{key}[{i}]", x) for i, x in enumerate(v))
+    return (_positive(key, v),) * nc
+
+
+def _real_loop(v: Any, nc: int, dt: float, t_final: float) -> RealLoop:
+    names = tuple(f.name for f in fields(RealLoop))
+    m = _mapping("loop", v, names)
+    ts = None
+    if m.get("ts") is not None:
+        ts = _positive("loop.ts", m["ts"])
+        n = ts / dt
+        if n < 1.0 - 1e-9 or abs(n - round(n)) > 1e-6 * n:
+            raise _fail("loop.ts", m["ts"], f"an integer multiple of dt ({dt:g} s)")
+        if ts > t_final:
+            raise _fail("loop.ts", m["ts"], f"ts <= t_final ({t_final:g})")
+    n_ts = 1 if ts is None else int(round(ts / dt))
+    delay = m.get("delay", 0)
+    if isinstance(delay, bool) or not isinstance(delay, int):
+        raise _fail("loop.delay", delay, "an integer number of controller samples")
+    budget = min(MAX_DELAY, int(round(t_final / dt)) // n_ts)
+    if not 0 <= delay <= budget:
+        raise _fail("loop.delay", delay, f"0 <= delay <= {budget} samples (delay Ts <= t_final, at most {MAX_DELAY})")
+    return RealLoop(
+        ts=ts,
+        u_max=_per_channel("loop.u_max", m.get("u_max"), nc),
+        rate_max=_per_channel("loop.rate_max", m.get("rate_max"), nc),
+        tau_a=_nonneg("loop.tau_a", m.get("tau_a", 0.0)),
+        delay=delay,
+        pos_noise_std=_nonneg("loop.pos_noise_std", m.get("pos_noise_std", 0.0)),
+        quantum=_nonneg("loop.quantum", m.get("quantum", 0.0)),
+        vel_from_diff=_bool("loop.vel_from_diff", m.get("vel_from_diff", False)),
+        observer_input=_string("loop.observer_input", m.get("observer_input", "applied"), OBSERVER_INPUTS),
+    )
+
+
 #: Keys a preset file may hold at its top level.
 TOP_KEYS = (
     "name", "title", "figures", "description", "plant", "gains", "disturbance", "desired",
-    "runs", "dt", "t_final", "options", "init", "notes",
+    "runs", "dt", "t_final", "options", "init", "loop", "notes",
 )
 
 
@@ -455,6 +540,7 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
         t_final=t_final,
         options=_options(m.get("options", {})),
         init=_init(m.get("init", {})),
+        loop=_real_loop(m.get("loop", {}), nc, dt, t_final),
         notes=notes,
     )
 
@@ -465,6 +551,14 @@ def _signal_to_list(sig: Signal) -> list:
 
 def _gain_value(values: tuple[float, ...]) -> float | list[float]:
     return values[0] if len(set(values)) == 1 else list(values)
+
+
+def _loop_to_dict(lp: RealLoop) -> dict[str, Any]:
+    d = asdict(lp)
+    for k in ("u_max", "rate_max"):
+        if d[k] is not None:
+            d[k] = _gain_value(d[k])
+    return d
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
@@ -494,6 +588,7 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         "t_final": sc.t_final,
         "options": asdict(sc.options),
         "init": init,
+        "loop": _loop_to_dict(sc.loop),
         "notes": dict(sc.notes),
     }
 

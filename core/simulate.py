@@ -17,6 +17,8 @@ import numpy as np
 from .functions import omega0_coeffs, omega_coeffs
 from .kernel import run_kernel
 from .layout import (
+    A_LAG, A_QUANTUM, A_RATE_MAX, A_U_MAX, F_ACTUATOR, F_DELAY, F_NS, F_OBS_COMMANDED, F_POS_NOISE,
+    F_SENSOR, F_VEL_DIFF, N_ACT, X_N_RATE, X_N_SAT,
     CONTROLLER_IDS, DELTA, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED,
     F_GRAVITY_PRINTED, F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED,
     N_COEFFS, N_FLAGS, N_GAINS, N_SIGNALS, N_STATE, NONFINITE, OK, PHI1, PLANT_IDS, S_D_DOT, SIGMA,
@@ -51,7 +53,8 @@ def pack_signal(sig: Signal, nc: int) -> np.ndarray:
 
 
 def pack_flags(sc: Scenario, run: Run) -> np.ndarray:
-    o = sc.options
+    """Switches and integer settings of the kernel (rows F_* of ftsmc.core.layout)."""
+    o, lp = sc.options, sc.loop
     flags = np.zeros(N_FLAGS, dtype=np.int64)
     flags[F_OBSERVER] = run.observer
     flags[F_LAMBDA_DIFF] = o.lambda_form == "difference"
@@ -62,15 +65,55 @@ def pack_flags(sc: Scenario, run: Run) -> np.ndarray:
     flags[F_GRAVITY_PRINTED] = o.gravity_as_printed
     flags[F_DIST_ACCEL] = o.disturbance_input == "acceleration"
     flags[F_NOISE] = o.noise_std > 0.0
+    flags[F_NS] = lp.steps_per_sample(sc.dt)
+    flags[F_DELAY] = lp.delay
+    flags[F_ACTUATOR] = lp.actuator
+    flags[F_SENSOR] = lp.sensor
+    flags[F_POS_NOISE] = lp.pos_noise_std > 0.0
+    flags[F_VEL_DIFF] = lp.vel_from_diff
+    flags[F_OBS_COMMANDED] = lp.observer_input == "commanded"
     return flags
 
 
+def pack_actuator(sc: Scenario) -> np.ndarray:
+    """Actuator and encoder parameters A[row, channel] (rows A_* of ftsmc.core.layout)."""
+    lp = sc.loop
+    A = np.zeros((N_ACT, 2))
+    A[A_U_MAX] = math.inf
+    A[A_RATE_MAX] = math.inf
+    A[A_LAG] = 1.0
+    for c in range(sc.channels):
+        if lp.u_max is not None:
+            A[A_U_MAX, c] = lp.u_max[c]
+        if lp.rate_max is not None:
+            A[A_RATE_MAX, c] = lp.rate_max[c]
+    if lp.tau_a > 0.0:
+        A[A_LAG] = -math.expm1(-sc.dt / lp.tau_a)  # exact for an input held over the step
+    A[A_QUANTUM] = lp.quantum
+    return A
+
+
+def draw_noise(rng: np.random.Generator, sc: Scenario, n: int) -> np.ndarray:
+    """Noise of ``n`` steps, noise[step, kind, channel]: kind 0 the velocity, kind 1 the position.
+
+    The velocity noise is drawn first, so a run with it alone sees the same numbers as before the
+    position noise existed; a run with neither gets a one-row array of zeros.
+    """
+    nc = sc.channels
+    vel, pos = sc.options.noise_std, sc.loop.pos_noise_std
+    if vel <= 0.0 and pos <= 0.0:
+        return np.zeros((1, 2, nc))
+    out = np.zeros((n, 2, nc))
+    if vel > 0.0:
+        out[:, 0, :] = rng.normal(0.0, vel, size=(n, nc))
+    if pos > 0.0:
+        out[:, 1, :] = rng.normal(0.0, pos, size=(n, nc))
+    return out
+
+
 def measurement_noise(sc: Scenario) -> np.ndarray:
-    """White noise on the measured x2, one row per step; the same seed gives the same noise."""
-    if sc.options.noise_std <= 0.0:
-        return np.zeros((1, sc.channels))
-    rng = np.random.default_rng(sc.options.seed)
-    return rng.normal(0.0, sc.options.noise_std, size=(sc.n_steps + 1, sc.channels))
+    """White noise on the measurements, one row per step; the same seed gives the same noise."""
+    return draw_noise(np.random.default_rng(sc.options.seed), sc, sc.n_steps + 1)
 
 
 def stride_for(sc: Scenario) -> int:
@@ -91,9 +134,11 @@ class Packed:
     p_nom: np.ndarray
     dist: np.ndarray
     des: np.ndarray
+    A: np.ndarray
     init: np.ndarray
     noise: np.ndarray
     stride: int
+    delay: int
 
 
 def pack(sc: Scenario) -> Packed:
@@ -113,16 +158,19 @@ def pack(sc: Scenario) -> Packed:
         p_nom=pack_params(sc.plant.nominal),
         dist=pack_signal(sc.disturbance, nc),
         des=pack_signal(sc.desired, nc),
+        A=pack_actuator(sc),
         init=init,
         noise=measurement_noise(sc),
         stride=stride_for(sc),
+        delay=sc.loop.delay,
     )
 
 
 def initial_state(run: Run, pk: Packed) -> np.ndarray:
-    """The kernel's resumable state X[row, channel] at t = 0 (rows X_Q ... X_D_PREV of ftsmc.core.layout)."""
+    """The kernel's resumable state X[row, channel] at t = 0 (rows X_Q ... of ftsmc.core.layout, then
+    the input delay line). The actuator starts at rest: u = 0 until the first command arrives."""
     nc = pk.G.shape[1]
-    X = np.zeros((N_STATE, 2))
+    X = np.zeros((N_STATE + pk.delay, 2))
     X[X_Q, :nc] = run.x0[:nc]
     X[X_DQ, :nc] = run.x0[nc:]
     X[X_PHI, :nc] = run.x0[nc:]  # e(0) = 0: the observer starts on the measured velocity
@@ -145,6 +193,29 @@ class Cancelled(Exception):
 #: Steps per kernel call when a run can be cancelled: about 3 ms of arm simulation, so a newer
 #: request waits at most that long for the stale run to stop (the calls cost under 1 % more).
 CANCEL_CHUNK = 5_000
+
+
+def step_kernel(
+    pk: Packed, ctrl: int, flags: np.ndarray, X: np.ndarray, k0: int, dt: float, n: int, advance_last: bool,
+    stride: int, noise: np.ndarray, out: np.ndarray, tout: np.ndarray,
+) -> tuple[int, int, int]:
+    """:func:`~ftsmc.core.kernel.run_kernel` on a packed scenario: the one place that spells out its call."""
+    return run_kernel(
+        pk.plant, ctrl, flags, pk.G, pk.K, pk.p_true, pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, pk.A,
+        X, k0, dt, n, advance_last, stride, noise, out, tout,
+    )
+
+
+def make_trace(
+    sc: Scenario, run: Run, t: np.ndarray, signals: dict[str, np.ndarray], *, status: str = "ok",
+    message: str = "", meta: dict[str, object] | None = None,
+) -> Trace:
+    """The :class:`Trace` of one run of ``sc`` (whole runs here, live windows in the dashboard)."""
+    return Trace(
+        label=run.label, controller=run.controller, observer=run.observer, x0=run.x0, t=t, signals=signals,
+        gains=dict(sc.gains), dt=sc.dt, status=status, message=message,
+        meta={"plant": sc.plant.kind, "ts": sc.ts, **(meta or {})},
+    )
 
 
 def simulate(
@@ -170,12 +241,9 @@ def simulate(
     while done < n_eval:
         n = min(chunk, n_eval - done)
         last = done + n == n_eval
-        noise = pk.noise[done:] if flags[F_NOISE] else pk.noise
-        status, evals, r = run_kernel(
-            pk.plant, CONTROLLER_IDS[run.controller], flags, pk.G, pk.K, pk.p_true, pk.p_load,
-            pk.t_load, pk.p_nom, pk.dist, pk.des, X, done, sc.dt, n, not last, pk.stride, noise,
-            out[rows:], tout[rows:],
-        )
+        noise = pk.noise[done:] if pk.noise.shape[0] > 1 else pk.noise
+        status, evals, r = step_kernel(pk, CONTROLLER_IDS[run.controller], flags, X, done, sc.dt, n, not last,
+                                       pk.stride, noise, out[rows:], tout[rows:])
         done += evals
         rows += r
         if status != OK:
@@ -192,20 +260,19 @@ def simulate(
         out[0, S_D_DOT] = out[1, S_D_DOT]  # no backward difference exists at t = 0
     signals = {name: np.ascontiguousarray(out[:, i, :]) for i, name in enumerate(SIGNALS)}
     t_fail = None if status == OK else (k_end + 1) * sc.dt  # the first bad state
-    return Trace(
-        label=run.label,
-        controller=run.controller,
-        observer=run.observer,
-        x0=run.x0,
-        t=tout[:rows],
-        signals=signals,
-        gains=dict(sc.gains),
-        dt=sc.dt,
-        status="ok" if status == OK else "diverged",
+    return make_trace(
+        sc, run, tout[:rows], signals, status="ok" if status == OK else "diverged",
         message="" if t_fail is None else divergence_message(run.label, status, t_fail),
-        meta={"plant": sc.plant.kind, "stride": pk.stride, "steps": int(k_end), "t_fail": t_fail,
-              "status_code": int(status)},
+        meta={"stride": pk.stride, "steps": int(k_end), "t_fail": t_fail, "status_code": int(status),
+              **loop_counts(sc, X)},
     )
+
+
+def loop_counts(sc: Scenario, X: np.ndarray) -> dict[str, object]:
+    """Time per channel during which the saturation / the rate limit cut the actuator's output (s)."""
+    nc = sc.channels
+    return {"t_saturated": tuple(float(x) * sc.dt for x in X[X_N_SAT, :nc]),
+            "t_rate_limited": tuple(float(x) * sc.dt for x in X[X_N_RATE, :nc])}
 
 
 def simulate_all(sc: Scenario, runs: tuple[Run, ...] | None = None, *, workers: int | None = None) -> list[Trace]:

@@ -18,7 +18,7 @@ SIGNAL_DOC: Mapping[str, str] = {
     "e1": "tracking error xi1 = x1 - xd1",
     "e2": "tracking error xi2 = x2 - xd2 (measured)",
     "s": "sliding variable s",
-    "u": "control input u",
+    "u": "control input u as applied to the plant (after the actuator of the real loop)",
     "d": "external disturbance d(t)",
     "D": "true lumped disturbance D of (1)/(61)",
     "D_dot": "dD/dt (backward difference over one step)",
@@ -28,6 +28,7 @@ SIGNAL_DOC: Mapping[str, str] = {
     "v1": "second adaptation layer v1(t) (22)",
     "chi": "fal filter state chi (24)",
     "eps": "adaptation error epsilon (23)",
+    "u_cmd": "control input u as the controller commanded it (equal to u without actuator limits)",
 }
 assert tuple(SIGNAL_DOC) == SIGNALS
 

@@ -30,6 +30,7 @@ import numpy as np
 from ftsmc.core.layout import N_SIGNALS, SIGNALS
 from ftsmc.core.live import LiveRun
 from ftsmc.core.scenario import Run, Scenario, ScenarioError, Signal, scenario_from_dict, scenario_to_dict
+from ftsmc.core.simulate import make_trace
 from ftsmc.core.trace import Trace
 
 #: Most closed loops one engine runs side by side (one per compared run).
@@ -387,12 +388,10 @@ class LiveEngine:
         out = []
         for i, run in enumerate(runs):
             signals = {name: np.ascontiguousarray(data[i, :, j, :]) for j, name in enumerate(SIGNALS)}
-            out.append(Trace(
-                label=run.label, controller=run.controller, observer=run.observer, x0=run.x0, t=t,
-                signals=signals, gains=dict(sc.gains), dt=dt,
-                status=loops[i].status, message=loops[i].message,
-                meta={"plant": sc.plant.kind, "live": True, "stride": stride, "record_dt": stride * dt,
-                      "epoch": epoch},
+            out.append(make_trace(
+                replace(sc, dt=dt), run, t, signals, status=loops[i].status, message=loops[i].message,
+                meta={"live": True, "stride": stride, "record_dt": stride * dt, "epoch": epoch,
+                      **loops[i].loop_counts()},
             ))
         return out
 
