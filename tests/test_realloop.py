@@ -1,0 +1,170 @@
+"""The real loop: actuator limits, the controller's sample time, sensor effects (ftsmc.core.scenario.RealLoop)."""
+
+from __future__ import annotations
+
+import io
+import json
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from ftsmc.app.cli import main
+from ftsmc.core.live import LiveRun
+from ftsmc.core.overrides import apply_overrides
+from ftsmc.core.presets import load_preset
+from ftsmc.core.scenario import ScenarioError, scenario_from_dict, scenario_to_dict
+from ftsmc.core.simulate import simulate, simulate_all
+
+
+def every_step(name: str, t_final: float, *sets: str):
+    """A preset shortened to ``t_final`` and recorded at every plant step."""
+    sc = load_preset(name)
+    return apply_overrides(sc, [f"t_final={t_final}", "options.max_samples=1000000", *sets])
+
+
+def test_saturated_run_never_applies_more_than_u_max_and_says_how_long() -> None:
+    sc = every_step("arm-test1", 1.0, "loop.u_max=60,30")
+    tr = simulate(sc, sc.runs[0])
+    u, cmd = tr["u"], tr["u_cmd"]
+    assert (np.abs(u) <= np.array([60.0, 30.0])).all()
+    assert (np.abs(cmd).max(axis=0) > np.array([60.0, 30.0])).all()  # the limit binds on both joints
+    sat = np.array(tr.meta["t_saturated"])
+    n_clipped = (np.abs(cmd) > np.array([60.0, 30.0])).sum(axis=0) * sc.dt
+    assert sat == pytest.approx(n_clipped, abs=2 * sc.dt)  # every step counted, in seconds
+
+
+def test_rate_limited_run_never_changes_faster_than_r() -> None:
+    sc = every_step("vdp-test1", 0.5, "loop.rate_max=2000")
+    tr = simulate(sc, sc.runs[0])
+    du = np.abs(np.diff(tr["u"][:, 0])) / sc.dt
+    assert du.max() <= 2000.0 * (1 + 1e-9)
+    assert np.abs(np.diff(tr["u_cmd"][:, 0])).max() / sc.dt > 2000.0  # the command wanted more
+    assert tr.meta["t_rate_limited"][0] > 0
+
+
+def test_lag_follows_the_command_with_time_constant_tau() -> None:
+    sc = every_step("vdp-test1", 0.2, "loop.tau_a=0.01", "loop.ts=0.01")
+    tr = simulate(sc, sc.runs[0])
+    # Over the first sample the command is constant: u = cmd (1 - exp(-t / tau)) exactly, sampled at h.
+    cmd0 = tr["u_cmd"][0, 0]
+    t = tr.t[:100]
+    expected = cmd0 * (1 - (np.exp(-sc.dt / 0.01)) ** (np.arange(100) + 1))
+    assert tr["u"][:100, 0] == pytest.approx(expected, rel=1e-9)
+
+
+@pytest.mark.parametrize("name", ["vdp-test2", "arm-test2"])
+def test_ts_equal_to_h_is_bit_identical(name: str) -> None:
+    sc = every_step(name, 0.3, "options.noise_std=0.01")
+    same = apply_overrides(sc, [f"loop.ts={sc.dt!r}"])
+    for a, b in zip(simulate_all(sc), simulate_all(same)):
+        for key in a.signals:
+            assert a[key].tobytes() == b[key].tobytes(), key
+
+
+def test_ts_ten_h_holds_u_for_ten_plant_steps() -> None:
+    sc = every_step("vdp-test2", 0.2, "loop.ts=0.001")
+    tr = simulate(sc, sc.runs[0])
+    u = tr["u"][:-1, 0]  # the last sample is t_final itself, a new sample
+    blocks = u.reshape(-1, 10)
+    assert (blocks == blocks[:, :1]).all()  # held over each sample
+    assert (np.diff(blocks[:, 0]) != 0).mean() > 0.9  # and new at each one
+    assert (tr["s"][:-1, 0].reshape(-1, 10) == tr["s"][:-1:10, :1]).all()  # the controller's view is held too
+
+
+def test_quantized_measurements_take_only_multiples_of_the_resolution() -> None:
+    q = 2 * np.pi / 4096  # a 12-bit encoder, rad
+    sc = every_step("vdp-test1", 0.5, f"loop.quantum={q!r}")
+    tr = simulate(sc, sc.runs[0])  # no desired trajectory: e1 is the measured x1
+    k = tr["e1"][:, 0] / q
+    assert np.abs(k - np.round(k)).max() < 1e-9
+    assert np.abs(tr["x1"][:, 0] / q - np.round(tr["x1"][:, 0] / q)).max() > 0.1  # the true state is not
+
+
+def test_velocity_from_differences_of_quantized_positions() -> None:
+    q = 1e-3
+    sc = every_step("vdp-test1", 0.2, f"loop.quantum={q!r}", "loop.vel_from_diff=true", "loop.ts=0.001")
+    tr = simulate(sc, sc.runs[0])
+    e1, e2 = tr["e1"][::10, 0], tr["e2"][::10, 0]  # one row per sample (no desired: e = y)
+    assert e2[1:] == pytest.approx(np.diff(e1) / 0.001, rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("k", [1, 3])
+def test_delay_of_k_samples_shifts_the_applied_u_by_exactly_k_samples(k: int) -> None:
+    sc = every_step("arm-test2", 0.2, f"loop.delay={k}", "loop.ts=0.0005")
+    tr = simulate(sc, sc.runs[0])
+    n = k * 5  # plant steps per k samples
+    assert (tr["u"][:n] == 0).all()
+    assert tr["u"][n:].tobytes() == tr["u_cmd"][:-n].tobytes()
+
+
+def test_observer_sees_the_applied_input_unless_told_otherwise() -> None:
+    sc = every_step("arm-test2", 2.0, "loop.u_max=40,20")
+    ado = next(r for r in sc.runs if r.observer)
+    good = simulate(sc, ado)
+    naive = simulate(apply_overrides(sc, ["loop.observer_input=commanded"]), ado)
+    err_good = np.abs(good["D_hat"] - good["D"]).mean()
+    err_naive = np.abs(naive["D_hat"] - naive["D"]).mean()
+    assert err_naive > 5 * err_good  # fed the command, D_hat absorbs the actuator's shortfall (windup)
+
+
+def test_live_run_in_odd_chunks_equals_the_whole_run() -> None:
+    sc = every_step("arm-test2", 0.1, "loop.ts=0.0007", "loop.delay=2", "loop.u_max=80,40", "loop.rate_max=5e4,5e4",
+                    "loop.tau_a=0.002", "loop.quantum=1e-4", "loop.vel_from_diff=true")
+    whole = simulate(sc, sc.runs[0])
+    live = LiveRun(sc, sc.runs[0])
+    parts = []
+    for n in (3, 11, 250, 1):
+        parts.append(live.advance(n)[1]["u"])
+    while live.k < sc.n_steps:
+        parts.append(live.advance(min(997, sc.n_steps - live.k))[1]["u"])
+    u = np.concatenate(parts)
+    assert u.tobytes() == whole["u"][:-1].tobytes()
+
+
+def test_scenario_round_trips_the_loop_section() -> None:
+    sc = apply_overrides(load_preset("arm-test1"), ["loop.u_max=60,30", "loop.ts=0.001", "loop.delay=2"])
+    assert scenario_from_dict(json.loads(json.dumps(scenario_to_dict(sc)))) == sc
+    assert sc.loop.u_max == (60.0, 30.0) and sc.ts == pytest.approx(1e-3)
+
+
+@pytest.mark.parametrize(
+    "setting, key",
+    [
+        ("loop.u_max=-5", "loop.u_max"),
+        ("loop.u_max=10,-1", "loop.u_max[1]"),
+        ("loop.rate_max=0", "loop.rate_max"),
+        ("loop.ts=0.00015", "loop.ts"),
+        ("loop.ts=0.00005", "loop.ts"),
+        ("loop.delay=100000000", "loop.delay"),
+        ("loop.delay=-1", "loop.delay"),
+        ("loop.tau_a=-0.1", "loop.tau_a"),
+        ("loop.quantum=-1", "loop.quantum"),
+        ("loop.observer_input=guess", "loop.observer_input"),
+        ("loop.sample=3", "loop.sample"),
+    ],
+)
+def test_bad_values_exit_2_with_one_line(setting: str, key: str) -> None:
+    out, err = io.StringIO(), io.StringIO()
+    code = main(["run", "arm-test1", "--t-final", "0.01", "--set", setting], stdout=out, stderr=err)
+    assert code == 2
+    lines = err.getvalue().splitlines()
+    assert len(lines) == 1 and lines[0].startswith(f"ftsmc: error: {key}") and out.getvalue() == ""
+
+
+def test_bad_values_in_a_preset_file_exit_2(tmp_path) -> None:
+    d = scenario_to_dict(load_preset("vdp-test1"))
+    d["loop"] = {"ts": 3e-4, "delay": 20000}
+    p = tmp_path / "bad.json"
+    p.write_text(json.dumps(d))
+    err = io.StringIO()
+    assert main(["run", str(p)], stdout=io.StringIO(), stderr=err) == 2
+    assert err.getvalue().count("\n") == 1 and "loop.delay" in err.getvalue()
+    with pytest.raises(ScenarioError, match="loop.delay"):
+        scenario_from_dict(d)
+
+
+def test_defaults_are_the_paper() -> None:
+    sc = load_preset("vdp-test2")
+    assert sc.ts == sc.dt and not sc.loop.actuator and not sc.loop.sensor and sc.loop.delay == 0
+    assert replace(sc, loop=sc.loop) == sc
