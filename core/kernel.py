@@ -8,6 +8,10 @@ law (22)-(24) once and holds them; at every plant step it passes the command thr
 advances the observer one Euler step of Ts at a sample and the plant one RK4 step of h with the
 applied u held. With every option off (n = 1) it is the loop of the paper, sampled at h.
 Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`ftsmc.core.simulate`.
+
+numba's on-disk cache of this kernel is keyed on this file's time stamp only, not on the modules
+it inlines (controllers, functions, observer, plants): after editing one of those, touch this file
+or a stale kernel runs.
 """
 
 from __future__ import annotations

@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import threading
 import time
+from collections import OrderedDict
 from typing import Callable, Iterator
 
 import plotly.graph_objects as go
@@ -37,6 +38,9 @@ from ftsmc.app.dashboard.runtime.worker import Progress, SimResult, SimWorker
 
 _PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
+#: Uploaded presets a tab keeps in its preset list (the oldest goes first): 600 uploads of 0.93 MB
+#: once took a server to 862 MB, each one kept with its entry in the list.
+MAX_UPLOADS = 8
 #: Seconds between sending a result's plots and its 3D scene. The first scene of a tab waits
 #: longer: its first render compiles the WebGL shaders, which under software rendering stalls the
 #: page for seconds if it lands together with the first plots (measured with bench/latency.py).
@@ -57,7 +61,7 @@ class ClientApp:
         self._closed = False
         self.model = EditableScenario.from_scenario(load_preset(preset))
         self.preset_label = preset
-        self.uploaded: dict[str, Scenario] = {}
+        self.uploaded: OrderedDict[str, Scenario] = OrderedDict()  # oldest first, at most MAX_UPLOADS
         self.channel = 0
         self.last: SimResult | None = None
         self.requests = 0  # simulations asked of the worker (tests count these)
@@ -136,7 +140,7 @@ class ClientApp:
         with self.series_tab:
             self.joint_series = gui.add_dropdown("Joint", ["1", "2"], visible=False)
             gui.add_markdown(learn.timeseries_caption(self.model.base))
-            self.series = TimeSeriesPanel(gui, self.series_tab)
+            self.series = TimeSeriesPanel(gui, self.series_tab, on_log=self._redraw_series)
         with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
@@ -213,11 +217,16 @@ class ClientApp:
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name
-        self.uploaded[label] = sc
-        opts = list(self.scenario_panel.preset.options)
-        if label not in opts:
-            self.scenario_panel.preset.options = opts + [label]
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            self.uploaded[label] = sc
+            self.uploaded.move_to_end(label)
+            while len(self.uploaded) > MAX_UPLOADS:
+                self.uploaded.popitem(last=False)
+            opts = list(preset_names()) + list(self.uploaded)
+            if list(self.scenario_panel.preset.options) != opts:
+                with self.suppressed():  # a dropped label that was shown makes viser pick another
+                    self.scenario_panel.preset.options = opts
+            self._apply(EditableScenario.from_scenario(sc), label)
         self.notify("Preset loaded", f"{filename}: {sc.title or sc.name}")
 
     def show_scenario(self, sc: Scenario, label: str) -> None:
@@ -300,7 +309,7 @@ class ClientApp:
             t0 = time.perf_counter()
             # The uPlot series first (small binary arrays, drawn in a few ms), then the phase
             # plane (the default tab; plotly redraws slower), each in a frame of its own.
-            self.series.show(build_plots(sc, traces, c), self.client.atomic)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
             self.client.flush()
             self.phase_plot.figure = phase_figure(sc, traces, c, res.rev)
             self.client.flush()
@@ -376,6 +385,16 @@ class ClientApp:
         if self.last is not None:
             self._fig1_key = None
             self._publish(self.last, rev_check=False)
+
+    def _redraw_series(self) -> None:
+        """A log toggle changed: redraw the time series of the last result (no new simulation)."""
+        last = self.last
+        if last is None or self._closed:
+            return
+        with SCHEDULING.drawing(), self._publish_lock:
+            sc, traces = last.scenario, last.traces
+            c = min(self.channel, sc.channels - 1)
+            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
 
     # -- playback ---------------------------------------------------------------------------
 
