@@ -173,10 +173,25 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         out.write(_table(header, rows) + "\n")
         out.write("\nT_reach: |s| <= 1e-3 from then on; T_settle: inside R of Theorem 2 from then on (s); "
                   "never: not by t_final.\n")
+        out.write(_assumption_lines(runs))
     failed = [tr.message for tr in traces if not tr.ok]
     for msg in failed:
         err.write(f"ftsmc: {_one_line(msg)}\n")
     return 1 if failed else 0
+
+
+def _assumption_lines(runs: list[dict[str, Any]]) -> str:
+    """What the real loop did to Theorem 2, per run: the bound columns are no verdict where it broke."""
+    lines = []
+    for r in runs:
+        bad = [a["text"] for a in r["assumptions"] if not a["held"]]
+        good = [a["text"] for a in r["assumptions"] if a["held"]]
+        if bad:
+            lines.append(f"{r['label']}: Theorem 2's assumptions did not hold, so the bounds promise nothing "
+                         f"for this run: " + "; ".join(bad))
+        for text in good:
+            lines.append(f"{r['label']}: {text}")
+    return ("\n" + "\n".join(lines) + "\n") if lines else ""
 
 
 def cmd_bounds(args: argparse.Namespace, out: TextIO) -> int:
@@ -375,7 +390,8 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
 
 
 _RUN_HELP = f"""\
---json prints {{"preset": NAME, "runs": [{{"label", "controller", "observer", "x0", "metrics"}}]}}
+--json prints {{"preset": NAME, "runs": [{{"label", "controller", "observer", "x0", "metrics",
+"assumptions", "theorem2_applies"}}]}}
 (NAME: the preset's name, or the "name" field of a preset file).
 metrics holds per-channel lists (reaching_time, settling_time, iae, ise, control_energy,
 chattering, observer_rmse, gain_condition_time, max_abs_u; null for NaN = never settled, and
@@ -383,6 +399,9 @@ observer_rmse / gain_condition_time are null for a run without the observer) and
 bound_reaching (42), bound_sliding (45), bound_total (47) of Theorem 2 for that run's controller
 (FNTSMC / NTSMC: the same argument with Lemma 2 / Lemma 1; null for the classical SMC baseline,
 which no fixed-time bound covers); each bound is the largest over the joints where they differ.
+assumptions lists what the real loop (loop.*: saturation, rate limit, lag, delay, sensors, the
+sample time Ts) did to Theorem 2's assumptions, each {{"name", "held", "text"}} (e.g. "u saturated
+for 0.31 s"); theorem2_applies is false when one did not hold: the bounds are then no verdict.
 
 --out PATH writes every run's signals: .csv (one file, a run column, columns x1_1, x1_2, ...),
 .npz or .json, by extension. --save-preset FILE writes the effective scenario (after --dt,

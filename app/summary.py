@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ftsmc.core.assumptions import assumption_checks, broken
 from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.metrics import all_metrics
 from ftsmc.core.scenario import Scenario
@@ -88,10 +89,13 @@ def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
     """One run of ``ftsmc run --json``: label, controller, observer, x0 and the metrics object."""
     m = all_metrics(tr)
     metrics = {**m, **max_bounds(sc, tr.controller)}
+    checks = assumption_checks(sc, tr)
     return {
         "label": tr.label,
         "controller": tr.controller,
         "observer": bool(tr.observer),
         "x0": list(tr.x0),
         "metrics": {k: to_jsonable(metrics[k]) for k in METRIC_KEYS},
+        "assumptions": [{"name": a.name, "held": a.held, "text": a.text} for a in checks],
+        "theorem2_applies": not broken(checks),
     }

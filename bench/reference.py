@@ -116,7 +116,8 @@ class Gains:
 
     @staticmethod
     def of(gains: Mapping[str, Sequence[float]], c: int) -> "Gains":
-        g = {name: float(values[c]) for name, values in gains.items()}
+        # The paper's gains only: the classical SMC baseline's (smc_*) have no place in this loop.
+        g = {name: float(values[c]) for name, values in gains.items() if not name.startswith("smc")}
         for i in range(1, 5):
             g[f"varphi{i}"] = g.pop(f"phi{i}")
         varpi, sigma = omega_coefficients(g["varphi1"], g["delta"], g["theta"])

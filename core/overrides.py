@@ -61,6 +61,10 @@ NAME=VALUE overrides (repeatable; applied in order, then validated like a preset
                disturbance[0][1].amp=1 (one term)   desired.* works the same way
                disturbance='[[{"kind": "sin", "amp": 1, "freq_hz": 0.5}]]' (JSON)
   observer     init.D_hat=0 init.v=1 init.v1=0 init.chi=0
+  real loop    loop.u_max=60,30 (|u| limit per joint)  loop.rate_max=5000  loop.tau_a=0.005
+               loop.ts=0.001 (controller sample time, a multiple of dt)  loop.delay=2 (samples)
+               loop.pos_noise_std=1e-4  loop.quantum=0.0015 (encoder step)
+               loop.vel_from_diff=true  loop.observer_input=commanded (shows the windup)
 VALUE is a number, true/false, none, a comma list of numbers, text, or JSON ([...] / {...})."""
 
 _JOINT_GAIN = re.compile(r"([A-Za-z_][A-Za-z0-9_]*)\[(\d+)\]$")

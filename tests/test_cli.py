@@ -61,7 +61,8 @@ def test_run_json_has_exactly_the_documented_shape():
     sc = load_preset("arm-test2")
     assert [r["label"] for r in data["runs"]] == [r.label for r in sc.runs]
     for r, run in zip(data["runs"], sc.runs):
-        assert list(r) == ["label", "controller", "observer", "x0", "metrics"]
+        assert list(r) == ["label", "controller", "observer", "x0", "metrics", "assumptions", "theorem2_applies"]
+        assert r["assumptions"] == [] and r["theorem2_applies"] is True  # the paper's ideal loop
         assert (r["controller"], r["observer"], r["x0"]) == (run.controller, run.observer, list(run.x0))
         m = r["metrics"]
         assert list(m) == METRIC_KEYS

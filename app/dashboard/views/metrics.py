@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ftsmc.core.assumptions import assumption_checks, broken
 from ftsmc.core.metrics import all_metrics, chattering
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
@@ -24,6 +25,7 @@ _TH = "<th style='text-align:left;padding:2px 4px;border-bottom:1px solid #ccc'>
 _TD = "<td style='padding:2px 4px;border-bottom:1px solid #eee'>{}</td>"
 PASS = "<span style='color:#1a7f37;font-weight:600'>pass</span>"
 FAIL = "<span style='color:#cf222e;font-weight:600'>fail</span>"
+ASSUMPTIONS_BROKEN = "<span style='color:#9a6700;font-weight:600' title='see the lines under the table'>no verdict: assumptions broken</span>"
 #: In place of a bound (and its verdict) for a controller Theorem 2 does not cover.
 NA = "<span style='color:#555' title='Theorem 2 does not cover the classical SMC baseline'>n/a</span>"
 
@@ -72,6 +74,7 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
     out = []
     for i, tr in enumerate(traces):
         m = all_metrics(tr)
+        checks = assumption_checks(sc, tr)
         for c in range(tr.channels):
             b = channel_bounds(sc, c, tr.controller)
             # Chattering after the transient: the initial swing of u would swamp the switching.
@@ -88,6 +91,7 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
                 "settling": at("settling_time"), "T": b.total,
                 "iae": at("iae"), "chattering": chatter, "chatter_from": t_after, "observer_rmse": at("observer_rmse"),
                 "gain_condition": at("gain_condition_time"), "max_u": at("max_abs_u"),
+                "assumptions": checks, "theorem2_applies": not broken(checks),
             })
     return out
 
@@ -95,17 +99,29 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
 def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     rows = [_row(["run", "joint" if sc.channels > 1 else "", "reach |s| ≤ 1e-3", "≤ T_r?", "settle in R", "≤ T?",
                   "IAE", "chatter after T", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
+    real_loop = []
     for r in run_metrics(sc, traces):
         dot = f"<span style='color:{run_colour(r['run'])}'>■</span> "
+        # Outside Theorem 2's assumptions a measured time against the bound is no verdict on it.
+        verdict = _verdict if r["theorem2_applies"] else (lambda measured, bound: ASSUMPTIONS_BROKEN)
+        if r["joint"] == 0 and r["assumptions"]:
+            real_loop.append((r, r["assumptions"]))
         rows.append(_row([
             dot + html.escape(r["label"]), str(r["joint"] + 1) if sc.channels > 1 else "",
-            _fmt(r["reaching"], " s"), _verdict(r["reaching"], r["T_r"]),
-            _fmt(r["settling"], " s"), _verdict(r["settling"], r["T"]),
+            _fmt(r["reaching"], " s"), verdict(r["reaching"], r["T_r"]),
+            _fmt(r["settling"], " s"), verdict(r["settling"], r["T"]),
             _fmt(r["iae"], "", 3), _fmt(r["chattering"], "", 3), _fmt(r["observer_rmse"], "", 2),
             _fmt(r["gain_condition"], " s"), _fmt(r["max_u"], "", 3),
         ]))
     diverged = [html.escape(tr.message) for tr in traces if not tr.ok]
     warn = "".join(f"<p style='color:#cf222e;font-size:12px;margin:2px 0'>{m}</p>" for m in diverged)
+    for r, checks in real_loop:
+        bad = [html.escape(a.text) for a in checks if not a.held]
+        good = [html.escape(a.text) for a in checks if a.held]
+        head = (f"<b>{html.escape(r['label'])}</b>: Theorem 2's assumptions did not hold, so the bounds promise "
+                "nothing for this run: " + "; ".join(bad)) if bad else f"<b>{html.escape(r['label'])}</b>: "
+        warn += (f"<p class='ftsmc-real-loop' style='color:{'#9a6700' if bad else '#555'};font-size:12px;"
+                 f"margin:2px 0'>{head}{'; ' if bad and good else ''}{'; '.join(good)}</p>")
     notes = (
         "<p style='font-size:11px;color:#555;margin:4px 0'>reach: last entry into |s| ≤ 1e-3 kept to the end; "
         "settle: last entry into region R = {|ξ1| ≤ δ, |ξ2| ≤ α1δ + β1δ^φ1} kept to the end; "
