@@ -17,14 +17,15 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any, Sequence, TextIO
 
+from ftsmc.core.metrics import DWELL, F_CUT, S_TOL
 from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario, scenario_from_dict
 from ftsmc.core.simulate import simulate_all
 
-from .progress import Progress
-from .summary import bounds_report, channel_bounds, run_summary, to_jsonable
+from .progress import progress_bar, stepper
+from .summary import METRIC_DEFINITIONS, bounds_report, channel_bounds, run_summary, to_jsonable
 
 
 #: Largest sweep: runs (steps summed over the runs: ftsmc.core.batch.BATCH_STEP_BUDGET).
@@ -123,6 +124,12 @@ def _fmt(x: Any, digits: int = 4, none: str = "-") -> str:
     return f"{x:.{digits}g}" if isinstance(x, float) else str(x)
 
 
+def _time(x: list, last: list) -> str:
+    """A per-channel time, "never" for null, with the last entry (before the dwell rule) in brackets."""
+    return " / ".join("never" if v is None and e is None else f"never ({_fmt(e)})" if v is None else _fmt(v)
+                      for v, e in zip(x, last))
+
+
 def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     widths = [max(len(h), *(len(r[i]) for r in rows)) for i, h in enumerate(header)]
     line = lambda cells: "  ".join(c.ljust(w) for c, w in zip(cells, widths)).rstrip()  # noqa: E731
@@ -144,6 +151,13 @@ def cmd_presets(args: argparse.Namespace, out: TextIO) -> int:
     return 0
 
 
+def cmd_schema(args: argparse.Namespace, out: TextIO) -> int:
+    from ftsmc.core.scenario import scenario_json_schema
+
+    _dump(scenario_json_schema(), out)
+    return 0
+
+
 def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if args.out:
         trace_format(_output_path(args.out, "--out"))
@@ -157,7 +171,7 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         write_traces(args.out, traces)
     runs = [run_summary(sc, tr) for tr in traces]
     if args.json:
-        _dump({"preset": sc.name, "runs": runs}, out)
+        _dump({"preset": sc.name, "definitions": METRIC_DEFINITIONS, "runs": runs}, out)
     else:
         out.write(f"{sc.name}: {sc.title}\n  dt = {sc.dt:g} s, t_final = {sc.t_final:g} s, "
                   f"{sc.channels} channel(s); per-channel values are joined by ' / '\n\n")
@@ -166,13 +180,21 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         rows = []
         for r in runs:
             m = r["metrics"]
-            rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no", _fmt(m["reaching_time"], none="never"),
-                         _fmt(m["settling_time"], none="never"), _fmt(m["bound_reaching"], none="n/a"),
-                         _fmt(m["bound_total"], none="n/a"), _fmt(m["iae"]),
-                         _fmt(m["chattering"]), _fmt(m["max_abs_u"]), _fmt(m["observer_rmse"])])
+            if r["status"] != "ok":  # never scored: the message on stderr says when and why
+                rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no", "diverged", "-",
+                             _fmt(m["bound_reaching"], none="n/a"), _fmt(m["bound_total"], none="n/a"), "-", "-", "-", "-"])
+                continue
+            rows.append([r["label"], r["controller"], "yes" if r["observer"] else "no",
+                         _time(m["reaching_time"], m["reaching_last_entry"]),
+                         _time(m["settling_time"], m["settling_last_entry"]), _fmt(m["bound_reaching"], none="n/a"),
+                         _fmt(m["bound_total"], none="n/a"), _fmt(m["iae"]), _fmt(m["chattering"]), _fmt(m["max_abs_u"]),
+                         _fmt(m["observer_rmse"])])
         out.write(_table(header, rows) + "\n")
-        out.write("\nT_reach: |s| <= 1e-3 from then on; T_settle: inside R of Theorem 2 from then on (s); "
-                  "never: not by t_final.\n")
+        out.write(f"\nT_reach: |s| <= {S_TOL:g} from then on; T_settle: inside R of Theorem 2 from then on (s);\n"
+                  f"a time counts only if at least {DWELL:g} s of the run follow it, else never (the last entry, "
+                  "if any, in brackets).\n"
+                  f"chattering: RMS of u above {F_CUT:g} Hz over the second half of the run. "
+                  "Every metric from every integration step.\n")
         out.write(_assumption_lines(runs))
     failed = [tr.message for tr in traces if not tr.ok]
     for msg in failed:
@@ -247,7 +269,7 @@ def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if not args.no_png and backend is None:
         err.write("ftsmc: note: no PNG renderer (kaleido or a Chromium); writing HTML only\n")
     built = []
-    with Progress(len(nums), "figures") as bar:
+    with progress_bar(len(nums), "figures") as bar:
         for n in nums:
             try:
                 fig = F.build_figure(n, data)
@@ -257,7 +279,7 @@ def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             html_path = out_dir / f"{F.file_stem(n)}.html"
             write_text_atomic(html_path, F.figure_html(fig, F.title(n)))
             built.append((n, fig, html_path))
-            bar.step()
+            bar.update(1)
     failures = []
     if backend is not None:
         def png(item: tuple[int, Any, Path]) -> str | None:
@@ -267,11 +289,12 @@ def cmd_figures(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
             except (RuntimeError, OSError) as exc:
                 return f"figure {n}: {exc}"
             finally:
-                bar.step()
+                step()
             return None
 
         # Each Chromium mostly waits on its own start-up; two at a time keep both cores busy.
-        with Progress(len(built), f"PNG ({backend})") as bar, ThreadPoolExecutor(max_workers=2) as pool:
+        with progress_bar(len(built), f"PNG ({backend})") as bar, ThreadPoolExecutor(max_workers=2) as pool:
+            step = stepper(bar)
             failures = [f for f in pool.map(png, built) if f]
     for f in failures:
         err.write(f"ftsmc: PNG failed for {f}\n")
@@ -295,9 +318,9 @@ def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if args.n * sc.n_steps > BATCH_STEP_BUDGET:
         raise UsageError(f"--n: {args.n} runs of {sc.n_steps} steps is over the budget of {BATCH_STEP_BUDGET:.0e} "
                          "steps; lower --n or --t-final")
-    with Progress(args.n, "sweep") as bar:
+    with progress_bar(args.n, "sweep") as bar:
         res = run_sweep(sc, args.n, radius=args.radius, seed=args.seed, shape=args.shape,
-                        progress=lambda done, total: bar.step(done - bar.done), scheduler=args.scheduler)
+                        progress=lambda done, total: bar.update(done - bar.n), scheduler=args.scheduler)
     out_dir = Path(args.out)
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"sweep-{sc.name}"
@@ -342,9 +365,9 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out: {args.out} is a file; expected a directory")
-    with Progress(x.n * y.n, "map") as bar:
+    with progress_bar(x.n * y.n, "map") as bar:
         res = run_map(sc, x, y, run=run, scheduler=args.scheduler,
-                      progress=lambda done, total: bar.step(done - bar.done))
+                      progress=lambda done, total: bar.update(done - bar.n))
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"map-{_safe_stem(sc.name)}"
     files = [out_dir / f"{stem}.csv"]
@@ -390,12 +413,17 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
 
 
 _RUN_HELP = f"""\
---json prints {{"preset": NAME, "runs": [{{"label", "controller", "observer", "x0", "metrics",
-"assumptions", "theorem2_applies"}}]}}
+--json prints {{"preset": NAME, "definitions": {{...}}, "runs": [{{"label", "controller", "observer", "x0",
+"status", "message", "metrics", "assumptions", "theorem2_applies"}}]}}
 (NAME: the preset's name, or the "name" field of a preset file).
+Every run carries "status" ("ok" or "diverged") and "message" (why it stopped; "" if ok).
 metrics holds per-channel lists (reaching_time, settling_time, iae, ise, control_energy,
-chattering, observer_rmse, gain_condition_time, max_abs_u; null for NaN = never settled, and
-observer_rmse / gain_condition_time are null for a run without the observer) and the numbers
+chattering, observer_rmse, gain_condition_time, max_abs_u, reaching_last_entry,
+settling_last_entry), all computed from every integration step. The JSON is strict (no NaN or
+Infinity): null stands for "never" (the signal does not enter and stay, or fewer than the dwell's
+seconds of the run follow the entry), for observer_rmse / gain_condition_time of a run without the
+observer, and for every measured metric of a diverged run (never scored). "definitions" states
+each rule and threshold. The numbers
 bound_reaching (42), bound_sliding (45), bound_total (47) of Theorem 2 for that run's controller
 (FNTSMC / NTSMC: the same argument with Lemma 2 / Lemma 1; null for the classical SMC baseline,
 which no fixed-time bound covers); each bound is the largest over the joints where they differ.
@@ -472,6 +500,12 @@ def build_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("presets", help="list the presets: name, figures, title")
     q.add_argument("--json", action="store_true", help="print JSON")
 
+    sub.add_parser("schema", help="print the JSON Schema of a preset file (for editors)",
+                   description="Print the JSON Schema (2020-12) of a preset file, from the same declaration "
+                               "that validates presets. Point an editor at it to check and complete files, "
+                               "e.g. add \"$schema\": \"./ftsmc-preset.schema.json\" after "
+                               "'ftsmc schema > ftsmc-preset.schema.json'.")
+
     q = sub.add_parser("run", help="run a scenario and print its metrics", epilog=_RUN_HELP, formatter_class=_Help)
     _add_scenario_args(q)
     q.add_argument("--add", metavar="CTRL[,CTRL...]",
@@ -535,6 +569,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
             args = parser.parse_args(list(sys.argv[1:] if argv is None else argv))
         if args.command == "presets":
             return cmd_presets(args, out)
+        if args.command == "schema":
+            return cmd_schema(args, out)
         if args.command == "run":
             return cmd_run(args, out, err)
         if args.command == "bounds":

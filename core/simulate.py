@@ -16,6 +16,7 @@ import numpy as np
 
 from .functions import omega0_coeffs, omega_coeffs
 from .kernel import run_kernel
+from .metrics import MetricSettings, StepMetrics, fold, limits, new_accumulator
 from .layout import (
     A_LAG, A_QUANTUM, A_RATE_MAX, A_U_MAX, F_ACTUATOR, F_DELAY, F_NS, F_OBS_COMMANDED, F_POS_NOISE,
     F_SENSOR, F_VEL_DIFF, N_ACT, X_N_RATE, X_N_SAT,
@@ -190,6 +191,9 @@ class Cancelled(Exception):
     """Raised by :func:`simulate` when its ``cancel`` callback asks it to stop."""
 
 
+#: Steps per kernel call otherwise: the chunk buffer (every signal of every step) stays in cache.
+METRIC_CHUNK = 2_048
+
 #: Steps per kernel call when a run can be cancelled: about 3 ms of arm simulation, so a newer
 #: request waits at most that long for the stale run to stop (the calls cost under 1 % more).
 CANCEL_CHUNK = 5_000
@@ -208,13 +212,13 @@ def step_kernel(
 
 def make_trace(
     sc: Scenario, run: Run, t: np.ndarray, signals: dict[str, np.ndarray], *, status: str = "ok",
-    message: str = "", meta: dict[str, object] | None = None,
+    message: str = "", meta: dict[str, object] | None = None, step_metrics: StepMetrics | None = None,
 ) -> Trace:
     """The :class:`Trace` of one run of ``sc`` (whole runs here, live windows in the dashboard)."""
     return Trace(
         label=run.label, controller=run.controller, observer=run.observer, x0=run.x0, t=t, signals=signals,
         gains=dict(sc.gains), dt=sc.dt, status=status, message=message,
-        meta={"plant": sc.plant.kind, "ts": sc.ts, **(meta or {})},
+        meta={"plant": sc.plant.kind, "ts": sc.ts, **(meta or {})}, step_metrics=step_metrics,
     )
 
 
@@ -235,7 +239,14 @@ def simulate(
     tout = np.zeros(n_rows)
     X = initial_state(run, pk)
     flags = pack_flags(sc, run)
-    chunk = n_eval if cancel is None else CANCEL_CHUNK
+    # The kernel records every step into a chunk buffer; each chunk is folded into the metrics
+    # (from every step, whatever max_samples is) and then thinned into the trace.
+    chunk = min(n_eval, METRIC_CHUNK if cancel is None else CANCEL_CHUNK)
+    buf = np.zeros((chunk, N_SIGNALS, nc))
+    tbuf = np.zeros(chunk)
+    settings = MetricSettings()
+    acc = new_accumulator(nc)
+    lim = limits(settings, sc.gains, nc, sc.t_final)
     done = rows = 0
     status = OK
     while done < n_eval:
@@ -243,16 +254,23 @@ def simulate(
         last = done + n == n_eval
         noise = pk.noise[done:] if pk.noise.shape[0] > 1 else pk.noise
         status, evals, r = step_kernel(pk, CONTROLLER_IDS[run.controller], flags, X, done, sc.dt, n, not last,
-                                       pk.stride, noise, out[rows:], tout[rows:])
+                                       1, noise, buf, tbuf)
+        fold(acc, lim, tbuf, buf, r)
+        # The rows the kernel would have kept at this stride: every stride-th step and the final one.
+        keep = np.flatnonzero((np.arange(done, done + r) % pk.stride) == 0)
+        if last and status == OK and (keep.size == 0 or keep[-1] != r - 1):
+            keep = np.append(keep, r - 1)
+        out[rows:rows + keep.size] = buf[keep]
+        tout[rows:rows + keep.size] = tbuf[keep]
         done += evals
-        rows += r
+        rows += keep.size
         if status != OK:
             break
         if not last and cancel is not None and cancel():
             # The exception's traceback keeps this frame alive for as long as anyone holds the
             # exception (a Future does); drop the run's buffers first, so that a cancelled run
             # pins no memory until the garbage collector happens to run.
-            del out, tout, X, noise
+            del out, tout, X, noise, buf, tbuf
             raise Cancelled(run.label)
     k_end = done
     out = out[:rows]
@@ -265,6 +283,7 @@ def simulate(
         message="" if t_fail is None else divergence_message(run.label, status, t_fail),
         meta={"stride": pk.stride, "steps": int(k_end), "t_fail": t_fail, "status_code": int(status),
               **loop_counts(sc, X)},
+        step_metrics=StepMetrics.from_accumulator(acc, lim, settings),
     )
 
 
