@@ -209,10 +209,10 @@ def _assumption_lines(runs: list[dict[str, Any]]) -> str:
         bad = [a["text"] for a in r["assumptions"] if not a["held"]]
         good = [a["text"] for a in r["assumptions"] if a["held"]]
         if bad:
-            lines.append(f"{r['label']}: Theorem 2's assumptions did not hold, so the bounds promise nothing "
+            lines.append(f"  [{r['label']}] Theorem 2's assumptions did not hold, so the bounds promise nothing "
                          f"for this run: " + "; ".join(bad))
         for text in good:
-            lines.append(f"{r['label']}: {text}")
+            lines.append(f"  [{r['label']}] {text}")
     return ("\n" + "\n".join(lines) + "\n") if lines else ""
 
 
