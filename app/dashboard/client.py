@@ -22,6 +22,7 @@ from ftsmc.core.scenario import ArmParams, Scenario, ScenarioError
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.tour import learn
+from ftsmc.app.dashboard.panels.explore import ExplorePanel
 from ftsmc.app.dashboard.panels.files import ExportPanel
 from ftsmc.app.dashboard.panels.gains import GainsPanel
 from ftsmc.app.dashboard.panels.live import LivePanel
@@ -46,6 +47,14 @@ MAX_UPLOADS = 8
 #: page for seconds if it lands together with the first plots (measured with bench/latency.py).
 SCENE_DELAY = 0.4
 FIRST_SCENE_DELAY = 1.2
+
+#: Screen layouts: the standard side-by-side one, and two for a projector with one view enlarged.
+LAYOUTS = ("Standard", "Lecture: 3D view large", "Lecture: plots large")
+#: Panel widths in CSS pixels: standard (a 1600 px wide screen leaves the 3D view 560 px) and lecture.
+CONTROLS_WIDTH, PLOTS_WIDTH = 380, 660
+LECTURE_CONTROLS_WIDTH, LECTURE_PLOTS_WIDTH = 300, 700
+#: Larger type for a projector: the UI's rem-based sizes follow the root font size.
+LECTURE_STYLE = "<style>html { font-size: 18px; } .uplot, .u-legend { font-size: 14px; }</style>"
 
 
 class ClientApp:
@@ -99,7 +108,13 @@ class ClientApp:
     def _build_controls(self, preset: str) -> None:
         gui = self.gui
         gui.main_panel.dock_left()
-        gui.main_panel.set_width(380)
+        gui.main_panel.set_width(CONTROLS_WIDTH)
+        self.layout = gui.add_dropdown(
+            "Screen", LAYOUTS, initial_value=LAYOUTS[0],
+            hint="Standard: controls, 3D view and plots side by side (wide screens). For a projector "
+                 "(1280×720, 1024×768): larger type, narrower controls and one view enlarged at a time.")
+        self.layout.on_update(lambda _: self.set_layout(self.layout.value))
+        self._layout_style = gui.add_html("", visible=False)
         self.status = gui.add_markdown("Starting…")
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
         with gui.add_folder("Playback (3D)"):
@@ -118,6 +133,8 @@ class ClientApp:
         self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
         self.files_tab = tabs.add_tab("Files", viser.Icon.FILES)
         self.live_tab = tabs.add_tab("Live", viser.Icon.ACTIVITY)
+        # The tour sits in the left panel, so a step's text is read beside the plots it names.
+        self.tour_tab = tabs.add_tab("Tour", viser.Icon.SCHOOL)
         with self.scenario_tab:
             options = preset_names()
             self.scenario_panel = ScenarioPanel(gui, self, options, preset)
@@ -126,6 +143,29 @@ class ClientApp:
             self.export_panel = ExportPanel(gui, self.client, self)
         with self.live_tab:
             self.live = LivePanel(gui, self.client, self, self.live_plots_tab)
+        with self.tour_tab:
+            self.tour = TourPanel(gui, self)
+
+    def set_layout(self, name: str) -> None:
+        """Apply one of :data:`LAYOUTS` to this tab: panel widths, collapsed panels and type size."""
+        main, plots = self.gui.main_panel, self.plots
+        if name == LAYOUTS[1]:  # the 3D view large: narrow controls, plots collapsed to a rail
+            main.expand()
+            main.set_width(LECTURE_CONTROLS_WIDTH)
+            plots.minimize()
+        elif name == LAYOUTS[2]:  # the plots large: narrow controls, the 3D view gives way
+            main.expand()
+            main.set_width(LECTURE_CONTROLS_WIDTH)
+            plots.expand()
+            plots.set_width(LECTURE_PLOTS_WIDTH)
+        else:
+            main.expand()
+            main.set_width(CONTROLS_WIDTH)
+            plots.expand()
+            plots.set_width(PLOTS_WIDTH)
+        lecture = name != LAYOUTS[0]
+        self._layout_style.content = LECTURE_STYLE if lecture else ""
+        self._layout_style.visible = lecture
 
     def _build_plots(self) -> None:
         gui = self.gui
@@ -144,12 +184,15 @@ class ClientApp:
         with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
             self.bounds_html = gui.add_html("")
             self.metrics_html = gui.add_html("<i>Simulating…</i>")
-        with self.plots.add_tab("Learn", viser.Icon.SCHOOL):
-            self.tour = TourPanel(gui, self)
+        with self.plots.add_tab("Learn", viser.Icon.BOOK):
+            gui.add_markdown("The guided tour is in the left panel's **Tour** tab, beside these plots.")
             self.learn_md = gui.add_markdown("")
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
+        self.explore_tab = self.plots.add_tab("Explore", viser.Icon.MAP)
+        with self.explore_tab:
+            self.explore = ExplorePanel(gui, self, self.client.scene)
         self.plots.dock_right()
-        self.plots.set_width(660)
+        self.plots.set_width(PLOTS_WIDTH)
         self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
         self.joint_series.on_update(lambda _: self._joint_chosen(self.joint_series.value))
 
@@ -200,6 +243,29 @@ class ClientApp:
         if value == old:  # a preset or a revert set the slider to the model's value: no edit
             return
         self.edit(lambda: self.model.set_gain(name, channel, value), lambda: self.model.set_gain(name, channel, old))
+        self.explore.gains_changed()
+
+    def load_gains(self, values: dict[str, float]) -> bool:
+        """Set gains by --set name (``alpha2``: every joint; ``alpha4[1]``: one) and simulate (a map's cell)."""
+        old = {k: list(v) for k, v in self.model.gains.items()}
+
+        def mutate() -> None:
+            for name, v in values.items():
+                g, _, j = name.rstrip("]").partition("[")
+                for c in ([int(j)] if j else range(self.model.channels)):
+                    self.model.set_gain(g, c, v)
+
+        def undo() -> None:
+            for g, vs in old.items():
+                for c, v in enumerate(vs):
+                    self.model.set_gain(g, c, v)
+
+        ok = self.edit(mutate, undo)
+        if ok:
+            with self.suppressed():
+                self.gains_panel.set_values(self.model.gains)
+        self.explore.gains_changed()
+        return ok
 
     def _request(self, sc: Scenario) -> None:
         with self._lock:
@@ -210,10 +276,20 @@ class ClientApp:
         self.bounds_html.content = bounds_html(sc)
 
     def select_preset(self, label: str) -> None:
-        if self.applying or label == self.preset_label:
+        """Show preset (or upload) ``label``; called with the newest pick only, one at a time.
+
+        Waits for a preset, upload or tour step being shown (it used to drop the pick instead)."""
+        if self._closed:
             return
-        sc = self.uploaded.get(label) or load_preset(label)
-        self._apply(EditableScenario.from_scenario(sc), label)
+        with self._lock:
+            if label == self.preset_label:
+                return  # this tab's own dropdown write-back, or a pick superseded and re-picked
+            sc = self.uploaded.get(label)
+            if sc is None:
+                if label not in preset_names():
+                    return  # an upload dropped from the list meanwhile
+                sc = load_preset(label)
+            self._apply(EditableScenario.from_scenario(sc), label)
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name
@@ -251,6 +327,7 @@ class ClientApp:
                 d.value = "1"
                 d.visible = arm
             self._ensure_scene(m.base)
+            self.explore.scenario_replaced()
             self.warn("")
             if simulate:
                 sc = m.to_scenario(for_ui=True)
@@ -271,7 +348,7 @@ class ClientApp:
             params = sc.plant.params if isinstance(sc.plant.params, ArmParams) else ArmParams()
             self._scene = ArmScene(self.client.scene, params)
         else:
-            self._scene = VdpScene(self.client.scene)
+            self._scene = VdpScene(self.client.scene, on_pick=self.start_from)
         self._scene.prepare(sc)
         self._scene_kind = kind
         self._camera_set = False
@@ -386,6 +463,17 @@ class ClientApp:
             self._fig1_key = None
             self._publish(self.last, rev_check=False)
 
+    def start_from(self, x0: tuple[float, ...]) -> None:
+        """A click on the 3D valley: the runs start from the clicked state (rounded to 3 digits)."""
+        m = self.model
+        if m.plant != "vdp":
+            return
+        new = tuple(float(f"{v:.3g}") for v in x0)
+        old = m.x0s[0]
+        if self.edit(lambda: m.set_primary_x0(new), lambda: m.set_primary_x0(old)):
+            with self.suppressed():
+                self.scenario_panel.show_x0(m)
+
     def _redraw_series(self) -> None:
         """A log toggle changed: redraw the time series of the last result (no new simulation)."""
         last = self.last
@@ -449,12 +537,16 @@ class ClientApp:
 
     # -- misc -------------------------------------------------------------------------------
 
+    def download(self, name: str, data: bytes) -> None:
+        self.client.send_file_download(name, data, save_immediately=True)
+
     def notify(self, title: str, body: str, error: bool = False) -> None:
         self.client.add_notification(title, body, color="red" if error else "green",
                                      auto_close_seconds=None if error else 4.0)
 
     def close(self) -> None:
         self._closed = True
+        self.explore.close()
         self.live.close()
         self.worker.close()
         self.playback.close()

@@ -24,7 +24,8 @@ from ftsmc.core.scenario import Scenario, ScenarioError
 from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.panels.files import safe_name
-from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame
+from ftsmc.app.dashboard.runtime.latest import LatestWins
+from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, LiveFrame, LiveLimitError
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 
 #: Seconds of history the live charts show.
@@ -125,7 +126,15 @@ class LivePanel:
             self.plot_joint = gui.add_dropdown("Joint", ["1", "2"], visible=False)
         self.series = TimeSeriesPanel(gui, plots, aspect=3.0)
 
-        self.switch.on_update(lambda _: self.set_live(bool(self.switch.value)))
+        # The last message wins (runtime/latest.py): a coroutine posts its own message's value.
+        self._switches: LatestWins[bool] = LatestWins(self.set_live, f"ftsmc-live-switch-{client.client_id}")
+
+        @self.switch.on_update
+        async def _(event: viser.GuiEvent) -> None:
+            if event.client is None:
+                return  # set_live writing the switch back: not a message
+            self._switches.post(bool(self.switch.value))
+
         self.pause.on_click(lambda _: self._pause_clicked())
         self.reset.on_click(lambda _: self._reset_clicked())
         self.speed.on_update(lambda _: self._call(lambda e: e.set_speed(float(self.speed.value))))
@@ -169,7 +178,12 @@ class LivePanel:
                     self.switch.value = False
                     return
                 self._scene_key = None
-                self.engine = LiveEngine(sc, self._on_frame, name=f"ftsmc-live-{self._client.client_id}")
+                try:
+                    self.engine = LiveEngine(sc, self._on_frame, name=f"ftsmc-live-{self._client.client_id}")
+                except LiveLimitError as exc:  # the server runs as many live tabs as it may
+                    self._host.notify("Live mode not started", str(exc), error=True)
+                    self.switch.value = False
+                    return
                 self.engine.set_speed(float(self.speed.value))
                 if self.noise_on.value:
                     self.engine.set_noise(float(self.noise.value))
@@ -352,6 +366,9 @@ class LivePanel:
         state = "running" if frame.running else ("paused" if frame.status == "ok" else frame.status)
         text = (f"**Live** · {state} · t = {frame.t:.2f} s · {len(frame.labels)} loop"
                 f"{'s' * (len(frame.labels) != 1)} · pacing ×{pacing} · {cpu}")
+        if st.throttled_ticks:
+            text += (f"  \nSlower than real time: the server's live tabs share {st.steps_per_second:,.0f} "
+                     "kernel steps per second here (a larger dt or fewer runs keeps up).")
         if frame.message:
             text += f"  \n<span style='color:#cf222e'>⚠ {frame.message}: press Reset.</span>"
         self.status.content = text

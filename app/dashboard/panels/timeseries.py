@@ -111,7 +111,7 @@ CHART_ORDER = ("q", "x1", "e1", "x2", "e2", "s", "V", "u", "D", "D_err", "v")
 #: The log-scale toggles: name -> (label, the charts it turns to |y| on a log axis).
 LOG_TOGGLES: dict[str, tuple[str, tuple[str, ...]]] = {
     "s": ("log |s|", ("s",)),
-    "x1": ("log |x1| (|ξ1| for the arm)", ("x1", "e1")),
+    "x1": ("log |x1| / |ξ1|", ("x1", "e1")),
     "D_err": ("log |D̂ − D|", ("D_err",)),
 }
 #: |u| above this many times its 99th percentile counts as the start-up spike: the u chart is clipped there.
@@ -229,6 +229,10 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
         t_r = float(reaching_time(tr)[channel])
         if np.isfinite(t_r):
             reach.append((f"{tr.label} on s = 0 at {_fmt_t(t_r)}", run_colour(i), (2, 2), t_r))
+    # The arm's load change (Figs. 15, 16) is marked on every chart that marks the runs' events.
+    lc = sc.plant.load_change
+    if lc is not None:
+        reach.append((f"load change (t = {lc.t:g} s)", BOUND_COLOUR, (1, 3), lc.t))
     # Theorem 2's reaching bound of each controller in the runs (none for the classical baseline).
     ctrls = list(dict.fromkeys(tr.controller for tr in traces))
     bound_marks = []

@@ -104,6 +104,23 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
     return out
 
 
+#: How the Metrics tab shows each measured column: (unit, significant digits). The tour quotes
+#: these cells through :func:`cell`, so its numbers equal the table's to the shown precision.
+CELL_FORMATS: dict[str, tuple[str, int]] = {
+    "reaching": (" s", 3), "settling": (" s", 3), "iae": ("", 3), "chattering": ("", 3),
+    "observer_rmse": ("", 2), "gain_condition": (" s", 3), "max_u": ("", 4),
+}
+
+
+def cell(row: dict, key: str, unit: bool = True) -> str:
+    """The text of one measured cell of the Metrics table (``unit=False`` drops the unit)."""
+    u, digits = CELL_FORMATS[key]
+    x = row[key]
+    if key in ("reaching", "settling") and x is not None and not math.isfinite(x):
+        return _never(x, row.get(f"{key}_last"))
+    return _fmt(x, u if unit else "", digits)
+
+
 def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     rows = [_row(["run", "joint" if sc.channels > 1 else "", f"reach |s| ≤ {S_TOL:g}", "≤ T_r?", "settle in R", "≤ T?",
                   "IAE", f"chatter > {F_CUT:g} Hz", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
@@ -119,10 +136,10 @@ def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
             rows.append(_row(label + ["<span style='color:#cf222e'>diverged</span>"] + ["—"] * 8))
             continue
         rows.append(_row(label + [
-            _never(r["reaching"], r["reaching_last"]), verdict(r["reaching"], r["T_r"]),
-            _never(r["settling"], r["settling_last"]), verdict(r["settling"], r["T"]),
-            _fmt(r["iae"], "", 3), _fmt(r["chattering"], "", 3), _fmt(r["observer_rmse"], "", 2),
-            _fmt(r["gain_condition"], " s"), _fmt(r["max_u"], "", 3),
+            cell(r, "reaching"), verdict(r["reaching"], r["T_r"]),
+            cell(r, "settling"), verdict(r["settling"], r["T"]),
+            cell(r, "iae"), cell(r, "chattering"), cell(r, "observer_rmse"),
+            cell(r, "gain_condition"), cell(r, "max_u"),
         ]))
     diverged = [html.escape(tr.message) for tr in traces if not tr.ok]
     warn = "".join(f"<p style='color:#cf222e;font-size:12px;margin:2px 0'>{m}</p>" for m in diverged)
@@ -140,7 +157,7 @@ def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
         f"a time counts only if at least {DWELL:g} s of the run follow it, else 'never' (with the last entry, "
         "if any). IAE = ∫|ξ1|dt; "
         f"chatter = RMS of u above {F_CUT:g} Hz over the second half of the run (a smooth u that cancels d scores ~0); "
-        "a diverged run is not scored. "
+        "a run that blows up is not scored. "
         "D̂ RMSE and v > |Ḋ| (Theorem 1) only for runs with the observer. The reaching bound assumes the "
         "observer has converged (e_D = 0), so without the observer under a disturbance s only reaches a band "
         "around 0.</p>"
