@@ -18,6 +18,7 @@ from pathlib import Path
 from typing import Any, Sequence, TextIO
 
 from ftsmc.core.metrics import DWELL, F_CUT, S_TOL
+from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
 from ftsmc.core.presets import load_preset, preset_names, resolve_scenario
@@ -25,7 +26,7 @@ from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, scenario_f
 from ftsmc.core.simulate import simulate_all
 
 from .progress import progress_bar, stepper
-from .summary import METRIC_DEFINITIONS, bounds_report, channel_bounds, run_summary, to_jsonable
+from .summary import METRIC_DEFINITIONS, bounds_report, run_summary, to_jsonable
 
 
 #: Largest sweep: runs (steps summed over the runs: ftsmc.core.batch.BATCH_STEP_BUDGET).
@@ -220,10 +221,10 @@ def cmd_bounds(args: argparse.Namespace, out: TextIO) -> int:
     reach = "beta2 sig(s)^phi2, Lemma 2" if sc.options.reaching_as_printed else "(37)"
     out.write(f"{sc.name}: Theorem 2 bounds for NFNTSMC (reaching law {reach})\n")
     out.write(_table(header, rows) + "\n")
-    per = channel_bounds(sc)
+    per = scenario_bounds(sc)
     if sc.channels > 1 and len(set(per)) > 1:
-        for c, (tr, ts, tt) in enumerate(per):
-            out.write(f"  joint {c + 1}: T_r {tr:.3f}  T_s {ts:.3f}  T {tt:.3f}\n")
+        for c, b in enumerate(per):
+            out.write(f"  joint {c + 1}: T_r {b.reaching:.3f}  T_s {b.sliding:.3f}  T {b.total:.3f}\n")
         out.write("  (the table shows the largest value over the joints)\n")
     if other_key:
         out.write("alpha != beta: the printed log term ln(1 + alpha/beta)/(beta (1 - phi)) differs from the "
@@ -331,6 +332,7 @@ def _safe_stem(name: str) -> str:
 
 def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from ftsmc.core.batch import METRIC_NAMES
+    from ftsmc.core.bounds import has_theorem2_bounds
     from ftsmc.core.gainmap import parse_axis, run_map
 
     from .figures import figure_html
@@ -346,7 +348,12 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
     run = labels.index(args.run) if args.run is not None else 0
     observer = sc.runs[run].observer
-    metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if observer or m != "observer_rmse"]
+    bounded = has_theorem2_bounds(sc.runs[run].controller)
+    metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if (observer or m != "observer_rmse")
+                                                   and (bounded or not m.startswith("bound_"))]
+    if not bounded and any(m.startswith("bound_") for m in metrics):
+        raise UsageError(f"--metric: Theorem 2 gives no bound for run {labels[run]!r} ({sc.runs[run].controller}); "
+                         "choose a run of nfntsmc, fntsmc or ntsmc (--run)")
     if not observer and any(m in ("observer_rmse", "gain_condition_time") for m in metrics):
         raise UsageError(f"--metric: run {labels[run]!r} has no observer, so observer_rmse and gain_condition_time "
                          "do not exist; choose a run with the observer (--run)")
