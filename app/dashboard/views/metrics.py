@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 
+from ftsmc.core.assumptions import assumption_checks, broken
 from ftsmc.core.metrics import DWELL, F_CUT, S_TOL, all_metrics
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.trace import Trace
@@ -24,6 +25,7 @@ _TH = "<th style='text-align:left;padding:2px 4px;border-bottom:1px solid #ccc'>
 _TD = "<td style='padding:2px 4px;border-bottom:1px solid #eee'>{}</td>"
 PASS = "<span style='color:#1a7f37;font-weight:600'>pass</span>"
 FAIL = "<span style='color:#cf222e;font-weight:600'>fail</span>"
+ASSUMPTIONS_BROKEN = "<span style='color:#9a6700;font-weight:600' title='see the lines under the table'>no verdict: assumptions broken</span>"
 #: In place of a bound (and its verdict) for a controller Theorem 2 does not cover.
 NA = "<span style='color:#555' title='Theorem 2 does not cover the classical SMC baseline'>n/a</span>"
 
@@ -83,6 +85,7 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
     out = []
     for i, tr in enumerate(traces):
         m = all_metrics(tr)
+        checks = assumption_checks(sc, tr)
         for c in range(tr.channels):
             b = channel_bounds(sc, c, tr.controller)
 
@@ -96,6 +99,7 @@ def run_metrics(sc: Scenario, traces: list[Trace]) -> list[dict]:
                 "settling": at("settling_time"), "settling_last": at("settling_last_entry"), "T": b.total,
                 "iae": at("iae"), "chattering": at("chattering"), "observer_rmse": at("observer_rmse"),
                 "gain_condition": at("gain_condition_time"), "max_u": at("max_abs_u"),
+                "assumptions": checks, "theorem2_applies": not broken(checks),
             })
     return out
 
@@ -120,20 +124,32 @@ def cell(row: dict, key: str, unit: bool = True) -> str:
 def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     rows = [_row(["run", "joint" if sc.channels > 1 else "", f"reach |s| ≤ {S_TOL:g}", "≤ T_r?", "settle in R", "≤ T?",
                   "IAE", f"chatter > {F_CUT:g} Hz", "D̂ RMSE", "v > |Ḋ| from", "max |u|"], head=True)]
+    real_loop = []
     for r in run_metrics(sc, traces):
         dot = f"<span style='color:{run_colour(r['run'])}'>■</span> "
         label = [dot + html.escape(r["label"]), str(r["joint"] + 1) if sc.channels > 1 else ""]
+        # Outside Theorem 2's assumptions a measured time against the bound is no verdict on it.
+        verdict = _verdict if r["theorem2_applies"] else (lambda measured, bound: ASSUMPTIONS_BROKEN)
+        if r["joint"] == 0 and r["assumptions"]:
+            real_loop.append((r, r["assumptions"]))
         if r["status"] != "ok":  # never scored: the message below says when and why
             rows.append(_row(label + ["<span style='color:#cf222e'>diverged</span>"] + ["—"] * 8))
             continue
         rows.append(_row(label + [
-            cell(r, "reaching"), _verdict(r["reaching"], r["T_r"]),
-            cell(r, "settling"), _verdict(r["settling"], r["T"]),
+            cell(r, "reaching"), verdict(r["reaching"], r["T_r"]),
+            cell(r, "settling"), verdict(r["settling"], r["T"]),
             cell(r, "iae"), cell(r, "chattering"), cell(r, "observer_rmse"),
             cell(r, "gain_condition"), cell(r, "max_u"),
         ]))
     diverged = [html.escape(tr.message) for tr in traces if not tr.ok]
     warn = "".join(f"<p style='color:#cf222e;font-size:12px;margin:2px 0'>{m}</p>" for m in diverged)
+    for r, checks in real_loop:
+        bad = [html.escape(a.text) for a in checks if not a.held]
+        good = [html.escape(a.text) for a in checks if a.held]
+        head = (f"<b>{html.escape(r['label'])}</b>: Theorem 2's assumptions did not hold, so the bounds promise "
+                "nothing for this run: " + "; ".join(bad)) if bad else f"<b>{html.escape(r['label'])}</b>: "
+        warn += (f"<p class='ftsmc-real-loop' style='color:{'#9a6700' if bad else '#555'};font-size:12px;"
+                 f"margin:2px 0'>{head}{'; ' if bad and good else ''}{'; '.join(good)}</p>")
     notes = (
         f"<p style='font-size:11px;color:#555;margin:4px 0'>Every value from every integration step. "
         f"reach: last entry into |s| ≤ {S_TOL:g} kept to the end; "
