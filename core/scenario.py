@@ -217,6 +217,44 @@ class Options:
     max_samples: Annotated[int, Meta(ge=2, le=1_000_000, description="the trace keeps at most this many samples per run")] = 20_000
 
 
+#: Largest input delay, in controller samples (the delay line lives in the kernel's state).
+MAX_DELAY = 1000
+OBSERVER_INPUTS = ("applied", "commanded")
+
+
+@dataclass(frozen=True)
+class RealLoop:
+    """What hardware adds to the paper's loop; every default is the paper (ideal actuator, exact
+    sensors, the controller evaluated at every plant step dt).
+
+    Per-channel limits are one number per channel (``None``: no limit). The actuator acts in the
+    order input delay, first-order lag, rate limit, saturation, so the applied u never exceeds
+    ``u_max`` and never moves faster than ``rate_max``.
+    """
+
+    ts: float | None = None  # controller sample time Ts in s, a multiple of dt; None: Ts = dt
+    u_max: tuple[float, ...] | None = None  # |u_i| <= u_max_i (N m for the arm)
+    rate_max: tuple[float, ...] | None = None  # |du_i/dt| <= rate_max_i (per s)
+    tau_a: float = 0.0  # first-order actuator lag, s (0: none)
+    delay: int = 0  # input delay in controller samples
+    pos_noise_std: float = 0.0  # std of white noise on the measured positions (x1 / q)
+    quantum: float = 0.0  # encoder resolution of the measured positions (0: none)
+    vel_from_diff: bool = False  # velocities from finite differences of the measured positions
+    observer_input: str = "applied"  # the observer and adaptive law see the applied u, or the command
+
+    @property
+    def actuator(self) -> bool:
+        return self.u_max is not None or self.rate_max is not None or self.tau_a > 0.0
+
+    @property
+    def sensor(self) -> bool:
+        return self.pos_noise_std > 0.0 or self.quantum > 0.0 or self.vel_from_diff
+
+    def steps_per_sample(self, dt: float) -> int:
+        """Ts / dt, the plant steps per controller sample."""
+        return 1 if self.ts is None else int(round(self.ts / dt))
+
+
 @dataclass(frozen=True)
 class ObserverInit:
     """Initial states of the observer (18) and adaptive law (22)-(24); ``v`` None means eta1."""
@@ -240,6 +278,7 @@ class Scenario:
     desired: Signal
     options: Options = field(default_factory=Options)
     init: ObserverInit = field(default_factory=ObserverInit)
+    loop: RealLoop = field(default_factory=RealLoop)
     figures: tuple[int, ...] = ()
     description: str = ""
     notes: Mapping[str, str] = field(default_factory=dict)
@@ -251,6 +290,11 @@ class Scenario:
     @property
     def n_steps(self) -> int:
         return int(round(self.t_final / self.dt))
+
+    @property
+    def ts(self) -> float:
+        """The controller's sample time Ts (dt unless ``loop.ts`` says otherwise)."""
+        return self.dt * self.loop.steps_per_sample(self.dt)
 
     def gain(self, name: str, channel: int = 0) -> float:
         return self.gains[name][channel]
@@ -317,6 +361,26 @@ _SignalFile = Optional[
 ]
 
 
+_Limit = Optional[Annotated[
+    Union[Positive, Annotated[list[Positive], Meta(max_length=2)]],
+    Meta(description="one limit for every channel, or one per joint; null: none"),
+]]
+
+
+class RealLoopFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
+    """The real loop (:class:`RealLoop`): actuator, controller sample time, sensors. Defaults: the paper."""
+
+    ts: Optional[Annotated[float, Meta(gt=0, description="controller sample time Ts in s, a multiple of dt")]] = None
+    u_max: _Limit = None
+    rate_max: _Limit = None
+    tau_a: Annotated[float, Meta(ge=0, description="first-order actuator lag in s; 0: none")] = 0.0
+    delay: Annotated[int, Meta(ge=0, le=MAX_DELAY, description="input delay in controller samples")] = 0
+    pos_noise_std: Annotated[float, Meta(ge=0, description="std of white noise on the measured positions")] = 0.0
+    quantum: Annotated[float, Meta(ge=0, description="encoder resolution of the measured positions; 0: none")] = 0.0
+    vel_from_diff: bool = False
+    observer_input: Literal[OBSERVER_INPUTS] = "applied"  # type: ignore[valid-type]
+
+
 class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
     """A preset file: one plant, one set of gains, the signals and the runs to compare."""
 
@@ -334,10 +398,11 @@ class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_o
     disturbance: _SignalFile = None
     desired: _SignalFile = None
     runs: Annotated[list[RunFile], Meta(min_length=1, max_length=MAX_RUNS)]
-    dt: Annotated[float, Meta(gt=0, description="controller step in s")]
+    dt: Annotated[float, Meta(gt=0, description="integration step h in s (also the controller's step unless loop.ts)")]
     t_final: Annotated[float, Meta(gt=0, description="simulated time in s")]
     options: _OptionsFile = msgspec.field(default_factory=_OptionsFile)  # type: ignore[valid-type]
     init: _InitFile = msgspec.field(default_factory=_InitFile)  # type: ignore[valid-type]
+    loop: RealLoopFile = msgspec.field(default_factory=RealLoopFile)
     notes: dict[str, Annotated[str, Meta(max_length=10_000)]] = {}
 
 
@@ -392,6 +457,38 @@ def _run(key: str, f: Any, nc: int) -> Run:
     return Run(label=label, controller=f.controller, observer=f.observer, x0=tuple(float(x) for x in x0))
 
 
+def _per_channel(key: str, raw: Any, nc: int) -> tuple[float, ...] | None:
+    if raw is None:
+        return None
+    if isinstance(raw, list):
+        if len(raw) != nc:
+            raise _fail(key, raw, f"one number or a list of {nc} (one per channel)")
+        return tuple(float(x) for x in raw)
+    return (float(raw),) * nc
+
+
+def _real_loop(f: Any, nc: int, dt: float, t_final: float) -> RealLoop:
+    """The checks across fields: Ts a multiple of dt, the delay within the run, one limit per channel."""
+    n_ts = 1
+    if f.ts is not None:
+        n = f.ts / dt
+        if n < 1.0 - 1e-9 or abs(n - round(n)) > 1e-6 * n:
+            raise _fail("loop.ts", f.ts, f"an integer multiple of dt ({dt:g} s)")
+        if f.ts > t_final:
+            raise _fail("loop.ts", f.ts, f"ts <= t_final ({t_final:g})")
+        n_ts = int(round(n))
+    budget = min(MAX_DELAY, int(round(t_final / dt)) // n_ts)
+    if f.delay > budget:
+        raise _fail("loop.delay", f.delay, f"0 <= delay <= {budget} samples (delay Ts <= t_final, at most {MAX_DELAY})")
+    return RealLoop(
+        ts=None if f.ts is None else float(f.ts),
+        u_max=_per_channel("loop.u_max", f.u_max, nc),
+        rate_max=_per_channel("loop.rate_max", f.rate_max, nc),
+        tau_a=float(f.tau_a), delay=f.delay, pos_noise_std=float(f.pos_noise_std), quantum=float(f.quantum),
+        vel_from_diff=f.vel_from_diff, observer_input=f.observer_input,
+    )
+
+
 def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
     """Validate a parsed preset and build a :class:`Scenario`; raise :class:`ScenarioError` on the first problem."""
     try:
@@ -425,6 +522,7 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
         t_final=float(f.t_final),
         options=to_dataclass(f.options),
         init=to_dataclass(f.init),
+        loop=_real_loop(f.loop, nc, float(f.dt), float(f.t_final)),
         notes=dict(f.notes),
     )
 
@@ -435,6 +533,14 @@ def _signal_to_list(sig: Signal) -> list:
 
 def _gain_value(values: tuple[float, ...]) -> float | list[float]:
     return values[0] if len(set(values)) == 1 else list(values)
+
+
+def _loop_to_dict(lp: RealLoop) -> dict[str, Any]:
+    d = asdict(lp)
+    for k in ("u_max", "rate_max"):
+        if d[k] is not None:
+            d[k] = _gain_value(d[k])
+    return d
 
 
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
@@ -464,6 +570,7 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         "t_final": sc.t_final,
         "options": asdict(sc.options),
         "init": init,
+        "loop": _loop_to_dict(sc.loop),
         "notes": dict(sc.notes),
     }
 
