@@ -48,6 +48,13 @@ def test_the_valley_holds_the_runs_and_a_click_restarts_them_there() -> None:
         ticks = [lab._impl.props.text for lab in scene._labels if "tick" in lab.name]
         assert len(ticks) >= 10 and "0" in ticks
 
+        # live mode: a run's newest (e1, e2, s) lands on the valley; a state far outside asks for a rescale
+        pts = [np.array([[1.0, -0.5, 0.3], [0.5, -0.2, 0.1]])] * scene.lane_count
+        assert scene.show_live(pts)
+        k = scene._k
+        assert np.allclose(scene._runs[0]["dot"].position, (0.5 * k[0], -0.2 * k[1], 0.5 * 0.1**2 * k[2]))
+        assert not scene.show_live([np.array([[50.0, 0.0, 1.0]])] * scene.lane_count)
+
         before = app.published
         target = (1.0, 0.5)
         k = scene._k

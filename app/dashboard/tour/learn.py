@@ -181,7 +181,8 @@ def phase_caption(sc: Scenario, channel: int = 0) -> str:
         "Each run first travels to the surface s = 0 (the reaching phase, bounded by T_r), then slides "
         "along it to the origin. Shading and the thick surface line mark the three regions of (17): far "
         f"(|x1| > 1, purple), middle (gold) and the patched |x1| ≤ δ = {d:g} (grey, see the zoom). Dashed "
-        "grey curves are the FNTSMC and NTSMC surfaces when those controllers run."
+        "grey curves are the FNTSMC and NTSMC surfaces, the dash-dot line the classical SMC's linear "
+        "s = x2 + c x1, when those controllers run; a cross marks where each run arrives on s = 0."
     )
 
 
