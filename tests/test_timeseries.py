@@ -56,7 +56,7 @@ def test_every_axis_is_labelled_with_its_unit(which, request) -> None:
             x_axis, y_axis = spec.axes
             assert x_axis["label"] == "t (s)" and spec.series[0]["label"] == "t (s)"
             assert "(" in y_axis["label"] and y_axis["label"].endswith(")"), y_axis
-            assert spec.scales["x"]["range"] == (spec.data[0][0], spec.data[0][-1])  # never a stale span
+            assert spec.scales["x"]["range"] == (traces[0].t[0], traces[0].t[-1])  # the run's span, never a stale one
     units = {s.key: s.axes[1]["label"] for s in build_plots(*arm2_like(request))}
     assert units["u"] == "u1 (N·m)" and units["e1"] == "ξ1 (rad)" and units["s"] == "s (rad/s)"
 

@@ -358,8 +358,8 @@ def build_plots(sc: Scenario, traces: list[Trace], channel: int = 0, buckets: in
             y_scale = {"auto": True}
         # The time axis is pinned to this result's span, so it never keeps a previous preset's.
         x_scale: dict = {"time": False, "auto": True}
-        if x.size > 1 and x[-1] > x[0]:
-            x_scale = {"time": False, "auto": False, "range": (float(x[0]), float(x[-1]))}
+        if t.size > 1 and t[-1] > t[0]:  # the run's span (the decimated grid ends half a bucket early)
+            x_scale = {"time": False, "auto": False, "range": (float(t[0]), float(t[-1]))}
         scales = {"x": x_scale, "y": y_scale, _MARK_SCALE: {"auto": False, "range": (0.0, 1.0)}}
         y_axis: dict = {"scale": "y", "label": ch.unit}
         if ch.log:
