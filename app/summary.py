@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ftsmc.core.assumptions import assumption_checks, broken
 from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.metrics import CHATTER_FROM, DWELL, F_CUT, S_TOL, all_metrics
 from ftsmc.core.scenario import Scenario
@@ -90,6 +91,7 @@ def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
     """
     m = all_metrics(tr)  # NaN (null) for every measured metric of a diverged run
     metrics = {**m, **max_bounds(sc, tr.controller)}
+    checks = assumption_checks(sc, tr)
     return {
         "label": tr.label,
         "controller": tr.controller,
@@ -98,4 +100,6 @@ def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
         "status": tr.status,
         "message": tr.message,
         "metrics": {k: to_jsonable(metrics[k]) for k in METRIC_KEYS},
+        "assumptions": [{"name": a.name, "held": a.held, "text": a.text} for a in checks],
+        "theorem2_applies": not broken(checks),
     }
