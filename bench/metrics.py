@@ -25,10 +25,9 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ftsmc.core import load_preset, simulate  # noqa: E402
-from ftsmc.core.kernel import run_kernel  # noqa: E402
 from ftsmc.core.layout import CONTROLLER_IDS, N_SIGNALS  # noqa: E402
 from ftsmc.core.scenario import Run, Scenario  # noqa: E402
-from ftsmc.core.simulate import initial_state, pack, pack_flags  # noqa: E402
+from ftsmc.core.simulate import initial_state, pack, pack_flags, step_kernel  # noqa: E402
 
 
 def bare_kernel(sc: Scenario, run: Run, pk) -> None:
@@ -37,9 +36,8 @@ def bare_kernel(sc: Scenario, run: Run, pk) -> None:
     n_rows = sc.n_steps // pk.stride + 2
     out = np.zeros((n_rows, N_SIGNALS, nc))
     tout = np.zeros(n_rows)
-    run_kernel(pk.plant, CONTROLLER_IDS[run.controller], pack_flags(sc, run), pk.G, pk.K, pk.p_true, pk.p_load,
-               pk.t_load, pk.p_nom, pk.dist, pk.des, initial_state(run, pk), 0, sc.dt, sc.n_steps + 1, False,
-               pk.stride, pk.noise, out, tout)
+    step_kernel(pk, CONTROLLER_IDS[run.controller], pack_flags(sc, run), initial_state(run, pk), 0, sc.dt,
+                sc.n_steps + 1, False, pk.stride, pk.noise, out, tout)
 
 
 def main(argv: list[str] | None = None) -> int:
