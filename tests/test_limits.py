@@ -168,3 +168,26 @@ def test_a_tab_refused_live_mode_is_told_and_its_switch_goes_back(dash, monkeypa
         assert msg.data["props"]["title"] == "Live mode not started" and "at most 0" in msg.data["props"]["body"]
         wait_until(lambda: client.value_of("Live mode") is False, timeout=WAIT, what="the switch back off")
         assert not app.live.active
+
+
+def test_a_tab_asking_for_more_than_the_step_budget_is_told_and_nothing_runs(dash) -> None:
+    with tab(dash) as (client, app):
+        sp = app.scenario_panel
+        client.set_value(sp.widgets["more"]._impl.uuid, "7.5, -2; 6.5, -1; 1.5, 1; 3, 0")
+        wait_until(lambda: len(app.model.runs()) == 15, timeout=WAIT, what="3 controllers x 5 states")
+        settled(app, app.published + 1)
+        requests, before = app.requests, app.model.to_dict()
+        client.set_value(sp.widgets["dt"]._impl.uuid, 1e-6)  # 15 runs x 5e6 steps: each run within its cap
+        wait_until(lambda: sp.warning.visible and "in one request" in sp.warning.content, timeout=WAIT,
+                   what="the step-budget warning")
+        assert "15 runs × 5,000,000 steps = 75,000,000" in sp.warning.content
+        assert app.requests == requests and app.model.to_dict() == before
+        # Live mode: one engine per tab, whatever the switch is sent.
+        client.set_value(sp.widgets["dt"]._impl.uuid, 1e-4)
+        client.set_value(app.live.switch._impl.uuid, True)
+        wait_until(lambda: app.live.active, timeout=WAIT, what="live mode on")
+        engine = app.live.engine
+        app.live.set_live(True)
+        assert app.live.engine is engine and LIVE_BUDGET.running == 1
+        client.set_value(app.live.switch._impl.uuid, False)
+        wait_until(lambda: not app.live.active and LIVE_BUDGET.running == 0, timeout=WAIT, what="live mode off")
