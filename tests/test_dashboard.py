@@ -46,7 +46,7 @@ def _arr(v) -> np.ndarray:
 
 
 def _phase_traces(app) -> dict[str, list]:
-    fig = json.loads(app.phase_plot._plotly_json_str)
+    fig = json.loads(app.results.phase_plot._plotly_json_str)
     return {t.get("name"): t for t in fig["data"]}
 
 
@@ -76,7 +76,7 @@ def test_gui_holds_every_gain_per_joint(dash) -> None:
 def test_slider_update_changes_the_plotted_data(dash) -> None:
     with tab(dash) as (client, app):
         before_phase = _phase_traces(app)["NFNTSMC-ADO"]
-        s_before = app.series.handles["s"].data
+        s_before = app.results.series.handles["s"].data
         published = app.published
         mark = client.mark()
         app.gains_panel.sliders[("alpha2", 0)].value = 6.0  # as a moved slider would
@@ -87,10 +87,10 @@ def test_slider_update_changes_the_plotted_data(dash) -> None:
         y0, y1 = _arr(before_phase["y"]), _arr(after_phase["y"])
         assert y0.size > 100 and y1.size > 100
         assert y0.size != y1.size or not np.allclose(y0, y1)
-        s_after = app.series.handles["s"].data
+        s_after = app.results.series.handles["s"].data
         assert not np.allclose(s_before[1], s_after[1])
         # ... and the new figure reached the tab, tagged with the simulation's revision.
-        uuid = app.phase_plot._impl.uuid
+        uuid = app.results.phase_plot._impl.uuid
         rev = app.last.rev
 
         def got_new_figure(c) -> bool:
@@ -206,13 +206,13 @@ def test_downloads_are_valid_files(dash) -> None:
 def test_two_tabs_explore_independently(dash) -> None:
     with tab(dash) as (_, first), tab(dash) as (_, second):
         assert first is not second
-        figure = second.phase_plot._plotly_json_str
+        figure = second.results.phase_plot._plotly_json_str
         first.gains_panel.sliders[("alpha1", 0)].value = 4.0
         settled(first, first.published + 1)
         time.sleep(0.3)
         assert first.model.gains["alpha1"][0] == 4.0
         assert second.model.gains["alpha1"][0] == 1.5
-        assert second.phase_plot._plotly_json_str == figure
+        assert second.results.phase_plot._plotly_json_str == figure
 
 
 def test_worker_collapses_a_burst_to_the_latest_request() -> None:
@@ -319,16 +319,16 @@ def test_long_request_shows_progress_then_hides_it(dash) -> None:
 
 def test_joint_choice_redraws_the_plots_for_that_joint(dash) -> None:
     with tab(dash) as (client, app):
-        assert app.joint_phase.visible and app.joint_series.visible
+        assert app.results.joint_phase.visible and app.results.joint_series.visible
         published = app.published
-        client.set_value(app.joint_series._impl.uuid, "2")
+        client.set_value(app.results.joint_series._impl.uuid, "2")
         end = time.monotonic() + WAIT
         while app.published == published and time.monotonic() < end:
             time.sleep(0.01)
-        fig = json.loads(app.phase_plot._plotly_json_str)
+        fig = json.loads(app.results.phase_plot._plotly_json_str)
         assert "joint 2" in fig["layout"]["title"]["text"]
-        assert app.joint_phase.value == "2"  # the two selectors stay in step
-        assert "q2 against the desired q2,d" in app.series.handles["q"].title
+        assert app.results.joint_phase.value == "2"  # the two selectors stay in step
+        assert "q2 against the desired q2,d" in app.results.series.handles["q"].title
 
 
 def test_disturbance_and_load_widgets_edit_the_scenario(dash) -> None:
@@ -355,13 +355,13 @@ def test_a_paused_redraw_keeps_the_value_the_user_just_dragged_in(dash) -> None:
     """The race CI once hit: the redraw after a pause read a fresh user value and wrote the old t."""
     with tab(dash) as (client, app):
         settled(app, scene=True)
-        app._frame(0.213)  # the clock draws t = 0.213 ...
-        assert app.time_slider.value == pytest.approx(0.213)
-        app.time_slider.value = 3.0  # ... the user's 3.0 lands before its callback runs ...
-        app._frame(0.213)  # ... and the pause redraws the same t
-        assert app.time_slider.value == 3.0
-        app._frame(1.5)  # a clock that moved (a seek, a clamp) still moves the slider
-        assert app.time_slider.value == pytest.approx(1.5)
+        app.playback_panel.frame(0.213)  # the clock draws t = 0.213 ...
+        assert app.playback_panel.time_slider.value == pytest.approx(0.213)
+        app.playback_panel.time_slider.value = 3.0  # ... the user's 3.0 lands before its callback runs ...
+        app.playback_panel.frame(0.213)  # ... and the pause redraws the same t
+        assert app.playback_panel.time_slider.value == 3.0
+        app.playback_panel.frame(1.5)  # a clock that moved (a seek, a clamp) still moves the slider
+        assert app.playback_panel.time_slider.value == pytest.approx(1.5)
 
 
 def test_the_animation_holds_while_a_new_result_is_computed(dash, monkeypatch) -> None:
@@ -371,32 +371,32 @@ def test_the_animation_holds_while_a_new_result_is_computed(dash, monkeypatch) -
     with tab(dash) as (client, app):
         settled(app, scene=True)
         # A playing clock, without the real one's own frames racing the calls below.
-        monkeypatch.setattr(app, "playback", SimpleNamespace(playing=True))
-        before = app.time_slider.value
+        monkeypatch.setattr(app.playback_panel, "clock", SimpleNamespace(playing=True))
+        before = app.playback_panel.time_slider.value
         monkeypatch.setattr(app.worker, "idle", lambda: False)  # a simulation is running
-        app._frame(before + 1.25)
-        assert app.time_slider.value == before
+        app.playback_panel.frame(before + 1.25)
+        assert app.playback_panel.time_slider.value == before
         monkeypatch.setattr(app.worker, "idle", lambda: True)
-        app._frame(before + 1.25)
-        assert app.time_slider.value == pytest.approx(before + 1.25)
+        app.playback_panel.frame(before + 1.25)
+        assert app.playback_panel.time_slider.value == pytest.approx(before + 1.25)
         monkeypatch.undo()  # the tab's own clock back before the tab closes (close() stops it)
 
 
 def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
     with tab(dash) as (client, app):
         settled(app, scene=True)
-        client.set_value(app.play._impl.uuid, True)  # a click
+        client.set_value(app.playback_panel.play._impl.uuid, True)  # a click
         end = time.monotonic() + WAIT
         while app.playback.t < 0.2 and time.monotonic() < end:
             time.sleep(0.02)
         assert app.playback.playing and app.playback.t >= 0.2
-        assert app.play.label == "Pause"
-        client.set_value(app.play._impl.uuid, True)  # a second click pauses
+        assert app.playback_panel.play.label == "Pause"
+        client.set_value(app.playback_panel.play._impl.uuid, True)  # a second click pauses
         end = time.monotonic() + WAIT
         while app.playback.playing and time.monotonic() < end:
             time.sleep(0.01)
-        assert not app.playback.playing and app.play.label == "Play"
-        client.set_value(app.time_slider._impl.uuid, 3.0)
+        assert not app.playback.playing and app.playback_panel.play.label == "Play"
+        client.set_value(app.playback_panel.time_slider._impl.uuid, 3.0)
         end = time.monotonic() + WAIT
         while abs(app.playback.t - 3.0) > 1e-9 and time.monotonic() < end:
             time.sleep(0.01)
@@ -412,14 +412,14 @@ def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
 def test_learn_text_follows_the_scenario_and_gains(dash) -> None:
     with tab(dash) as (client, app):
         settled(app, scene=True)
-        text = app.learn_md.content
+        text = app.results.learn_md.content
         assert "Fig. 11" in text and "T_r (42)** = 1.12 s" in text
         for name in ("alpha2", "beta2"):
             app.gains_panel.sliders[(name, 0)].value = 4.0
         settled(app, app.published + 1, scene=True)
         b = theorem2_bounds(1.5, 1.5, 3.0, 0.6, 4.0, 4.0, 2.0, 0.6)
-        assert f"T_r (42)** = {b.reaching:.3g} s" in app.learn_md.content
-        assert f"{b.reaching:.3g} s" in app.bounds_html.content
+        assert f"T_r (42)** = {b.reaching:.3g} s" in app.results.learn_md.content
+        assert f"{b.reaching:.3g} s" in app.results.bounds_html.content
 
 
 def test_scenario_panel_offers_every_option_and_applies_it(dash) -> None:

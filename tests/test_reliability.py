@@ -273,7 +273,7 @@ def test_dt_and_duration_widgets_cannot_exceed_the_step_budget(dash) -> None:
 
 def test_diverging_gain_is_shown_and_the_tab_recovers(dash, capfd) -> None:
     with tab(dash) as (client, app):
-        metrics = app.metrics_html._impl.uuid
+        metrics = app.results.metrics_html._impl.uuid
         status = app.status._impl.uuid
         client.set_value(app.scenario_panel.widgets["dt"]._impl.uuid, 0.01)
         settled(app, app.published + 1)

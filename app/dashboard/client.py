@@ -14,7 +14,6 @@ import time
 from collections import OrderedDict
 from typing import Callable, Iterator
 
-import plotly.graph_objects as go
 import viser
 
 from ftsmc.core.presets import load_preset, preset_names
@@ -26,18 +25,15 @@ from ftsmc.app.dashboard.panels.explore import ExplorePanel
 from ftsmc.app.dashboard.panels.files import ExportPanel
 from ftsmc.app.dashboard.panels.gains import GainsPanel
 from ftsmc.app.dashboard.panels.live import LivePanel
-from ftsmc.app.dashboard.views.metrics import bounds_html, metrics_html
-from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure, zoom_figure
-from ftsmc.app.dashboard.runtime.playback import Playback
+from ftsmc.app.dashboard.panels.playback import PlaybackPanel
+from ftsmc.app.dashboard.panels.results import ResultsPanel
 from ftsmc.app.dashboard.panels.scenario import ScenarioPanel
 from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
 from ftsmc.app.dashboard.scene.views import ArmScene, SceneView, VdpScene
 from ftsmc.app.dashboard.model.state import EditableScenario
-from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 from ftsmc.app.dashboard.tour.panel import TourPanel
 from ftsmc.app.dashboard.runtime.worker import RunProgress, SimResult, SimWorker
 
-_PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 UPLOAD_PREFIX = "upload: "
 #: Uploaded presets a tab keeps in its preset list (the oldest goes first): 600 uploads of 0.93 MB
 #: once took a server to 862 MB, each one kept with its entry in the list.
@@ -76,7 +72,6 @@ class ClientApp:
         self.requests = 0  # simulations asked of the worker (tests count these)
         self.published = 0
         self.shown_rev = 0  # revision whose 3D scene and Learn text are shown
-        self._fig1_key: tuple | None = None
         self._scene: SceneView | None = None
         self._scene_kind = ""
         self._camera_set = False
@@ -91,10 +86,8 @@ class ClientApp:
         self.requests = 1
         self.worker.request(self._rev, first)
         self._build_layout(preset)
-        self._frame_t: float | None = None  # the time the playback clock last drew
-        self.playback = Playback(self._frame)
         self._apply(self.model, preset, simulate=False)
-        self.bounds_html.content = bounds_html(first)
+        self.results.show_bounds(first)
         self._ready.set()
 
     # -- layout -----------------------------------------------------------------------------
@@ -117,17 +110,8 @@ class ClientApp:
         self._layout_style = gui.add_html("", visible=False)
         self.status = gui.add_markdown("Starting…")
         self.progress = gui.add_progress_bar(0.0, visible=False, animated=True)
-        with gui.add_folder("Playback (3D)"):
-            self.play = gui.add_button("Play", icon=viser.Icon.PLAYER_PLAY, hint="Play or pause the 3D animation.")
-            self.time_slider = gui.add_slider("t (s)", min=0.0, max=1.0, step=0.001, initial_value=0.0,
-                                              hint="Scrub through the simulated time.")
-            self.speed = gui.add_slider("speed ×", min=0.05, max=4.0, step=0.05, initial_value=0.5,
-                                        hint="Playback speed relative to real time.")
-            self.loop = gui.add_checkbox("loop", True)
-        self.play.on_click(lambda _: self._toggle_play())
-        self.time_slider.on_update(self._scrubbed)
-        self.speed.on_update(lambda _: setattr(self.playback, "speed", float(self.speed.value)))
-        self.loop.on_update(lambda _: setattr(self.playback, "loop", bool(self.loop.value)))
+        self.playback_panel = PlaybackPanel(gui, self)
+        self.playback = self.playback_panel.clock  # also runs the deferred scene updates
         tabs = gui.add_tab_group()
         self.scenario_tab = tabs.add_tab("Scenario", viser.Icon.ADJUSTMENTS)
         self.gains_tab = tabs.add_tab("Gains", viser.Icon.ADJUSTMENTS_HORIZONTAL)
@@ -170,31 +154,13 @@ class ClientApp:
     def _build_plots(self) -> None:
         gui = self.gui
         self.plots = gui.add_panel()
-        with self.plots.add_tab("Phase plane", viser.Icon.CHART_DOTS):
-            self.joint_phase = gui.add_dropdown("Joint", ["1", "2"], visible=False)
-            self.phase_plot = gui.add_plotly(go.Figure(), aspect=0.78, config=_PLOTLY_CONFIG)
-            self.phase_caption = gui.add_markdown("")
-            self.zoom_plot = gui.add_plotly(go.Figure(), aspect=0.62, config=_PLOTLY_CONFIG)
-            self.fig1_plot = gui.add_plotly(go.Figure(), aspect=0.5, config=_PLOTLY_CONFIG)
-        self.series_tab = self.plots.add_tab("Time series", viser.Icon.CHART_LINE)
-        with self.series_tab:
-            self.joint_series = gui.add_dropdown("Joint", ["1", "2"], visible=False)
-            gui.add_markdown(learn.timeseries_caption(self.model.base))
-            self.series = TimeSeriesPanel(gui, self.series_tab, on_log=self._redraw_series)
-        with self.plots.add_tab("Metrics", viser.Icon.LIST_CHECK):
-            self.bounds_html = gui.add_html("")
-            self.metrics_html = gui.add_html("<i>Simulating…</i>")
-        with self.plots.add_tab("Learn", viser.Icon.BOOK):
-            gui.add_markdown("The guided tour is in the left panel's **Tour** tab, beside these plots.")
-            self.learn_md = gui.add_markdown("")
+        self.results = ResultsPanel(gui, self.plots, self.model.base, self._joint_chosen, self._redraw_series)
         self.live_plots_tab = self.plots.add_tab("Live charts", viser.Icon.ACTIVITY)
         self.explore_tab = self.plots.add_tab("Explore", viser.Icon.MAP)
         with self.explore_tab:
             self.explore = ExplorePanel(gui, self, self.client.scene)
         self.plots.dock_right()
         self.plots.set_width(PLOTS_WIDTH)
-        self.joint_phase.on_update(lambda _: self._joint_chosen(self.joint_phase.value))
-        self.joint_series.on_update(lambda _: self._joint_chosen(self.joint_series.value))
 
     # -- editing ----------------------------------------------------------------------------
 
@@ -272,8 +238,7 @@ class ClientApp:
             self._rev += 1
             self.requests += 1
             self.worker.request(self._rev, sc)
-        # The bounds need no simulation: show them for the new gains at once.
-        self.bounds_html.content = bounds_html(sc)
+        self.results.show_bounds(sc)
 
     def select_preset(self, label: str) -> None:
         """Show preset (or upload) ``label``; called with the newest pick only, one at a time.
@@ -321,11 +286,8 @@ class ClientApp:
                     self.gains_panel.build(m.gains, m.channels)
             else:
                 self.gains_panel.set_values(m.gains)
-            arm = m.channels > 1
             self.channel = 0
-            for d in (self.joint_phase, self.joint_series):
-                d.value = "1"
-                d.visible = arm
+            self.results.show_joints(m.channels)
             self._ensure_scene(m.base)
             self.explore.scenario_replaced()
             self.warn("")
@@ -384,21 +346,7 @@ class ClientApp:
             sc, traces = res.scenario, res.traces
             c = min(self.channel, sc.channels - 1)
             t0 = time.perf_counter()
-            # The uPlot series first (small binary arrays, drawn in a few ms), then the phase
-            # plane (the default tab; plotly redraws slower), each in a frame of its own.
-            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
-            self.client.flush()
-            self.phase_plot.figure = phase_figure(sc, traces, c, res.rev)
-            self.client.flush()
-            self.zoom_plot.figure = zoom_figure(sc, traces, c, res.rev)
-            fig1_key = tuple(sc.gain(k, c) for k in ("phi1", "delta", "theta", "alpha1", "beta1"))
-            if fig1_key != self._fig1_key:
-                self.fig1_plot.figure = fig1_figure(sc, c)
-                self._fig1_key = fig1_key
-            self.metrics_html.content = metrics_html(sc, traces)
-            self.bounds_html.content = bounds_html(sc)
-            self.phase_caption.content = learn.phase_caption(sc, c)
-            self.client.flush()
+            self.results.draw(sc, traces, c, res.rev, self.client.atomic, self.client.flush)
             text = learn.learn_markdown(sc, c)
             # The 3D scene and the long Learn text follow a moment later: rebuilding the scene is
             # the browser's most expensive step (software WebGL above all), and the plots should
@@ -415,8 +363,7 @@ class ClientApp:
 
     def _show_later(self, sc: Scenario, traces: list[Trace], text: str, rev: int) -> None:
         SCHEDULING.after_builds()
-        if self.learn_md.content != text:
-            self.learn_md.content = text
+        self.results.show_learn(text)
         self._show_scene(sc, traces)
         self.shown_rev = rev
 
@@ -429,11 +376,7 @@ class ClientApp:
         scene.set_traces(sc, traces)
         self._lanes = len(traces)
         self._try_camera()
-        duration = float(max(tr.t[-1] for tr in traces))
-        self.time_slider.max = duration
-        self.time_slider.step = float(max(1e-3, round(duration / 1000, 4)))
-        self.playback.set_duration(duration)
-        self.playback.refresh()
+        self.playback_panel.set_duration(float(max(tr.t[-1] for tr in traces)))
 
     def _try_camera(self) -> None:
         """Frame the scene: on the first result, and again when the number of runs (lanes) changes."""
@@ -457,10 +400,9 @@ class ClientApp:
             return
         self.channel = c
         with self.suppressed():
-            self.joint_phase.value = value
-            self.joint_series.value = value
+            self.results.show_joints(self.model.channels, value)
         if self.last is not None:
-            self._fig1_key = None
+            self.results.joint_changed()
             self._publish(self.last, rev_check=False)
 
     def start_from(self, x0: tuple[float, ...]) -> None:
@@ -482,36 +424,18 @@ class ClientApp:
         with SCHEDULING.drawing(), self._publish_lock:
             sc, traces = last.scenario, last.traces
             c = min(self.channel, sc.channels - 1)
-            self.series.show(build_plots(sc, traces, c, log=self.series.log), self.client.atomic)
+            self.results.draw_series(sc, traces, c, self.client.atomic)
 
-    # -- playback ---------------------------------------------------------------------------
+    # -- playback (the panel's clock calls these) ----------------------------------------------
 
-    def _toggle_play(self) -> None:
-        on = not self.playback.playing
-        self.playback.play(on)
-        self.play.label = "Pause" if on else "Play"
-        self.play.icon = viser.Icon.PLAYER_PAUSE if on else viser.Icon.PLAYER_PLAY
+    def busy(self) -> bool:
+        return not self.worker.idle()
 
-    def _scrubbed(self, event: viser.GuiEvent) -> None:
-        if event.client is not None:  # the playback clock moves the slider too; only a user seeks
-            self.playback.seek(float(self.time_slider.value))
-
-    def _frame(self, t: float) -> None:
-        if self.playback.playing and not self.worker.idle():
-            # Hold the picture while a new result is computed: the animation is about to be
-            # replaced, and its frames would take CPU (server and browser) from the simulation.
-            return
-        if self._scene is not None and not self._closed and not self.live.active:
-            self._scene.show(t)
-            # Only a clock that moved writes the slider: a paused redraw must not overwrite a value
-            # the user is dragging in at that moment (its callback reads the handle, not the message).
-            moved = self.playback.playing or t != self._frame_t
-            self._frame_t = t
-            if moved and abs(self.time_slider.value - round(t, 3)) > 1e-9:
-                self.time_slider.value = round(t, 3)
-            if not self.playback.playing and self.play.label == "Pause":
-                self.play.label = "Play"
-                self.play.icon = viser.Icon.PLAYER_PLAY
+    def draw_frame(self, t: float) -> bool:
+        if self._scene is None or self._closed or self.live.active:
+            return False
+        self._scene.show(t)
+        return True
 
     # -- live mode --------------------------------------------------------------------------
 
@@ -528,8 +452,7 @@ class ClientApp:
     def live_changed(self, on: bool) -> None:
         """Live mode took over the 3D view (on) or gave it back: then show the last result again."""
         if on:
-            if self.playback.playing:
-                self._toggle_play()
+            self.playback_panel.pause()
             return
         last = self.last
         if last is not None:
@@ -549,4 +472,4 @@ class ClientApp:
         self.explore.close()
         self.live.close()
         self.worker.close()
-        self.playback.close()
+        self.playback_panel.close()
