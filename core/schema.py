@@ -311,15 +311,19 @@ def _explain(message: str, raw: Any, root: type, root_key: str) -> SchemaError:
 
 def first_non_finite(raw: Any, key: str = "") -> tuple[str, float] | None:
     """The first NaN or infinity in a parsed JSON value, with its key (msgspec accepts them as floats)."""
-    stack: list[tuple[str, Any]] = [(key, raw)]
+    stack: list[tuple[tuple, Any]] = [((), raw)]
     while stack:
-        k, v = stack.pop()
-        if isinstance(v, float) and not math.isfinite(v):
-            return k or "scenario", v
-        if isinstance(v, dict):
-            stack.extend(reversed([(_join(k, str(c)), x) for c, x in v.items()]))
+        path, v = stack.pop()
+        if isinstance(v, float):
+            if not math.isfinite(v):
+                k = key
+                for step in path:
+                    k = _join(k, step)
+                return k or "scenario", v
+        elif isinstance(v, dict):
+            stack.extend((path + (str(c),), x) for c, x in reversed(list(v.items())))
         elif isinstance(v, list):
-            stack.extend(reversed([(_join(k, i), x) for i, x in enumerate(v)]))
+            stack.extend((path + (i,), v[i]) for i in range(len(v) - 1, -1, -1))
     return None
 
 
