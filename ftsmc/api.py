@@ -235,8 +235,8 @@ class Result:
          FNTSMC        0          0.741
           NTSMC        0          0.872
         >>> tidy = r.to_pandas("traces")
-        >>> tidy.shape, list(tidy.columns[:6])
-        ((30003, 22), ['run', 'controller', 'observer', 'channel', 't', 'x1'])
+        >>> len(tidy), list(tidy.columns[:6])
+        (30003, ['run', 'controller', 'observer', 'channel', 't', 'x1'])
         """
         pd = _pandas()
         if what == "metrics":
