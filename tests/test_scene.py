@@ -78,11 +78,11 @@ def test_the_arm_scene_has_a_metre_scale() -> None:
 def test_the_charts_time_axis_follows_a_preset_change() -> None:
     """vdp-test2 runs 10 s, vdp-test1 5 s: after the switch every chart's time axis ends at 5 s."""
     with served("vdp-test2") as dash, tab(dash) as (_, app):
-        assert app.series.handles["x1"].scales["x"]["range"][1] == pytest.approx(10.0)
+        assert app.results.series.handles["x1"].scales["x"]["range"][1] == pytest.approx(10.0)
         before = app.published
         app.select_preset("vdp-test1")
         settled(app, published_at_least=before + 1)
-        for key, h in app.series.handles.items():
+        for key, h in app.results.series.handles.items():
             if h.visible:
                 assert h.scales["x"]["range"] == pytest.approx((0.0, 5.0)), key
-        assert [k for k, h in app.series.handles.items() if h.visible][:3] == ["x1", "x2", "s"]
+        assert [k for k, h in app.results.series.handles.items() if h.visible][:3] == ["x1", "x2", "s"]
