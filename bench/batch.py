@@ -118,13 +118,15 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--reps", type=int, default=4, help="repetitions of each single-run timing (median)")
     ap.add_argument("--no-dask", action="store_true", help="skip the LocalCluster comparison")
     ap.add_argument("--json", metavar="FILE", help="also write the figures as JSON")
+    ap.add_argument("--parts", default="maps,threads,dask,cancel", help="which parts to run (comma list)")
     args = ap.parse_args(argv)
     n = 20 if args.quick else 40
     cores = os.cpu_count() or 1
     load = os.getloadavg()
     report: dict = {"cores": cores, "loadavg_at_start": [round(v, 2) for v in load], "maps": [], "dask": None}
     print(f"{cores} cores, load average {load[0]:.2f} at start (a shared machine: compare ratios, not seconds)")
-    for name, ov, xs, ys, target in MAPS:
+    parts = set(args.parts.split(","))
+    for name, ov, xs, ys, target in MAPS if "maps" in parts else ():
         r = bench_map(name, ov, xs, ys, n, args.reps, cores)
         r["target_s_40x40"] = target
         report["maps"].append(r)
@@ -133,11 +135,12 @@ def main(argv: list[str] | None = None) -> int:
               f"ratio {r['ratio_to_ideal']:.3f} (target <= 1.2; {target:g} s target for 40x40); CPU: "
               f"{r['map_cpu_s']:.1f} s against {r['single_cpu_us_per_step']:.3f} CPU us/step x steps = "
               f"ratio {r['cpu_ratio']:.3f} (the batch's own overhead), {r['cores_used']:.2f} cores busy on average")
-    t = bench_threads(args.reps)
+    t = bench_threads(args.reps) if "threads" in parts else None
     report["threads"] = t
-    print(f"threads: {t['variants']} arm runs, 1 thread {t['one_thread_s']:.2f} s, 2 threads {t['two_threads_s']:.2f} s, "
+    if t:
+        print(f"threads: {t['variants']} arm runs, 1 thread {t['one_thread_s']:.2f} s, 2 threads {t['two_threads_s']:.2f} s, "
           f"speed-up {t['speedup']:.2f}x (target >= 1.8x)")
-    if not args.no_dask:
+    if not args.no_dask and "dask" in parts:
         import distributed
 
         name, ov, xs, ys, _ = MAPS[0]
@@ -158,9 +161,10 @@ def main(argv: list[str] | None = None) -> int:
         report["dask"] = d
         print(f"dask: {name} {n}x{n} on a LocalCluster of 2 processes {d['dask_s']:.2f} s against threads "
               f"{d['threads_s']:.2f} s: {d['dask_over_threads']:.3f}x (target <= 1.25x)")
-    c = bench_cancel(5)
+    c = bench_cancel(5) if "cancel" in parts else None
     report["cancel"] = c
-    print(f"cancel: median {c['median_s'] * 1000:.0f} ms, max {c['max_s'] * 1000:.0f} ms over {c['attempts']} "
+    if c:
+        print(f"cancel: median {c['median_s'] * 1000:.0f} ms, max {c['max_s'] * 1000:.0f} ms over {c['attempts']} "
           "attempts (target <= 200 ms)")
     if args.json:
         Path(args.json).write_text(json.dumps(report, indent=2) + "\n")
