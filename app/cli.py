@@ -330,6 +330,45 @@ def _safe_stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "scenario"
 
 
+def _ts_range(text: str) -> tuple[float, float, int]:
+    parts = text.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        return float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise UsageError(f"--ts: {text!r}; expected LO:HI:N in seconds, e.g. 1e-4:2e-2:12") from None
+
+
+def cmd_dt_study(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from ftsmc.core.tsstudy import ts_grid, ts_study
+
+    from .figures import figure_html
+    from .tsstudy import study_figure, summary_lines
+
+    lo, hi, n = _ts_range(args.ts)
+    sc = _scenario(args)
+    labels = [r.label for r in sc.runs]
+    if args.run is not None and args.run not in labels:
+        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
+    grid = ts_grid(sc, lo, hi, n)
+    out_dir = Path(args.out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out: {args.out} is a file; expected a directory")
+    with progress_bar(grid.size, "dt-study") as bar:
+        st = ts_study(sc, grid, run_index=labels.index(args.run) if args.run else 0, on_done=lambda: bar.update(1))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"dt-study-{sc.name}"
+    write_text_atomic(out_dir / f"{stem}.csv", st.to_csv())
+    write_text_atomic(out_dir / f"{stem}.html", figure_html(study_figure(st), f"Ts study of {sc.name}"))
+    out.write("\n".join(summary_lines(st)) + f"\nwrote {out_dir / stem}.csv and .html\n")
+    n_bad = sum(s != "ok" for s in st.status)
+    if n_bad:
+        err.write(f"ftsmc: {n_bad} of {st.ts.size} runs diverged, from Ts = {st.diverged_from:.3g} s (marked in the plot)\n")
+        return 1
+    return 0
+
+
 def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from ftsmc.core.batch import METRIC_NAMES
     from ftsmc.core.bounds import has_theorem2_bounds
@@ -486,6 +525,23 @@ examples:
 """
 
 
+_DT_STUDY_HELP = f"""\
+The plant step h = dt stays fixed (RK4, accurate); only the controller's sample time Ts = loop.ts
+changes: control, observer and adaptive law run every Ts and are held in between. For each Ts the
+study runs the scenario's run once, recorded at every plant step, and measures after the
+transient (from the bound T (47), or the second half of the run): the largest |s| the controller
+saw, the largest true |x1 - xd1|, and the chattering measure. The log-log slopes over the first
+decade of Ts are printed (measured, not assumed), beside O(Ts) and O(Ts^2) reference lines in
+the plot; a run that diverged is marked at its Ts. Writes DIR/dt-study-NAME.csv and .html.
+
+examples:
+  ftsmc dt-study vdp-test2 --ts 1e-4:2e-2:12
+  ftsmc dt-study arm-test2 --ts 1e-5:1e-2:16 --dt 1e-5 --t-final 5
+
+{OVERRIDE_HELP}
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ftsmc", description="Fixed-time NFNTSMC with an adaptive disturbance observer: "
                                           "the paper's scenarios, bounds and figures.")
@@ -541,6 +597,14 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--json", action="store_true", help="print the summary as JSON")
     q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
 
+    q = sub.add_parser("dt-study", help="the controller's sample time Ts against steady-state |s|, |e1|, chattering "
+                       "(log-log, CSV + HTML)", epilog=_DT_STUDY_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--ts", default="1e-4:2e-2:12", metavar="LO:HI:N",
+                   help="N log-spaced sample times from LO to HI s, rounded to multiples of dt (default 1e-4:2e-2:12)")
+    q.add_argument("--run", metavar="LABEL", help="the run to study (default: the first)")
+    q.add_argument("--out", default="dt-study", metavar="DIR", help="output directory (default: dt-study)")
+
     q = sub.add_parser("serve", help="start the browser dashboard")
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
@@ -576,6 +640,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
             return cmd_sweep(args, out, err)
         if args.command == "map":
             return cmd_map(args, out, err)
+        if args.command == "dt-study":
+            return cmd_dt_study(args, out, err)
         return cmd_serve(args, err)
     except SystemExit as exc:  # --help
         return exc.code if isinstance(exc.code, int) else 0

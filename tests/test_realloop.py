@@ -168,3 +168,26 @@ def test_defaults_are_the_paper() -> None:
     sc = load_preset("vdp-test2")
     assert sc.ts == sc.dt and not sc.loop.actuator and not sc.loop.sensor and sc.loop.delay == 0
     assert replace(sc, loop=sc.loop) == sc
+
+
+def test_dt_study_writes_csv_and_html_and_marks_divergence(tmp_path) -> None:
+    out, err = io.StringIO(), io.StringIO()
+    code = main(["dt-study", "vdp-test3", "--t-final", "3", "--ts", "1e-4:1e-2:4", "--out", str(tmp_path)],
+                stdout=out, stderr=err)
+    csv_text = (tmp_path / "dt-study-vdp-test3.csv").read_text()
+    rows = [line.split(",") for line in csv_text.splitlines()]
+    assert rows[0][:3] == ["ts_s", "status", "t_fail_s"] and len(rows) == 5
+    assert [float(r[0]) for r in rows[1:]] == pytest.approx([1e-4, 5e-4, 2.2e-3, 1e-2])
+    # vdp-test3 diverges at Ts = 1e-2 (and the CLI says so, exit 1); the fine runs are measured.
+    assert rows[-1][1] == "diverged" and float(rows[-1][2]) > 0 and code == 1 and "diverged" in err.getvalue()
+    assert rows[1][1] == "ok" and float(rows[1][3]) > 0
+    page = (tmp_path / "dt-study-vdp-test3.html").read_text()
+    assert "O(Ts^2)" in page and "diverged at t = " in page
+    assert "log-log slope" in out.getvalue()
+
+
+@pytest.mark.parametrize("ts", ["1e-5:1e-2:4", "1e-3:1e-4:3", "a:b:c", "1e-4:1e-2:0", "1e-4:100:3"])
+def test_dt_study_bad_range_exits_2(ts: str, tmp_path) -> None:
+    err = io.StringIO()
+    assert main(["dt-study", "vdp-test2", "--ts", ts, "--out", str(tmp_path)], stdout=io.StringIO(), stderr=err) == 2
+    assert err.getvalue().count("\n") == 1 and "--ts" in err.getvalue()
