@@ -132,7 +132,7 @@ def assumption_checks(sc: Scenario, tr: Trace, *, s_tol: float = S_TOL) -> list[
     if lp.delay > 0:
         out.append(Assumption("input delay", False, f"input delay of {lp.delay} sample(s) = {_ms(lp.delay * sc.ts)}: "
                               "Theorem 2 assumes none"))
-    if lp.actuator and lp.observer_input == "commanded":
+    if lp.actuator and lp.observer_input == "commanded" and tr.observer:
         out.append(Assumption("observer input", False, "the observer is fed the commanded u, not the applied one: "
                               "D_hat absorbs the actuator's shortfall (windup)"))
     sensed = []

@@ -20,7 +20,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from bench.reference import RefTrace, simulate_ivp, simulate_reference  # noqa: E402
 from ftsmc.core import load_preset, preset_names, simulate  # noqa: E402
-from ftsmc.core.scenario import Scenario  # noqa: E402
+from ftsmc.core.scenario import RealLoop, Scenario  # noqa: E402
 from ftsmc.core.trace import Trace  # noqa: E402
 
 HORIZON = 0.3  # s of simulated time: long enough for reaching, observer convergence and a load step
@@ -66,6 +66,8 @@ def assert_matches(tr: Trace, ref: RefTrace, rtol: float = RTOL) -> None:
 RUNS = [
     pytest.param(name, i, id=f"{name}:{run.label}")
     for name in preset_names() + ["arm-load@0.2"]
+    # The reference is the paper's ideal loop; the real-loop presets are tested in test_realloop.
+    if shortened(name).loop == RealLoop()
     for i, run in enumerate(shortened(name).runs)
 ]
 

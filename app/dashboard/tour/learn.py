@@ -52,6 +52,38 @@ def figure_section(sc: Scenario) -> str:
     return text
 
 
+def real_loop_section(sc: Scenario) -> str:
+    """What the scenario's real loop (actuator, sample time, sensors) does to Theorem 2; empty for the paper's loop."""
+    lp = sc.loop
+    parts = []
+    if lp.u_max is not None:
+        parts.append(f"- **saturation** |u| ≤ {' / '.join(f'{x:g}' for x in lp.u_max)}: while u is clipped, s does not "
+                     "follow the reaching law (37), so Lemma 3's bound T_r (42) does not apply to that stretch.")
+    if lp.rate_max is not None:
+        parts.append(f"- **rate limit** |du/dt| ≤ {' / '.join(f'{x:g}' for x in lp.rate_max)} per s: the "
+                     "discontinuous-looking parts of (38) cannot be followed.")
+    if lp.tau_a > 0:
+        parts.append(f"- **actuator lag** τa = {lp.tau_a:g} s: u arrives filtered, the proof assumes it at once.")
+    if lp.delay > 0:
+        parts.append(f"- **input delay** of {lp.delay} sample(s): the loop acts on old information.")
+    if sc.ts > sc.dt:
+        parts.append(f"- **digital controller**, Ts = {sc.ts:g} s (the plant is integrated at h = {sc.dt:g} s): "
+                     "control, observer and adaptive law are held between samples; the proof is continuous-time.")
+    if lp.sensor:
+        parts.append("- **sensors**: " + ", ".join(
+            x for x in ((f"position noise σ = {lp.pos_noise_std:g}" if lp.pos_noise_std else ""),
+                        (f"quantization step {lp.quantum:g}" if lp.quantum else ""),
+                        ("velocities from finite differences" if lp.vel_from_diff else "")) if x)
+                     + ": the law sees a measurement, not the state.")
+    if not parts:
+        return ""
+    note = sc.notes.get("real_loop", "")
+    return ("#### The real loop: what hardware does to the guarantee\n" + "\n".join(parts)
+            + ("\n\n" + note if note else "")
+            + "\n\nThe Metrics tab says which of Theorem 2's assumptions did not hold instead of a pass/fail "
+              "against the bound; `ftsmc dt-study` measures the effect of Ts.")
+
+
 def surface_section(sc: Scenario, channel: int = 0) -> str:
     g = {k: sc.gain(k, channel) for k in ("alpha1", "beta1", "psi1", "phi1", "delta", "theta")}
     varpi, sigma = omega_coeffs(g["phi1"], g["delta"], g["theta"])
@@ -171,7 +203,8 @@ def gains_section() -> str:
 
 
 def learn_markdown(sc: Scenario, channel: int = 0) -> str:
-    return tex("\n\n".join([NOTATION, figure_section(sc), phases_section(), surface_section(sc, channel),
+    return tex("\n\n".join([NOTATION, figure_section(sc), *filter(None, [real_loop_section(sc)]), phases_section(),
+                              surface_section(sc, channel),
                              bound_section(sc, channel), observer_section(sc), printed_section(), gains_section()]))
 
 
