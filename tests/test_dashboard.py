@@ -25,7 +25,7 @@ from ftsmc.core.export import scenario_to_json
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
 from ftsmc.core.simulate import simulate_all
-from dash_tabs import served, settled, tab
+from dash_tabs import served, settled, tab, wait_until
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -438,3 +438,27 @@ def test_scenario_panel_offers_every_option_and_applies_it(dash) -> None:
         settled(app, app.published + 1)
         opts = app.last.scenario.options
         assert opts.lambda_form == "difference" and opts.noise_std == 0.01 and opts.reaching_as_printed
+
+
+def test_real_loop_folder_edits_refuses_and_studies(dash) -> None:
+    with tab(dash) as (client, app):
+        w = app.scenario_panel.widgets
+        w["loop.u_max"].value = "-5"  # a negative limit: refused with the validator's one line
+        assert app.model.loop.u_max is None
+        assert "loop.u_max" in app.scenario_panel.warning.content
+        w["loop.u_max"].value = "40, 15"
+        settled(app, app.published + 1)
+        assert app.last.scenario.loop.u_max == (40.0, 15.0)
+        assert (np.abs(app.last.traces[0]["u"]) <= np.array([40.0, 15.0])).all()
+        w["loop.ts"].value = 1.5e-4  # not a multiple of dt = 1e-4
+        assert app.model.loop.ts is None and "loop.ts" in app.scenario_panel.warning.content
+        w["loop.ts"].value = 1e-3
+        settled(app, app.published + 1)
+        assert app.last.scenario.ts == pytest.approx(1e-3)
+        # The Metrics tab: no pass/fail against the bound, but what the loop did.
+        wait_until(lambda: "u saturated for" in app.metrics_html.content, WAIT, "real-loop verdict")
+        assert "no verdict: assumptions broken" in app.metrics_html.content
+        sp = app.scenario_panel
+        sp._ts_study(sp.study_button)  # what the button's click does
+        wait_until(lambda: sp.study_plot.visible, 60.0, "Ts study figure")
+        assert "O(Ts^2)" in sp.study_plot._plotly_json_str and "log-log slope" in sp.study_text.content

@@ -191,3 +191,36 @@ def test_dt_study_bad_range_exits_2(ts: str, tmp_path) -> None:
     err = io.StringIO()
     assert main(["dt-study", "vdp-test2", "--ts", ts, "--out", str(tmp_path)], stdout=io.StringIO(), stderr=err) == 2
     assert err.getvalue().count("\n") == 1 and "--ts" in err.getvalue()
+
+
+def test_the_u_chart_shows_commanded_against_applied_when_limited() -> None:
+    from ftsmc.app.dashboard.panels.timeseries import build_plots
+
+    sc = apply_overrides(load_preset("arm-torque-limit"), ["t_final=2", "options.max_samples=4000"])
+    traces = simulate_all(sc)
+    u = next(sp for sp in build_plots(sc, traces, 1) if sp.key == "u")
+    labels = [s.get("label", "") for s in u.series]
+    assert "applied (solid) against commanded (dashed)" in u.title
+    assert sum(lab.startswith("u commanded") for lab in labels) == len(traces)
+    plain = next(sp for sp in build_plots(load_preset("arm-test1"), simulate_all(
+        apply_overrides(load_preset("arm-test1"), ["t_final=0.5"])), 1) if sp.key == "u")
+    assert not any(s.get("label", "").startswith("u commanded") for s in plain.series)
+
+
+def test_dashboard_model_rejects_bad_loop_values_with_the_same_line() -> None:
+    from ftsmc.app.dashboard.model.state import EditableScenario
+
+    m = EditableScenario.from_scenario(load_preset("arm-test1"))
+    m.set_loop(u_max=(-5.0, 10.0))
+    with pytest.raises(ScenarioError, match=r"^loop\.u_max\[0\]: -5"):
+        m.to_scenario(for_ui=True)
+    m.set_loop(u_max=(40.0, 15.0), ts=0.00015)
+    with pytest.raises(ScenarioError, match=r"^loop\.ts: 0\.00015 is not allowed; expected an integer multiple of dt"):
+        m.to_scenario(for_ui=True)
+    m.set_loop(ts=0.001, delay=10**6)
+    with pytest.raises(ScenarioError, match=r"^loop\.delay"):
+        m.to_scenario(for_ui=True)
+    m.set_loop(delay=2)
+    sc = m.to_scenario(for_ui=True)
+    assert sc.loop.u_max == (40.0, 15.0) and sc.ts == pytest.approx(1e-3) and sc.loop.delay == 2
+    assert EditableScenario.from_scenario(load_preset("arm-torque-limit")).to_scenario().loop.u_max == (40.0, 15.0)

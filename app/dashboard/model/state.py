@@ -16,7 +16,7 @@ from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 from ftsmc.core.scenario import (
-    GAIN_NAMES, MAX_RUNS, LoadChange, Options, Run, Scenario, ScenarioError, Term, scenario_from_dict,
+    GAIN_NAMES, MAX_RUNS, LoadChange, Options, RealLoop, Run, Scenario, ScenarioError, Term, scenario_from_dict,
     scenario_to_dict,
 )
 
@@ -138,6 +138,7 @@ class EditableScenario:
     dt: float
     t_final: float
     options: Options
+    loop: RealLoop
     lock: threading.RLock = field(default_factory=threading.RLock, repr=False, compare=False)
 
     @classmethod
@@ -166,6 +167,7 @@ class EditableScenario:
             dt=sc.dt,
             t_final=sc.t_final,
             options=sc.options,
+            loop=sc.loop,
         )
 
     @property
@@ -216,6 +218,7 @@ class EditableScenario:
                 dt=self.dt,
                 t_final=self.t_final,
                 options=replace(self.options, max_samples=UI_MAX_SAMPLES) if for_ui else self.options,
+                loop=self.loop,
             )
             return scenario_to_dict(edited)
 
@@ -253,6 +256,11 @@ class EditableScenario:
     def set_option(self, name: str, value: Any) -> None:
         with self.lock:
             self.options = replace(self.options, **{name: value})
+
+    def set_loop(self, **changes: Any) -> None:
+        """Change fields of the real loop (validated with the rest by :meth:`to_scenario`)."""
+        with self.lock:
+            self.loop = replace(self.loop, **changes)
 
     def set_load(self, on: bool | None = None, **changes: float) -> None:
         with self.lock:

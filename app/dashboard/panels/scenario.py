@@ -9,13 +9,18 @@ depend on the plant are rebuilt when the plant changes.
 
 from __future__ import annotations
 
+import html
+import threading
+from dataclasses import replace
 from typing import Any, Callable, Protocol
 
+import plotly.graph_objects as go
 import viser
 
-from ftsmc.core.scenario import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS
+from ftsmc.core.scenario import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS, ScenarioError
 
 from ftsmc.app.dashboard.runtime.latest import LatestWins
+from ftsmc.app.dashboard.model.state import check_request
 from ftsmc.app.dashboard.model.state import AS_PRINTED_FLAGS, MAX_TERMS, VARIANTS, EditableScenario, format_x0, parse_x0_list
 
 #: Hover text of each "as printed" switch (what the paper prints against the corrected default).
@@ -99,6 +104,7 @@ class ScenarioPanel:
             if m.plant == "arm":
                 self._load_change(m)
             self._timing(m)
+            self._real_loop(m)
             self._printed(m)
 
     def _initial_state(self, m: EditableScenario) -> None:
@@ -188,6 +194,122 @@ class ScenarioPanel:
                                              hint="torque: M q'' = u + d - h (60); acceleration: d added to q''.")
                 self.widgets["din"] = din
                 self._option_widget(din, "disturbance_input", str)
+
+    def _real_loop(self, m: EditableScenario) -> None:
+        """The Real loop folder: actuator limits, the controller's sample time, sensors (all off: the paper)."""
+        unit = "N m" if m.plant == "arm" else ""
+        per = "one number, or one per joint ('40, 15')" if m.plant == "arm" else "a number"
+        with self._gui.add_folder("Real loop", expand_by_default=False):
+            self._gui.add_markdown("<small>What hardware adds; empty or 0 is the paper's ideal loop. "
+                                   "The Metrics tab says which of Theorem 2's assumptions then fail.</small>")
+            w = {
+                "u_max": self._gui.add_text(f"|u| limit {unit}".rstrip(), "",
+                                            hint=f"Actuator saturation |u_i| <= u_max_i: {per}; empty: none."),
+                "rate_max": self._gui.add_text("|du/dt| limit", "", hint=f"Rate limit per second: {per}; empty: none."),
+                "tau_a": self._gui.add_number("lag τa (s)", 0.0, min=0.0, step=0.001,
+                                              hint="First-order actuator lag; 0: u acts at once."),
+                "delay": self._gui.add_number("delay (samples)", 0, min=0, step=1,
+                                              hint="Input delay in controller samples Ts."),
+                "ts": self._gui.add_number("Ts (s)", 0.0, min=0.0, step=1e-4,
+                                           hint="Controller sample time, a multiple of dt; control, observer and "
+                                                "adaptive law are held between samples. 0: every plant step."),
+                "pos_noise_std": self._gui.add_number("position noise std", 0.0, min=0.0, step=1e-4,
+                                                      hint="White noise on the measured positions."),
+                "quantum": self._gui.add_number("encoder step", 0.0, min=0.0, step=1e-4,
+                                                hint="Quantization of the measured positions (rad for the arm); 0: none."),
+                "vel_from_diff": self._gui.add_checkbox("velocity from differences", False,
+                                                        hint="Velocities from finite differences of the measured positions."),
+                "observer_input": self._gui.add_dropdown("observer sees", ["applied", "commanded"], initial_value="applied",
+                                                         hint="applied: the limited u (the remedy); commanded: the "
+                                                              "controller's u, so D_hat winds up under saturation."),
+            }
+            self.widgets.update({f"loop.{k}": h for k, h in w.items()})
+            study = self._gui.add_button("Ts study", icon=viser.Icon.CHART_LINE,
+                                         hint="The first run once per Ts from dt to 100 dt (8 values, log-spaced): "
+                                              "steady-state |s|, |e1| and chattering on log-log axes, the same view "
+                                              "as ftsmc dt-study.")
+            self.study_text = self._gui.add_markdown("")
+            self.study_plot = self._gui.add_plotly(go.Figure(), aspect=1.4, visible=False)
+            self.study_button = study
+            study.on_click(lambda _: self._ts_study(study))
+
+            def limit(name: str) -> None:
+                text = w[name].value.strip()
+                try:
+                    parts = [float(x) for x in text.replace(";", ",").split(",")] if text else []
+                except ValueError:
+                    self._ed.warn(f"loop.{name}: {text[:40]!r} is not a number or a comma list")  # half typed, perhaps
+                    return
+                new = None if not parts else tuple(parts) if len(parts) == m.channels else (parts[0],) * m.channels
+                if len(parts) not in (0, 1, m.channels):
+                    self._ed.warn(f"loop.{name}: {len(parts)} numbers; expected one or {m.channels}")
+                    return
+                self._loop_edit(name, new)
+
+            w["u_max"].on_update(lambda _: limit("u_max"))
+            w["rate_max"].on_update(lambda _: limit("rate_max"))
+            w["tau_a"].on_update(lambda _: self._loop_edit("tau_a", float(w["tau_a"].value)))
+            w["delay"].on_update(lambda _: self._loop_edit("delay", int(round(w["delay"].value))))
+            w["ts"].on_update(lambda _: self._loop_edit("ts", float(w["ts"].value) or None))
+            w["pos_noise_std"].on_update(lambda _: self._loop_edit("pos_noise_std", float(w["pos_noise_std"].value)))
+            w["quantum"].on_update(lambda _: self._loop_edit("quantum", float(w["quantum"].value)))
+            w["vel_from_diff"].on_update(lambda _: self._loop_edit("vel_from_diff", bool(w["vel_from_diff"].value),
+                                                                   w["vel_from_diff"]))
+            w["observer_input"].on_update(lambda _: self._loop_edit("observer_input", w["observer_input"].value,
+                                                                    w["observer_input"]))
+
+    def _ts_study(self, button: Any) -> None:
+        """Run the Ts study on the current scenario in a thread; show its figure in the folder."""
+        from ftsmc.app.tsstudy import study_figure, summary_lines
+        from ftsmc.core.tsstudy import ts_grid, ts_study
+
+        try:
+            sc = self._ed.model.to_scenario()
+            grid = ts_grid(sc, sc.dt, min(100 * sc.dt, sc.t_final), 8)
+            check_request(replace(sc, runs=sc.runs[:1] * grid.size))
+        except ScenarioError as exc:
+            self._ed.warn(f"Ts study: {exc}")
+            return
+        button.disabled = True
+        self.study_text.content = f"<small>running {grid.size} runs ...</small>"
+
+        def work() -> None:
+            try:
+                st = ts_study(sc, grid, workers=1)
+                fig = study_figure(st)
+                fig.update_layout(height=360, title=None, legend=dict(orientation="h", font=dict(size=9)))
+                self.study_plot.figure = fig
+                self.study_plot.visible = True
+                self.study_text.content = "<small>" + html.escape(" ".join(summary_lines(st)[1:])) + "</small>"
+            except Exception as exc:  # shown, never lost in a thread
+                self.study_text.content = f"<small style='color:#cf222e'>Ts study failed: {html.escape(str(exc))}</small>"
+            finally:
+                button.disabled = False
+
+        threading.Thread(target=work, name="ftsmc-ts-study", daemon=True).start()
+
+    def _loop_edit(self, name: str, new: Any, handle: Any = None) -> None:
+        old = getattr(self._ed.model.loop, name)
+        if new == old:
+            return
+        self._ed.edit(lambda: self._ed.model.set_loop(**{name: new}), lambda: self._ed.model.set_loop(**{name: old}),
+                      None if handle is None else (lambda: self._set(handle, old)))
+
+    def show_loop(self, m: EditableScenario) -> None:
+        lp, w = m.loop, self.widgets
+        if "loop.u_max" not in w:
+            return
+        for name in ("u_max", "rate_max"):
+            values = getattr(lp, name)
+            w[f"loop.{name}"].value = "" if values is None else ", ".join(
+                f"{x:g}" for x in (values[:1] if len(set(values)) == 1 else values))
+        w["loop.tau_a"].value = float(lp.tau_a)
+        w["loop.delay"].value = int(lp.delay)
+        w["loop.ts"].value = float(lp.ts or 0.0)
+        w["loop.pos_noise_std"].value = float(lp.pos_noise_std)
+        w["loop.quantum"].value = float(lp.quantum)
+        w["loop.vel_from_diff"].value = bool(lp.vel_from_diff)
+        w["loop.observer_input"].value = lp.observer_input
 
     def _printed(self, m: EditableScenario) -> None:
         with self._gui.add_folder("As printed", expand_by_default=False):
@@ -283,3 +405,4 @@ class ScenarioPanel:
         for flag in AS_PRINTED_FLAGS:
             if flag in w:
                 w[flag].value = bool(getattr(m.options, flag))
+        self.show_loop(m)

@@ -283,8 +283,14 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
           lyapunov, bound_marks + reach, log=True, unit=_log_unit(units["V"]))
     if only is None or "u" in only:
         lines = per_run("u")
-        rng, words = _u_range(lines, t, traces)
-        chart("u", f"Control input u{j if arm else ''}{words}", lines, reach, y_range=rng)
+        rng, words = _u_range(lines, t, traces)  # the applied u's range (the command may ask for far more)
+        limited = sc.loop.actuator or sc.loop.delay > 0
+        if limited:
+            # The actuator changed what the controller asked for: the command, thin and dashed, under it.
+            lines = lines + [(f"u commanded ({tr.label})", run_colour(i) + "99", 1.0, (4, 3),
+                              _take(tr, "u_cmd", channel, idx[i])) for i, tr in enumerate(traces)]
+        title = f"Control input u{j if arm else ''}" + (": applied (solid) against commanded (dashed)" if limited else "")
+        chart("u", title + words, lines, reach, y_range=rng)
     d_fig = "Fig. 11" if arm else "Fig. 4"
     if obs:
         def dist():
