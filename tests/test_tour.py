@@ -250,7 +250,7 @@ def test_walking_the_tour_applies_each_step() -> None:
                     assert app.model.options == alt.options
                     assert {k: tuple(v) for k, v in app.model.gains.items()} == dict(alt.gains)
                     assert asdict(app.model.options) != asdict(want.options) or alt.gains != want.gains or \
-                        alt.runs != want.runs or alt.dt != want.dt or alt.name != want.name
+                        alt.runs != want.runs or alt.dt != want.dt or alt.name != want.name or alt.loop != want.loop
                     client.set_value(tour.versions._impl.uuid, "as in the step")
                     wait_until(lambda: app.model.options == want.options and tour.shown > shown_n + 1, 10.0, "back")
             # Back goes one step back and loads it again.

@@ -658,6 +658,19 @@ def facts_effort() -> Facts:
     return f
 
 
+def facts_actuator() -> Facts:
+    lim, free = shown("arm-torque-limit"), shown("arm-torque-limit", ACTUATOR_FREE)
+    sc = lim.scenario
+    tr = lim.by_label()["NFNTSMC"]
+    f = Facts({"umax1": g3(sc.loop.u_max[0]), "umax2": g3(sc.loop.u_max[1]), "Tr": _tr_text(sc, 1),
+               "t_sat2": g3(tr.meta["t_saturated"][1]),
+               "u_free2": g3(float(np.abs(free.by_label()["NFNTSMC"]["u"][:, 1]).max()))})
+    f.cell("r_lim", lim, "NFNTSMC", "reaching", joint=1)
+    f.cell("r_free", free, "NFNTSMC", "reaching", joint=1, version=1)
+    return f
+
+
+ACTUATOR_FREE = ("loop.u_max=null",)
 SAMPLING_DTS = (1e-3, 1e-2)
 
 
@@ -1040,6 +1053,31 @@ No real actuator delivers that; a real design saturates $u$, and then the fixed-
             label="NFNTSMC",
             criteria=(Criterion("settling", "<=", 1.5, "settling time (enter R)", " s"),
                       Criterion("max_u", "<=", 500.0, "max |u|"))),
+    ),
+    TourStep(
+        key="actuator",
+        title="Reality check: a real actuator and the fixed-time bound",
+        preset="arm-torque-limit",
+        versions=(Version("no torque limit (the paper)", ACTUATOR_FREE),),
+        facts=facts_actuator,
+        notes=("## The real loop",),
+        tabs=("Time series", "Metrics"),
+        charts=("u",),
+        predict="The motors of this arm deliver at most a few tens of N m. Does the fixed-time bound T_r still "
+                "hold when the law asks for more?",
+        answer="No promise is left: joint 2 saturates for {t_sat2} s and reaches $s = 0$ at {r_lim} s, later than "
+               "T_r = {Tr} s (without the limit: {r_free} s).",
+        text="""Theorem 2 substitutes (38) into (35) to get $\\dot s = -\\alpha_2 \\operatorname{{sig}}(s)^{{\\kappa_2}} - \\beta_2 \\operatorname{{sig}}(s)^{{\\gamma_2}}$ (39): that
+step needs the actuator to deliver whatever $u$ the law computes, at once. This arm's motors stop at
+{umax1} N m (joint 1) and {umax2} N m (joint 2), while the law asks joint 2 for up to {u_free2} N m. While $u$ is clipped,
+$s$ does not obey the reaching law, and Lemma 3's bound has nothing to say about that stretch.
+
+Joint 2 saturates for **{t_sat2} s** and reaches $s = 0$ at {r_lim} s against T_r = {Tr} s; without the limit it
+reaches at {r_free} s. The **Metrics** tab therefore gives no pass or fail against the bound: it says that
+Theorem 2's assumptions did not hold and for how long $u$ saturated. The observer sees the applied torque,
+the standard remedy against windup (see the notes). The **Real loop** folder of the Scenario tab also
+has a rate limit, a lag, an input delay, the controller's sample time and the sensors.""",
+        look="**Time series**: the {chart_u} chart, applied against commanded; **Metrics**: the lines under the table.",
     ),
     TourStep(
         key="sampling",
