@@ -389,6 +389,69 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     return 0
 
 
+def _tune_inputs(args: argparse.Namespace) -> tuple[Scenario, int, list, list, list[str]]:
+    """The preset, run, constraints, gain ranges and initial states of ``ftsmc tune``: exit 2 on any error."""
+    from ftsmc.core.tune import MAX_BUDGET, MIN_BUDGET, check_metric, parse_constraint, parse_gain, parse_x0s
+
+    if not MIN_BUDGET <= args.budget <= MAX_BUDGET:
+        raise UsageError(f"--budget: {args.budget}; expected {MIN_BUDGET} to {MAX_BUDGET} evaluations")
+    sc = _scenario(args)
+    labels = [r.label for r in sc.runs]
+    if args.run is not None and args.run not in labels:
+        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
+    run = labels.index(args.run) if args.run is not None else 0
+    check_metric(sc, run, args.minimize, "--minimize")
+    constraints = [parse_constraint(c, sc, run) for c in args.subject_to]
+    gains = [parse_gain(g, sc) for g in args.gains.split(",")] if args.gains else None
+    if gains is not None and len({g.name for g in gains}) != len(gains):
+        raise UsageError(f"--gains: {args.gains!r}; a gain is named twice")
+    x0s = parse_x0s(args.x0, sc) if args.x0 is not None else []
+    return sc, run, constraints, gains, x0s
+
+
+def cmd_tune(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from ftsmc.core.tune import tune
+
+    dest = _output_path(args.out, "--out")
+    sc, run, constraints, gains, x0s = _tune_inputs(args)
+    with progress_bar(args.budget, "tune") as bar:
+        res = tune(sc, args.minimize, constraints=constraints, gains=gains, run=run, x0s=x0s, budget=args.budget,
+                   seed=args.seed, scheduler=args.scheduler,
+                   progress=lambda done, total, best: bar.update(done - bar.n))
+    report = {
+        "preset": sc.name, "run": sc.runs[run].label, "minimize": args.minimize,
+        "subject_to": [c.text() for c in constraints], "x0": [a.split("=", 1)[1] for a in x0s] or None,
+        "feasible": res.feasible, "objective": res.objective if res.feasible else None,
+        "worst": res.worst if res.feasible else None, "gains": res.gains if res.feasible else None,
+        "preset_objective": res.preset_objective, "preset_feasible": res.preset_feasible,
+        "budget": args.budget, "seed": args.seed, "evaluations": res.evaluations, "runs": res.runs,
+        "population": res.population, "generations": res.generations, "steps": res.steps,
+        "elapsed_s": round(res.elapsed, 3), "evaluations_per_s": round(res.evaluations / res.elapsed, 2),
+        "scheduler": res.scheduler, "history": [[e, b] for e, b in res.history],
+        "out": str(dest) if res.feasible else None, "message": res.message,
+    }
+    if res.feasible:
+        write_text_atomic(dest, scenario_to_json(res.scenario))
+    if args.json:
+        _dump(to_jsonable(report), out)
+    else:
+        out.write(f"{sc.name}, run {report['run']}: minimize worst {args.minimize}"
+                  f"{' subject to ' + ', '.join(report['subject_to']) if constraints else ''}; "
+                  f"{res.evaluations} candidates x {max(1, len(x0s))} state(s) in {res.elapsed:.1f} s "
+                  f"({report['evaluations_per_s']:g} candidates/s, {res.scheduler})\n")
+        out.write(f"  preset's gains: {args.minimize} = {_fmt(res.preset_objective)}"
+                  f"{'' if res.preset_feasible else ' (infeasible)'}\n")
+        if res.feasible:
+            out.write(f"  tuned: {args.minimize} = {_fmt(res.objective)}; "
+                      + ", ".join(f"{k} = {_fmt(v)}" for k, v in res.worst.items()) + "\n")
+            out.write("  gains: " + ", ".join(f"{k}={v!r}" for k, v in res.gains.items()) + "\n")
+            out.write(f"wrote {dest} (ftsmc run {dest} reproduces these numbers)\n")
+    if not res.feasible:
+        err.write(f"ftsmc: {_one_line(res.message)}; nothing written\n")
+        return 1
+    return 0
+
+
 def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
     if args.preset is not None and args.preset not in preset_names():
         raise ScenarioError(f"--preset: {args.preset!r} is not a preset; expected one of {', '.join(preset_names())}")
@@ -486,6 +549,18 @@ examples:
 """
 
 
+_TUNE_HELP = """\
+The objective and every constraint hold for the worst initial state and channel (max for the
+objective and NAME<=VALUE, min for NAME>=VALUE). A candidate that diverged, was refused by the
+validator or never settled is infeasible. Metrics: the columns of 'ftsmc map' (METRIC_NAMES).
+Exit 1 with "infeasible" and nothing written when no candidate meets every constraint.
+
+examples:
+  ftsmc tune vdp-test1 --minimize settling_time --subject-to 'max_abs_u<=300' --budget 2000 --out tuned.json
+  ftsmc tune arm-test1 --t-final 3 --minimize settling_time --gains 'alpha2,beta2,psi2=1.1:3' --x0 '2,1,0,0; -1,2,0,0' --out arm.json
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ftsmc", description="Fixed-time NFNTSMC with an adaptive disturbance observer: "
                                           "the paper's scenarios, bounds and figures.")
@@ -541,6 +616,22 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--json", action="store_true", help="print the summary as JSON")
     q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
 
+    q = sub.add_parser("tune", help="tune gains: minimize a metric subject to constraints (differential evolution)",
+                       epilog=_TUNE_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--minimize", required=True, metavar="METRIC", help="the metric to minimize (worst case)")
+    q.add_argument("--subject-to", action="append", default=[], metavar="NAME<=VALUE",
+                   help="a constraint NAME<=VALUE or NAME>=VALUE on the worst case; repeatable")
+    q.add_argument("--gains", metavar="NAME[=LO:HI][,...]",
+                   help="the gains to search (default alpha1,beta1,alpha2,beta2)")
+    q.add_argument("--run", metavar="LABEL", help="the run whose controller is tuned (default: the first)")
+    q.add_argument("--x0", metavar="'STATE; STATE'", help="initial states to hold for, e.g. '2,-1; 5,0'")
+    q.add_argument("--budget", type=int, default=500, help="most candidates to simulate (default 500)")
+    q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    q.add_argument("--out", required=True, metavar="FILE.json", help="the tuned preset file")
+    q.add_argument("--json", action="store_true", help="print the report as JSON")
+    q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
+
     q = sub.add_parser("serve", help="start the browser dashboard")
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
@@ -576,6 +667,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
             return cmd_sweep(args, out, err)
         if args.command == "map":
             return cmd_map(args, out, err)
+        if args.command == "tune":
+            return cmd_tune(args, out, err)
         return cmd_serve(args, err)
     except SystemExit as exc:  # --help
         return exc.code if isinstance(exc.code, int) else 0

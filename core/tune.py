@@ -1,0 +1,419 @@
+"""Gain tuning: the gains that minimize a metric subject to metric constraints, on the batch engine.
+
+The optimizer is :func:`scipy.optimize.differential_evolution` (see docs/tuning.md for why):
+``vectorized=True`` with ``updating='deferred'`` hands it a whole generation at once, and that
+generation (candidates x initial states) is ONE :func:`ftsmc.core.batch.run_batch` call. The
+constraints are :class:`scipy.optimize.NonlinearConstraint` objects over the same batch: a cache
+keyed by the candidate lets the objective and the constraints share one simulation.
+
+* **Search space.** Each tuned gain (``alpha2``, one joint: ``alpha4[1]``) is searched inside its
+  valid open interval (:data:`ftsmc.core.scenario.GAIN_SPECS`). A gain unbounded above is searched
+  in log space of ``x - lo`` from a tenth to ten times the preset's distance ``v - lo``; a gain
+  bounded on both sides (phi, theta, delta, ...) linearly over the interval minus a 1e-3 margin;
+  ``NAME=LO:HI`` gives the range explicitly (it must lie inside the interval).
+* **Worst case.** Objective and constraints hold for the worst initial state and channel: the
+  largest value for the objective and for ``NAME<=VALUE``, the smallest for ``NAME>=VALUE``.
+* **Feasible.** A candidate that was refused, diverged, or whose objective or a constrained metric
+  is NaN ("never" settled) is infeasible, like one that breaks a constraint. The result is the
+  best feasible candidate seen; it is simulated again on its own before it is returned
+  (:func:`verify`), and with no feasible candidate :func:`tune` returns ``feasible=False``.
+* **Budget.** ``budget`` candidates at most: a seeded Latin hypercube of ``P`` candidates, then
+  ``budget // P - 1`` generations of ``P``; ``polish=False`` (a gradient polish would spend an
+  unknown number of evaluations on non-smooth metrics).
+* **Determinism.** The same seed gives the same candidates, the same batch results (the kernel is
+  deterministic) and so the same result, bit for bit.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .batch import METRIC_NAMES, BatchResult, format_value, run_batch
+from .bounds import has_theorem2_bounds
+from .gainmap import current_value
+from .overrides import apply_overrides, parse_value
+from .scenario import GAIN_SPECS, Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
+
+__all__ = [
+    "DEFAULT_GAINS", "MAX_BUDGET", "MIN_BUDGET", "Constraint", "GainRange", "TuneResult", "candidate_scenario",
+    "check_metric", "parse_constraint", "parse_gain", "parse_x0s", "tune", "verify", "worst_values",
+]
+
+#: Gains tuned when none are named: the weights of the surface (15) and of the reaching law (37).
+DEFAULT_GAINS = ("alpha1", "beta1", "alpha2", "beta2")
+#: Fewest and most candidates one tuning may simulate.
+MIN_BUDGET = 10
+MAX_BUDGET = 1_000_000
+#: The constraint value given to a candidate that cannot be scored (refused, diverged, NaN).
+UNSCORED = 1e12
+#: Relative margin kept from a bounded gain's open interval ends.
+EDGE = 1e-3
+
+_SPEC = {g.name: g for g in GAIN_SPECS}
+_CONSTRAINT = re.compile(r"^\s*([a-z_]+)\s*(<=|>=)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
+_GAIN = re.compile(r"^\s*([a-z_]+[0-9]?)(?:\[(\d+)\])?\s*(?:=\s*([^:]+):([^:]+))?\s*$")
+
+
+@dataclass(frozen=True)
+class Constraint:
+    """``metric <= value`` or ``metric >= value``, on the worst initial state and channel."""
+
+    metric: str
+    op: str
+    value: float
+
+    def text(self) -> str:
+        return f"{self.metric}{self.op}{format_value(self.value)}"
+
+    def violation(self, worst: float) -> float:
+        """How far ``worst`` is on the wrong side (<= 0 when met; :data:`UNSCORED` for NaN)."""
+        if not math.isfinite(worst):
+            return UNSCORED
+        return worst - self.value if self.op == "<=" else self.value - worst
+
+    def met(self, worst: float) -> bool:
+        return self.violation(worst) <= 0.0
+
+
+@dataclass(frozen=True)
+class GainRange:
+    """One searched gain: NAME (as for ``--set``), the range and whether it is searched in log space.
+
+    In log space the searched variable is ``z = log(x - offset)``; else ``z = x``.
+    """
+
+    name: str
+    lo: float
+    hi: float
+    log: bool
+    offset: float = 0.0
+    preset: float | None = None
+
+    @property
+    def bounds(self) -> tuple[float, float]:
+        if self.log:
+            return math.log(self.lo - self.offset), math.log(self.hi - self.offset)
+        return self.lo, self.hi
+
+    def value(self, z: float) -> float:
+        """The gain for the searched variable, clipped into [lo, hi] (exp/log round-off)."""
+        x = self.offset + math.exp(z) if self.log else float(z)
+        return min(max(x, self.lo), self.hi)
+
+    def text(self) -> str:
+        return f"{self.name}={format_value(self.lo)}:{format_value(self.hi)}" + (" (log)" if self.log else "")
+
+
+def check_metric(sc: Scenario, run: int, metric: str, flag: str) -> None:
+    """A metric that exists for this run, or a one-line :class:`ScenarioError`."""
+    if metric not in METRIC_NAMES:
+        raise ScenarioError(f"{flag}: {metric!r} is not a metric; expected one of {', '.join(METRIC_NAMES)}")
+    r = sc.runs[run]
+    if metric.startswith("bound_") and not has_theorem2_bounds(r.controller):
+        raise ScenarioError(f"{flag}: Theorem 2 gives no bound for run {r.label!r} ({r.controller}); "
+                            "choose a run of nfntsmc, fntsmc or ntsmc (--run)")
+    if not r.observer and metric in ("observer_rmse", "gain_condition_time"):
+        raise ScenarioError(f"{flag}: run {r.label!r} has no observer, so {metric} does not exist; "
+                            "choose a run with the observer (--run)")
+
+
+def parse_constraint(text: str, sc: Scenario, run: int = 0) -> Constraint:
+    """Read ``NAME<=VALUE`` or ``NAME>=VALUE`` with a regular expression (never evaluated as code)."""
+    m = _CONSTRAINT.match(text)
+    if m is None:
+        raise ScenarioError(f"--subject-to: {text!r}; expected NAME<=VALUE or NAME>=VALUE, e.g. max_abs_u<=300")
+    name, op, raw = m.groups()
+    check_metric(sc, run, name, "--subject-to")
+    value = float(raw)
+    if not math.isfinite(value):
+        raise ScenarioError(f"--subject-to: {text!r}; VALUE must be a finite number")
+    return Constraint(name, op, value)
+
+
+def parse_gain(text: str, sc: Scenario) -> GainRange:
+    """Read ``NAME`` or ``NAME=LO:HI`` (NAME a gain, one joint as ``alpha4[1]``) into its search range."""
+    m = _GAIN.match(text)
+    if m is None or m.group(1) not in _SPEC:
+        raise ScenarioError(f"--gains: {text.strip()!r}; expected a gain name ({GAIN_SPECS[0].name} ... "
+                            f"{GAIN_SPECS[-1].name}, one joint as alpha4[1]), optionally NAME=LO:HI")
+    gain, joint, lo_s, hi_s = m.groups()
+    if joint is not None and int(joint) >= sc.channels:
+        raise ScenarioError(f"--gains: {text.strip()!r}; no such joint, the plant has {sc.channels} channel(s) numbered from 0")
+    name = gain if joint is None else f"{gain}[{joint}]"
+    spec = _SPEC[gain]
+    v = current_value(sc, name)
+    if lo_s is not None:
+        try:
+            lo, hi = float(lo_s), float(hi_s)
+        except ValueError:
+            raise ScenarioError(f"--gains: {text.strip()!r}; LO and HI must be numbers") from None
+        if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+            raise ScenarioError(f"--gains: {text.strip()!r}; expected finite LO < HI")
+        if not (spec.contains(lo) and spec.contains(hi)):
+            raise ScenarioError(f"--gains: {text.strip()!r}; the range must lie inside {spec.allowed()}")
+        log = math.isinf(spec.hi) and hi - spec.lo >= 10 * (lo - spec.lo)
+        return GainRange(name, lo, hi, log, spec.lo if log else 0.0, v)
+    if math.isinf(spec.hi):
+        d = (v - spec.lo) if v is not None and v > spec.lo else 1.0
+        return GainRange(name, spec.lo + d / 10, spec.lo + 10 * d, True, spec.lo, v)
+    w = spec.hi - spec.lo
+    return GainRange(name, spec.lo + EDGE * w, spec.hi - EDGE * w, False, 0.0, v)
+
+
+def parse_x0s(text: str, sc: Scenario) -> list[str]:
+    """``'2,-1; 5,0'`` -> the ``x0=...`` assignments, each checked by the validator."""
+    states = [s.strip() for s in text.split(";") if s.strip()]
+    if not states:
+        raise ScenarioError(f"--x0: {text!r}; expected one or more states separated by ';', e.g. '2,-1; 5,0'")
+    out = []
+    for s in states:
+        a = f"x0={s}"
+        try:
+            apply_overrides(sc, [a])
+        except ScenarioError as exc:
+            raise ScenarioError(f"--x0: {s!r}: {exc}") from None
+        out.append(a)
+    return out
+
+
+def worst_values(res: BatchResult, metric: str, op: str = "<=") -> np.ndarray:
+    """Per variant, the worst over channels: the max for ``<=`` / minimize, the min for ``>=``.
+
+    NaN where any channel is NaN (a channel that never settled is not averaged away).
+    """
+    v = res.value(metric)[:, 0, :]
+    w = v.max(axis=1) if op == "<=" else v.min(axis=1)
+    return np.where(np.isnan(v).any(axis=1), np.nan, w)
+
+
+@dataclass(frozen=True)
+class TuneResult:
+    """The outcome of :func:`tune`.
+
+    Attributes
+    ----------
+    feasible : bool
+        Whether a candidate met every constraint (and settled, and did not diverge).
+    gains : dict
+        The best candidate's gains ``{NAME: value}`` (empty when infeasible).
+    objective : float
+        Its worst objective over the initial states and channels (NaN when infeasible).
+    worst : dict
+        Its worst value of every constrained metric.
+    scenario : Scenario or None
+        The tuned scenario (the preset file to write), re-verified.
+    preset_objective, preset_feasible
+        The same numbers for the preset's own gains (evaluated once, outside the budget).
+    evaluations : int
+        Candidates simulated (each on every initial state).
+    history : list of (evaluations, best objective)
+        Best feasible objective after each generation (NaN before the first feasible one).
+    """
+
+    feasible: bool
+    gains: dict[str, float]
+    objective: float
+    worst: dict[str, float]
+    scenario: Scenario | None
+    preset_objective: float
+    preset_feasible: bool
+    evaluations: int
+    runs: int
+    steps: int
+    elapsed: float
+    generations: int
+    population: int
+    history: list[tuple[int, float]] = field(default_factory=list)
+    scheduler: str = "threads"
+    message: str = ""
+
+
+def _assignments(ranges: Sequence[GainRange], x: Sequence[float]) -> list[str]:
+    return [f"{g.name}={format_value(g.value(z))}" for g, z in zip(ranges, x)]
+
+
+def candidate_scenario(base: Scenario, run: int, gains: dict[str, float], x0s: Sequence[str], *,
+                       suffix: str = "tuned", note: str = "") -> Scenario:
+    """The preset file of a candidate: the gains set and, with ``x0s``, one run per initial state.
+
+    Without ``x0s`` the preset keeps all its runs; with them it keeps the tuned run once per
+    state, so ``ftsmc run`` on the file shows every state the tuning's worst case was taken over.
+    """
+    sc = apply_overrides(base, [f"{k}={format_value(v)}" for k, v in gains.items()])
+    d = scenario_to_dict(sc)
+    if x0s:
+        r = d["runs"][run]
+        d["runs"] = [dict(r, label=f"{r['label']} x0={a.split('=', 1)[1]}", x0=parse_value(a.split("=", 1)[1]))
+                     for a in x0s]
+    d["name"] = f"{base.name}-{suffix}"
+    if note:
+        d["notes"] = dict(d.get("notes") or {}, **{suffix: note})
+    return scenario_from_dict(d)
+
+
+def verify(sc: Scenario, run_labels: Sequence[str], objective: str, constraints: Sequence[Constraint],
+           *, scheduler: Any = None) -> tuple[bool, float, dict[str, float]]:
+    """Simulate ``sc``'s runs again: (feasible, worst objective, worst constrained metrics)."""
+    res = run_batch(sc, [[]] * 1, runs=list(run_labels), scheduler=scheduler)
+    ok = bool((res.status == "ok").all())
+
+    def worst(metric: str, op: str) -> float:
+        v = res.value(metric)[0]  # (runs, channels)
+        if np.isnan(v).any():
+            return math.nan
+        return float(v.max() if op == "<=" else v.min())
+
+    obj = worst(objective, "<=")
+    vals = {c.text(): worst(c.metric, c.op) for c in constraints}
+    feasible = ok and math.isfinite(obj) and all(c.met(vals[c.text()]) for c in constraints)
+    return feasible, obj, vals
+
+
+def tune(
+    base: Scenario,
+    objective: str,
+    *,
+    constraints: Sequence[Constraint] = (),
+    gains: Sequence[GainRange] | None = None,
+    run: int = 0,
+    x0s: Sequence[str] = (),
+    budget: int = 500,
+    seed: int = 0,
+    scheduler: Any = None,
+    progress: Callable[[int, int, float], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+) -> TuneResult:
+    """Minimize the worst ``objective`` over the initial states subject to ``constraints``.
+
+    Parameters
+    ----------
+    base : Scenario
+        The preset to tune (its other settings stay).
+    objective : str
+        A metric of :data:`ftsmc.core.batch.METRIC_NAMES`, minimized.
+    constraints : sequence of Constraint
+        From :func:`parse_constraint`.
+    gains : sequence of GainRange, optional
+        From :func:`parse_gain`; default :data:`DEFAULT_GAINS`.
+    run : int
+        The run of ``base`` whose controller is tuned.
+    x0s : sequence of str
+        ``x0=...`` assignments (:func:`parse_x0s`); default the run's own initial state.
+    budget : int
+        Most candidates to simulate.
+    seed : int
+        Seeds the Latin hypercube and the optimizer.
+    scheduler : str or distributed.Client, optional
+        Run the batches on a Dask cluster.
+    progress : callable, optional
+        ``progress(evaluations, budget, best)`` after each generation.
+    cancel : callable, optional
+        Passed to :func:`run_batch`; raises ``Cancelled``.
+    """
+    from scipy.optimize import NonlinearConstraint, differential_evolution  # noqa: PLC0415
+    from scipy.stats import qmc  # noqa: PLC0415
+
+    check_metric(base, run, objective, "--minimize")
+    if not MIN_BUDGET <= budget <= MAX_BUDGET:
+        raise ScenarioError(f"--budget: {budget}; expected {MIN_BUDGET} to {MAX_BUDGET} evaluations")
+    ranges = list(gains) if gains else [parse_gain(g, base) for g in DEFAULT_GAINS]
+    names = [g.name for g in ranges]
+    if len(set(names)) != len(names):
+        raise ScenarioError(f"--gains: {','.join(names)}; a gain is named twice")
+    label = base.runs[run].label
+    states = list(x0s) or [None]
+    n = len(ranges)
+    # A population of 15 per gain (scipy's default), smaller when the budget allows fewer than
+    # four generations; never below 5 (best1bin mutates with two others and the best).
+    pop = int(max(5, min(15 * n, budget // 4)))
+    maxiter = budget // pop - 1
+    lo = np.array([g.bounds[0] for g in ranges])
+    hi = np.array([g.bounds[1] for g in ranges])
+    init = qmc.scale(qmc.LatinHypercube(d=n, seed=seed).random(pop), lo, hi) if n > 1 else \
+        lo + (hi - lo) * qmc.LatinHypercube(d=1, seed=seed).random(pop)
+
+    cache: dict[tuple[float, ...], tuple[float, np.ndarray]] = {}
+    counters = {"evals": 0, "runs": 0, "steps": 0, "where": "threads"}
+    best: dict[str, Any] = {"obj": math.inf, "x": None}
+    history: list[tuple[int, float]] = []
+    t0 = time.perf_counter()
+
+    def evaluate(xs: np.ndarray) -> None:
+        """Simulate the columns of ``xs`` (shape (n, S)) that are not cached: one batch."""
+        todo = [tuple(map(float, xs[:, j])) for j in range(xs.shape[1])]
+        todo = list(dict.fromkeys(k for k in todo if k not in cache))
+        if not todo:
+            return
+        variants = [_assignments(ranges, k) + ([s] if s else []) for k in todo for s in states]
+        res = run_batch(base, variants, runs=[label], scheduler=scheduler, cancel=cancel)
+        counters["evals"] += len(todo)
+        counters["runs"] += len(variants)
+        counters["steps"] += res.steps
+        counters["where"] = res.scheduler
+        ns = len(states)
+        ok = (res.status[:, 0] == "ok").reshape(len(todo), ns).all(axis=1)
+        obj = worst_values(res, objective).reshape(len(todo), ns)
+        obj = np.where(np.isnan(obj).any(axis=1), np.nan, obj.max(axis=1))
+        cons = []
+        for c in constraints:
+            w = worst_values(res, c.metric, c.op).reshape(len(todo), ns)
+            w = np.where(np.isnan(w).any(axis=1), np.nan, w.max(axis=1) if c.op == "<=" else w.min(axis=1))
+            cons.append([c.violation(float(v)) for v in w])
+        # Row 0: "scored" (not refused or diverged, objective settled); then one row per constraint.
+        g = np.vstack([np.where(ok & np.isfinite(obj), 0.0, UNSCORED)] + [np.array(c) for c in cons]) \
+            if cons else np.where(ok & np.isfinite(obj), 0.0, UNSCORED)[None, :]
+        for j, k in enumerate(todo):
+            cache[k] = (float(obj[j]) if ok[j] else math.nan, g[:, j])
+            if (g[:, j] <= 0).all() and obj[j] < best["obj"]:
+                best["obj"], best["x"] = float(obj[j]), k
+        history.append((counters["evals"], best["obj"] if best["x"] is not None else math.nan))
+        if progress is not None:
+            progress(counters["evals"], budget, history[-1][1])
+
+    def constraint_fun(xs: np.ndarray) -> np.ndarray:
+        xs = np.asarray(xs, dtype=float).reshape(n, -1)
+        evaluate(xs)
+        return np.array([cache[tuple(map(float, xs[:, j]))][1] for j in range(xs.shape[1])]).T
+
+    def objective_fun(xs: np.ndarray) -> np.ndarray:
+        xs = np.asarray(xs, dtype=float).reshape(n, -1)
+        evaluate(xs)
+        out = np.array([cache[tuple(map(float, xs[:, j]))][0] for j in range(xs.shape[1])])
+        return np.where(np.isfinite(out), out, UNSCORED)
+
+    m = 1 + len(constraints)
+    nlc = NonlinearConstraint(constraint_fun, -np.inf, np.zeros(m))
+    if maxiter >= 0:
+        differential_evolution(
+            objective_fun, list(zip(lo, hi)), constraints=(nlc,), init=init, maxiter=max(maxiter, 0),
+            polish=False, vectorized=True, updating="deferred", rng=seed, tol=0.0, atol=0.0,
+        )
+    gens = max(maxiter, 0)
+    preset_sc = candidate_scenario(base, run, {}, x0s, suffix="preset") if x0s else base
+    preset_labels = [r.label for r in preset_sc.runs] if x0s else [label]
+    preset_feasible, preset_obj, _ = verify(preset_sc, preset_labels, objective, constraints, scheduler=scheduler)
+    common = dict(preset_objective=preset_obj, preset_feasible=preset_feasible, evaluations=counters["evals"],
+                  runs=counters["runs"], steps=counters["steps"], generations=gens, population=pop,
+                  history=history, scheduler=counters["where"])
+    if best["x"] is None:
+        return TuneResult(False, {}, math.nan, {}, None, elapsed=time.perf_counter() - t0,
+                          message="infeasible: no candidate met every constraint (or settled)", **common)
+    tuned = {g.name: g.value(z) for g, z in zip(ranges, best["x"])}
+    sc = candidate_scenario(base, run, tuned, x0s, note=(
+        f"ftsmc tune: minimize {objective} subject to {', '.join(c.text() for c in constraints) or 'nothing'}, "
+        f"gains {', '.join(names)}, budget {budget}, seed {seed}"))
+    labels = [r.label for r in sc.runs] if x0s else [label]
+    feasible, obj, worst = verify(sc, labels, objective, constraints, scheduler=scheduler)
+    if not feasible or obj != best["obj"]:
+        # Never returned unverified: the rerun of the file must be what the search scored.
+        return TuneResult(False, tuned, obj, worst, None, elapsed=time.perf_counter() - t0,
+                          message=f"the best candidate did not verify (objective {best['obj']!r} in the search, "
+                                  f"{obj!r} rerun)", **common)
+    return TuneResult(True, tuned, obj, worst, sc, elapsed=time.perf_counter() - t0, **common)
+
