@@ -110,3 +110,13 @@ def test_the_last_live_switch_message_wins(dash, monkeypatch) -> None:
         wait_until(lambda: live.active, timeout=WAIT, what="live mode on")
         client.set_value(uuid, False)
         wait_until(lambda: not live.active, timeout=WAIT, what="live mode off")
+
+
+def test_a_live_switch_message_applied_after_the_tab_closed_starts_nothing(dash) -> None:
+    from ftsmc.app.dashboard.runtime.live_engine import LIVE_BUDGET
+
+    with tab(dash) as (_, app):
+        running = LIVE_BUDGET.running
+        app.close()
+        app.live.set_live(True)  # the last "on" of a tab that went away, handed on late
+        assert not app.live.active and LIVE_BUDGET.running == running

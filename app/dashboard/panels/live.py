@@ -168,7 +168,7 @@ class LivePanel:
 
     def set_live(self, on: bool) -> None:
         with self._lock:
-            if on == self.active:
+            if on == self.active or (on and self._closed):  # a message applied after the tab closed
                 return
             if on:
                 try:
@@ -216,8 +216,9 @@ class LivePanel:
             self._call(lambda eng: eng.set_desired(self.desired_terms(sc.channels), sc))
 
     def close(self) -> None:
-        self._closed = True
-        engine, self.engine = self.engine, None
+        with self._lock:  # not while set_live starts an engine: it would outlive the tab (and its place)
+            self._closed = True
+            engine, self.engine = self.engine, None
         if engine is not None:
             engine.close()
 
