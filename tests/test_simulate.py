@@ -8,14 +8,9 @@ import numpy as np
 import pytest
 
 from ftsmc.core import ScenarioError, load_preset, scenario_from_dict, simulate, simulate_all
-from ftsmc.core.bounds import BOUND_GAINS, theorem2_bounds
+from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.metrics import gain_condition_time, observer_rmse, reaching_time, settling_time
 from ftsmc.core.scenario import MAX_STEPS
-
-
-def _bounds(sc, c=0):
-    g = {k: sc.gain(k, c) for k in BOUND_GAINS}
-    return theorem2_bounds(**g)
 
 
 @pytest.mark.parametrize("preset", ["vdp-test1", "arm-test1"])
@@ -60,7 +55,7 @@ def test_every_test3_initial_state_converges_within_the_bounds(preset, preset_tr
     sc = load_preset(preset)
     for tr in preset_traces(preset):
         for c in range(sc.channels):
-            b = _bounds(sc, c)
+            b = scenario_bounds(sc)[c]
             assert reaching_time(tr)[c] < b.reaching
             assert settling_time(tr)[c] < b.total
 
