@@ -42,9 +42,13 @@ def browser():
         b.close()
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="module")
 def dask_cluster():
-    """A client of a real Dask cluster on loopback: a scheduler and 2 worker processes (one thread each)."""
+    """A client of a real Dask cluster on loopback: a scheduler and 2 worker processes (one thread each).
+
+    Per module, not per session: the scheduler lives in the test process and its system monitor
+    reads /proc from a thread of its own, which later tests that record file access would see.
+    """
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
                                   dashboard_address=None) as cluster, distributed.Client(cluster, set_as_default=False) as client:
