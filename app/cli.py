@@ -18,14 +18,15 @@ from pathlib import Path
 from typing import Any, Sequence, TextIO
 
 from ftsmc.core.metrics import DWELL, F_CUT, S_TOL
+from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.export import ExportError, scenario_to_json, trace_format, write_text_atomic, write_traces
 from ftsmc.core.overrides import OVERRIDE_HELP, apply_overrides
-from ftsmc.core.presets import load_preset, preset_names
-from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, load_scenario, scenario_from_dict
+from ftsmc.core.presets import load_preset, preset_names, resolve_scenario
+from ftsmc.core.scenario import CONTROLLERS, Scenario, ScenarioError, scenario_from_dict
 from ftsmc.core.simulate import simulate_all
 
 from .progress import progress_bar, stepper
-from .summary import METRIC_DEFINITIONS, bounds_report, channel_bounds, run_summary, to_jsonable
+from .summary import METRIC_DEFINITIONS, bounds_report, run_summary, to_jsonable
 
 
 #: Largest sweep: runs (steps summed over the runs: ftsmc.core.batch.BATCH_STEP_BUDGET).
@@ -57,18 +58,6 @@ def _add_scenario_args(p: argparse.ArgumentParser, *, timing: bool = True) -> No
         p.add_argument("--t-final", type=float, help="simulated time in s (same as --set t_final=...)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a gain or scenario field; repeatable (see below)")
-
-
-def resolve_scenario(spec: str) -> Scenario:
-    """A preset by name, else a preset file by path."""
-    if spec in preset_names():
-        return load_preset(spec)
-    path = Path(spec)
-    if path.suffix.lower() == ".json" or path.exists():
-        return load_scenario(path)
-    raise ScenarioError(
-        f"scenario: {spec!r} is neither a preset nor a .json file; presets: {', '.join(preset_names())}"
-    )
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -195,10 +184,25 @@ def cmd_run(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                   "if any, in brackets).\n"
                   f"chattering: RMS of u above {F_CUT:g} Hz over the second half of the run. "
                   "Every metric from every integration step.\n")
+        out.write(_assumption_lines(runs))
     failed = [tr.message for tr in traces if not tr.ok]
     for msg in failed:
         err.write(f"ftsmc: {_one_line(msg)}\n")
     return 1 if failed else 0
+
+
+def _assumption_lines(runs: list[dict[str, Any]]) -> str:
+    """What the real loop did to Theorem 2, per run: the bound columns are no verdict where it broke."""
+    lines = []
+    for r in runs:
+        bad = [a["text"] for a in r["assumptions"] if not a["held"]]
+        good = [a["text"] for a in r["assumptions"] if a["held"]]
+        if bad:
+            lines.append(f"  [{r['label']}] Theorem 2's assumptions did not hold, so the bounds promise nothing "
+                         f"for this run: " + "; ".join(bad))
+        for text in good:
+            lines.append(f"  [{r['label']}] {text}")
+    return ("\n" + "\n".join(lines) + "\n") if lines else ""
 
 
 def cmd_bounds(args: argparse.Namespace, out: TextIO) -> int:
@@ -217,10 +221,10 @@ def cmd_bounds(args: argparse.Namespace, out: TextIO) -> int:
     reach = "beta2 sig(s)^phi2, Lemma 2" if sc.options.reaching_as_printed else "(37)"
     out.write(f"{sc.name}: Theorem 2 bounds for NFNTSMC (reaching law {reach})\n")
     out.write(_table(header, rows) + "\n")
-    per = channel_bounds(sc)
+    per = scenario_bounds(sc)
     if sc.channels > 1 and len(set(per)) > 1:
-        for c, (tr, ts, tt) in enumerate(per):
-            out.write(f"  joint {c + 1}: T_r {tr:.3f}  T_s {ts:.3f}  T {tt:.3f}\n")
+        for c, b in enumerate(per):
+            out.write(f"  joint {c + 1}: T_r {b.reaching:.3f}  T_s {b.sliding:.3f}  T {b.total:.3f}\n")
         out.write("  (the table shows the largest value over the joints)\n")
     if other_key:
         out.write("alpha != beta: the printed log term ln(1 + alpha/beta)/(beta (1 - phi)) differs from the "
@@ -328,6 +332,7 @@ def _safe_stem(name: str) -> str:
 
 def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from ftsmc.core.batch import METRIC_NAMES
+    from ftsmc.core.bounds import has_theorem2_bounds
     from ftsmc.core.gainmap import parse_axis, run_map
 
     from .figures import figure_html
@@ -343,7 +348,12 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
     run = labels.index(args.run) if args.run is not None else 0
     observer = sc.runs[run].observer
-    metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if observer or m != "observer_rmse"]
+    bounded = has_theorem2_bounds(sc.runs[run].controller)
+    metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if (observer or m != "observer_rmse")
+                                                   and (bounded or not m.startswith("bound_"))]
+    if not bounded and any(m.startswith("bound_") for m in metrics):
+        raise UsageError(f"--metric: Theorem 2 gives no bound for run {labels[run]!r} ({sc.runs[run].controller}); "
+                         "choose a run of nfntsmc, fntsmc or ntsmc (--run)")
     if not observer and any(m in ("observer_rmse", "gain_condition_time") for m in metrics):
         raise UsageError(f"--metric: run {labels[run]!r} has no observer, so observer_rmse and gain_condition_time "
                          "do not exist; choose a run with the observer (--run)")
@@ -399,7 +409,7 @@ def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
 
 _RUN_HELP = f"""\
 --json prints {{"preset": NAME, "definitions": {{...}}, "runs": [{{"label", "controller", "observer", "x0",
-"status", "message", "metrics"}}]}}
+"status", "message", "metrics", "assumptions", "theorem2_applies"}}]}}
 (NAME: the preset's name, or the "name" field of a preset file).
 Every run carries "status" ("ok" or "diverged") and "message" (why it stopped; "" if ok).
 metrics holds per-channel lists (reaching_time, settling_time, iae, ise, control_energy,
@@ -412,6 +422,9 @@ each rule and threshold. The numbers
 bound_reaching (42), bound_sliding (45), bound_total (47) of Theorem 2 for that run's controller
 (FNTSMC / NTSMC: the same argument with Lemma 2 / Lemma 1; null for the classical SMC baseline,
 which no fixed-time bound covers); each bound is the largest over the joints where they differ.
+assumptions lists what the real loop (loop.*: saturation, rate limit, lag, delay, sensors, the
+sample time Ts) did to Theorem 2's assumptions, each {{"name", "held", "text"}} (e.g. "u saturated
+for 0.31 s"); theorem2_applies is false when one did not hold: the bounds are then no verdict.
 
 --out PATH writes every run's signals: .csv (one file, a run column, columns x1_1, x1_2, ...),
 .npz or .json, by extension. --save-preset FILE writes the effective scenario (after --dt,

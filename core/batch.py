@@ -267,11 +267,21 @@ def _run_indices(base: Scenario, runs: Sequence[int | str] | None) -> list[int]:
     return out
 
 
-def prepare(base: Scenario, variants: Sequence[Variant]) -> tuple[tuple[tuple[str, ...], ...], list[Scenario | str]]:
-    """Each variant's assignments and its validated scenario, or the validator's message."""
+def prepare(
+    base: Scenario, variants: Sequence[Variant], cancel: Callable[[], bool] | None = None
+) -> tuple[tuple[tuple[str, ...], ...], list[Scenario | str]]:
+    """Each variant's assignments and its validated scenario, or the validator's message.
+
+    Validation costs about 0.25 ms a variant, so ``cancel`` is polled every :data:`POLL_S` s here too.
+    """
     texts = tuple(assignments_of(v) for v in variants)
     out: list[Scenario | str] = []
+    polled = time.monotonic()
     for a in texts:
+        if cancel is not None and time.monotonic() - polled >= POLL_S:
+            polled = time.monotonic()
+            if cancel():
+                raise Cancelled("batch")
         try:
             out.append(apply_overrides(base, a))
         except ScenarioError as exc:
@@ -396,7 +406,6 @@ def dask_client(address: str, *, timeout: float = 10.0):
 
 def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
     from distributed import Event  # noqa: PLC0415
-    from distributed import wait as dask_wait  # noqa: PLC0415
 
     batch_id = uuid.uuid4().hex
     event_name = f"ftsmc-cancel-{batch_id}"
@@ -410,11 +419,12 @@ def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, l
     done = 0
     try:
         while pending:
-            try:
-                finished, not_done = dask_wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
-                pending = list(not_done)
-            except TimeoutError:
-                finished = set()
+            # A future's state is kept current by the client's own event loop: polling it needs no
+            # default client (distributed.wait does), so a client made with set_as_default=False works.
+            time.sleep(POLL_S)
+            states = [(f, f.done()) for f in pending]
+            finished = [f for f, d in states if d]
+            pending = [f for f, d in states if not d]
             for f in finished:
                 results.update(f.result())  # re-raises a task's error here
                 done += size[f.key]
@@ -491,7 +501,7 @@ def run_batch(
     if len(variants) == 0:
         raise BatchError("variants: none given; expected at least one")
     run_idx = _run_indices(base, runs)
-    texts, scenarios = prepare(base, variants)
+    texts, scenarios = prepare(base, variants, cancel)
     steps = batch_steps(scenarios, len(run_idx))
     if steps > max_steps:
         raise BatchError(f"the batch asks for {steps:.3g} steps ({len(texts)} variants x {len(run_idx)} run(s)); "
@@ -507,7 +517,7 @@ def run_batch(
             client = dask_client(scheduler) if own else scheduler
             try:
                 where = str(client.scheduler.address)
-                size = chunk or max(1, math.ceil(len(jobs) / (4 * _dask_threads(client))))
+                size = chunk or max(1, math.ceil(len(jobs) / (8 * _dask_threads(client))))
                 results = _run_dask(jobs, run_idx, client, size, progress, cancel, total)
             finally:
                 if own:

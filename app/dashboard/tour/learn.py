@@ -134,7 +134,8 @@ being met (Figs. 5, 12).
 
 **Why it helps:** u (38) subtracts D̂, so the reaching law only has to fight the estimation error, not
 D itself: compare NFNTSMC-ADO with NFNTSMC on s and u (Figs. 6, 13, 14). Without the observer s does
-not converge under d; the chattering of u differs little here (the tour's chattering step measures it).
+not converge under d; neither u chatters here (the Metrics tab's chattering column, the RMS of u above 20 Hz,
+is near 0 for both; the tour's chattering step measures it).
 """
 
 
@@ -180,14 +181,17 @@ def phase_caption(sc: Scenario, channel: int = 0) -> str:
         "Each run first travels to the surface s = 0 (the reaching phase, bounded by T_r), then slides "
         "along it to the origin. Shading and the thick surface line mark the three regions of (17): far "
         f"(|x1| > 1, purple), middle (gold) and the patched |x1| ≤ δ = {d:g} (grey, see the zoom). Dashed "
-        "grey curves are the FNTSMC and NTSMC surfaces when those controllers run."
+        "grey curves are the FNTSMC and NTSMC surfaces, the dash-dot line the classical SMC's linear "
+        "s = x2 + c x1, when those controllers run; a cross marks where each run arrives on s = 0."
     )
 
 
 def timeseries_caption(sc: Scenario) -> str:
     return (
-        "Compared runs are overlaid in their colours. Dashed vertical lines mark Theorem 2's bounds: "
-        "T_r (42) on s, T (47) on the errors. Drag horizontally to zoom, double-click to reset. "
+        "Compared runs are overlaid in their colours. A dotted line in a run's colour marks where it arrives "
+        "on s = 0 (the end of its reaching phase; sliding follows); dashed lines mark Theorem 2's bounds: each "
+        "controller's T_r (42) on s and V, T (47) on the errors. The V chart is the Lyapunov view of the proof. "
+        "Drag horizontally to zoom, double-click to reset. "
         "A fast-switching signal (chattering) shows as a band: each point pair is the min and max of "
         "the samples it covers."
     )
