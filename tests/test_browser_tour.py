@@ -110,7 +110,7 @@ def _check_step(pg, app, i: int, step) -> None:
             pg.get_by_role("tab", name="Time series", exact=True).click(timeout=UI_WAIT, no_wait_after=True)
             tops = []
             for key in step.charts:
-                title = app.series.handles[key].title
+                title = app.results.series.handles[key].title
                 assert f"“{title.split(' (')[0]}”" in tour.look.content + tour.text.content, (step.key, key)
                 pg.wait_for_function(VISIBLE_TEXT_JS, arg=title, timeout=UI_WAIT)
                 tops.append(pg.evaluate(TOP_JS, title))
