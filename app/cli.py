@@ -452,6 +452,67 @@ def cmd_tune(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     return 0
 
 
+def _case_json(case: Any, res: Any) -> dict[str, Any]:
+    return {"xi0": case.xi0, "x0": case.x0, "amp_scale": case.k, "freq_scale": case.m, "max_abs_ddot": case.ddot,
+            "reaching_time": case.reaching, "settling_time": case.settling, "status": case.status,
+            "score": case.score,
+            "margin_reaching": [b - r for b, r in zip(res.bound_reaching, case.reaching)],
+            "margin_total": [b - s for b, s in zip(res.bound_total, case.settling)]}
+
+
+def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from .worst import case_scenario, explain, run_worst
+
+    if not (args.radius > 0 and math.isfinite(args.radius)):
+        raise UsageError(f"--radius: {args.radius}; expected a finite radius > 0")
+    if not 10 <= args.budget <= 1_000_000:
+        raise UsageError(f"--budget: {args.budget}; expected 10 to 1000000 evaluations")
+    sc = _scenario(args)
+    dest = _output_path(args.out or f"worst-{_safe_stem(sc.name)}.json", "--out")
+    with progress_bar(2 * args.budget, "worst") as bar:
+        done = {"search": 0, "baseline": 0}
+
+        def tick(phase: str, n: int, total: int) -> None:
+            done[phase] = n
+            bar.update(done["search"] + done["baseline"] - bar.n)
+
+        res = run_worst(sc, radius=args.radius, budget=args.budget, seed=args.seed, scheduler=args.scheduler,
+                        progress=tick)
+    worst = max((res.search, res.baseline), key=lambda c: c.score)
+    why = explain(res, worst)
+    write_text_atomic(dest, scenario_to_json(case_scenario(res, worst)))
+    report = {"preset": sc.name, "run": res.run, "radius": args.radius, "budget": args.budget, "seed": args.seed,
+              "d1_limit": res.d1, "disturbance_searched": res.disturbed,
+              "bound_reaching": res.bound_reaching, "bound_total": res.bound_total,
+              "search": dict(_case_json(res.search, res), evaluations=len(res.search_cases),
+                             elapsed_s=round(res.elapsed_search, 3)),
+              "baseline": dict(_case_json(res.baseline, res), evaluations=len(res.baseline_cases),
+                               elapsed_s=round(res.elapsed_baseline, 3)),
+              "exceeds": bool(why), "why": why, "out": str(dest)}
+    if args.json:
+        _dump(to_jsonable(report), out)
+        return 0
+    out.write(f"{sc.name}, run {res.run}: worst case over |xi(0)| <= {args.radius:g}"
+              + (f" and disturbances with max |D'| < D1 = {_fmt(list(res.d1))} (Proposition 1, (27) as tau -> 1)"
+                 if res.disturbed else " (disturbance not searched: no observer or no disturbance)") + "\n")
+    out.write(f"  Theorem 2: T_r (42) = {_fmt(list(res.bound_reaching))} s, T (47) = {_fmt(list(res.bound_total))} s\n")
+    def never(xs: Sequence[float]) -> str:
+        return " / ".join("never" if not math.isfinite(v) else f"{v:.4g}" for v in xs)
+
+    rows = []
+    for name, case, n, t in (("search (DE)", res.search, len(res.search_cases), res.elapsed_search),
+                             ("uniform random", res.baseline, len(res.baseline_cases), res.elapsed_baseline)):
+        rows.append([name, str(n), f"{t:.1f}", never(case.reaching), never(case.settling),
+                     never([b - r for b, r in zip(res.bound_reaching, case.reaching)]),
+                     never([b - s for b, s in zip(res.bound_total, case.settling)]),
+                     _fmt(list(case.x0)), f"{case.k:.3g} / {case.m:.3g}" if res.disturbed else "-"])
+    out.write(_table(["method", "cases", "s", "T_reach", "T_settle", "T_r margin", "T margin", "x0", "amp x / freq x"],
+                     rows) + "\n")
+    out.write(("  exceeds a bound: " + "; ".join(why)) if why else "  no case exceeded T_r or T")
+    out.write(f"\nwrote {dest} (the worst case as a preset)\n")
+    return 0
+
+
 def cmd_serve(args: argparse.Namespace, err: TextIO) -> int:
     if args.preset is not None and args.preset not in preset_names():
         raise ScenarioError(f"--preset: {args.preset!r} is not a preset; expected one of {', '.join(preset_names())}")
@@ -561,6 +622,18 @@ examples:
 """
 
 
+_WORST_HELP = """\
+Differential evolution over xi(0) (|xi(0)| <= R) and, for a run with the observer, the disturbance's
+amplitude and frequency multipliers, kept inside Theorem 1's assumption: max |D'| < D1 =
+eta0 sqrt(v_d (eta1^2/4 - eps0^2)) (Proposition 1, (27), tau -> 1). Score: max(T_reach/T_r,
+T_settle/T). The same number of uniform random cases is the baseline. See docs/tuning.md.
+
+examples:
+  ftsmc worst vdp-test3 --radius 10 --budget 200
+  ftsmc worst vdp-test3 --radius 1000 --budget 2000 --dt 1e-5 --out worst.json
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ftsmc", description="Fixed-time NFNTSMC with an adaptive disturbance observer: "
                                           "the paper's scenarios, bounds and figures.")
@@ -632,6 +705,16 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--json", action="store_true", help="print the report as JSON")
     q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
 
+    q = sub.add_parser("worst", help="search the worst initial state and disturbance against Theorem 2's bounds",
+                       epilog=_WORST_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--radius", type=float, default=10.0, help="largest |xi(0)| (default 10)")
+    q.add_argument("--budget", type=int, default=200, help="cases for the search, and again for the baseline (default 200)")
+    q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    q.add_argument("--out", metavar="FILE.json", help="the worst case as a preset (default worst-NAME.json)")
+    q.add_argument("--json", action="store_true", help="print the report as JSON")
+    q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
+
     q = sub.add_parser("serve", help="start the browser dashboard")
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
@@ -669,6 +752,8 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
             return cmd_map(args, out, err)
         if args.command == "tune":
             return cmd_tune(args, out, err)
+        if args.command == "worst":
+            return cmd_worst(args, out, err)
         return cmd_serve(args, err)
     except SystemExit as exc:  # --help
         return exc.code if isinstance(exc.code, int) else 0

@@ -390,9 +390,11 @@ def tune(
     m = 1 + len(constraints)
     nlc = NonlinearConstraint(constraint_fun, -np.inf, np.zeros(m))
     if maxiter >= 0:
+        # atol=-1: scipy stops when the energies' spread <= atol + tol |mean|; a population whose
+        # candidates all score alike (all never settled) would stop it early, so the budget is always spent.
         differential_evolution(
             objective_fun, list(zip(lo, hi)), constraints=(nlc,), init=init, maxiter=max(maxiter, 0),
-            polish=False, vectorized=True, updating="deferred", rng=seed, tol=0.0, atol=0.0,
+            polish=False, vectorized=True, updating="deferred", rng=seed, tol=0.0, atol=-1.0,
         )
     gens = max(maxiter, 0)
     preset_sc = candidate_scenario(base, run, {}, x0s, suffix="preset") if x0s else base
