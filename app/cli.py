@@ -330,6 +330,45 @@ def _safe_stem(name: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "scenario"
 
 
+def _ts_range(text: str) -> tuple[float, float, int]:
+    parts = text.split(":")
+    try:
+        if len(parts) != 3:
+            raise ValueError
+        return float(parts[0]), float(parts[1]), int(parts[2])
+    except ValueError:
+        raise UsageError(f"--ts: {text!r}; expected LO:HI:N in seconds, e.g. 1e-4:2e-2:12") from None
+
+
+def cmd_dt_study(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from ftsmc.core.tsstudy import ts_grid, ts_study
+
+    from .figures import figure_html
+    from .tsstudy import study_figure, summary_lines
+
+    lo, hi, n = _ts_range(args.ts)
+    sc = _scenario(args)
+    labels = [r.label for r in sc.runs]
+    if args.run is not None and args.run not in labels:
+        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
+    grid = ts_grid(sc, lo, hi, n)
+    out_dir = Path(args.out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out: {args.out} is a file; expected a directory")
+    with progress_bar(grid.size, "dt-study") as bar:
+        st = ts_study(sc, grid, run_index=labels.index(args.run) if args.run else 0, on_done=lambda: bar.update(1))
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"dt-study-{sc.name}"
+    write_text_atomic(out_dir / f"{stem}.csv", st.to_csv())
+    write_text_atomic(out_dir / f"{stem}.html", figure_html(study_figure(st), f"Ts study of {sc.name}"))
+    out.write("\n".join(summary_lines(st)) + f"\nwrote {out_dir / stem}.csv and .html\n")
+    n_bad = sum(s != "ok" for s in st.status)
+    if n_bad:
+        err.write(f"ftsmc: {n_bad} of {st.ts.size} runs diverged, from Ts = {st.diverged_from:.3g} s (marked in the plot)\n")
+        return 1
+    return 0
+
+
 def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from ftsmc.core.batch import METRIC_NAMES
     from ftsmc.core.bounds import has_theorem2_bounds
@@ -386,6 +425,130 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                 for m, v in summary.items()]
         out.write(_table(["metric", "scored", "never", "diverged", "min", "max"], rows) + "\n")
         out.write(f"wrote {files[0]} and {len(files) - 1} heatmap(s) {out_dir / stem}-METRIC.html\n")
+    return 0
+
+
+def _tune_inputs(args: argparse.Namespace) -> tuple[Scenario, int, list, list, list[str]]:
+    """The preset, run, constraints, gain ranges and initial states of ``ftsmc tune``: exit 2 on any error."""
+    from ftsmc.core.tune import MAX_BUDGET, MIN_BUDGET, check_metric, parse_constraint, parse_gain, parse_x0s
+
+    if not MIN_BUDGET <= args.budget <= MAX_BUDGET:
+        raise UsageError(f"--budget: {args.budget}; expected {MIN_BUDGET} to {MAX_BUDGET} evaluations")
+    sc = _scenario(args)
+    labels = [r.label for r in sc.runs]
+    if args.run is not None and args.run not in labels:
+        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
+    run = labels.index(args.run) if args.run is not None else 0
+    check_metric(sc, run, args.minimize, "--minimize")
+    constraints = [parse_constraint(c, sc, run) for c in args.subject_to]
+    gains = [parse_gain(g, sc) for g in args.gains.split(",")] if args.gains else None
+    if gains is not None and len({g.name for g in gains}) != len(gains):
+        raise UsageError(f"--gains: {args.gains!r}; a gain is named twice")
+    x0s = parse_x0s(args.x0, sc) if args.x0 is not None else []
+    return sc, run, constraints, gains, x0s
+
+
+def cmd_tune(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from ftsmc.core.tune import tune
+
+    dest = _output_path(args.out, "--out")
+    sc, run, constraints, gains, x0s = _tune_inputs(args)
+    with progress_bar(args.budget, "tune") as bar:
+        res = tune(sc, args.minimize, constraints=constraints, gains=gains, run=run, x0s=x0s, budget=args.budget,
+                   seed=args.seed, scheduler=args.scheduler,
+                   progress=lambda done, total, best: bar.update(done - bar.n))
+    report = {
+        "preset": sc.name, "run": sc.runs[run].label, "minimize": args.minimize,
+        "subject_to": [c.text() for c in constraints], "x0": [a.split("=", 1)[1] for a in x0s] or None,
+        "feasible": res.feasible, "objective": res.objective if res.feasible else None,
+        "worst": res.worst if res.feasible else None, "gains": res.gains if res.feasible else None,
+        "preset_objective": res.preset_objective, "preset_feasible": res.preset_feasible,
+        "budget": args.budget, "seed": args.seed, "evaluations": res.evaluations, "runs": res.runs,
+        "population": res.population, "generations": res.generations, "steps": res.steps,
+        "elapsed_s": round(res.elapsed, 3), "evaluations_per_s": round(res.evaluations / res.elapsed, 2),
+        "scheduler": res.scheduler, "history": [[e, b] for e, b in res.history],
+        "out": str(dest) if res.feasible else None, "message": res.message,
+    }
+    if res.feasible:
+        write_text_atomic(dest, scenario_to_json(res.scenario))
+    if args.json:
+        _dump(to_jsonable(report), out)
+    else:
+        out.write(f"{sc.name}, run {report['run']}: minimize worst {args.minimize}"
+                  f"{' subject to ' + ', '.join(report['subject_to']) if constraints else ''}; "
+                  f"{res.evaluations} candidates x {max(1, len(x0s))} state(s) in {res.elapsed:.1f} s "
+                  f"({report['evaluations_per_s']:g} candidates/s, {res.scheduler})\n")
+        out.write(f"  preset's gains: {args.minimize} = {_fmt(res.preset_objective)}"
+                  f"{'' if res.preset_feasible else ' (infeasible)'}\n")
+        if res.feasible:
+            out.write(f"  tuned: {args.minimize} = {_fmt(res.objective)}; "
+                      + ", ".join(f"{k} = {_fmt(v)}" for k, v in res.worst.items()) + "\n")
+            out.write("  gains: " + ", ".join(f"{k}={v!r}" for k, v in res.gains.items()) + "\n")
+            out.write(f"wrote {dest} (ftsmc run {dest} reproduces these numbers)\n")
+    if not res.feasible:
+        err.write(f"ftsmc: {_one_line(res.message)}; nothing written\n")
+        return 1
+    return 0
+
+
+def _case_json(case: Any, res: Any) -> dict[str, Any]:
+    return {"xi0": case.xi0, "x0": case.x0, "amp_scale": case.k, "freq_scale": case.m, "max_abs_ddot": case.ddot,
+            "reaching_time": case.reaching, "settling_time": case.settling, "status": case.status,
+            "score": case.score,
+            "margin_reaching": [b - r for b, r in zip(res.bound_reaching, case.reaching)],
+            "margin_total": [b - s for b, s in zip(res.bound_total, case.settling)]}
+
+
+def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from .worst import case_scenario, explain, run_worst
+
+    if not (args.radius > 0 and math.isfinite(args.radius)):
+        raise UsageError(f"--radius: {args.radius}; expected a finite radius > 0")
+    if not 10 <= args.budget <= 1_000_000:
+        raise UsageError(f"--budget: {args.budget}; expected 10 to 1000000 evaluations")
+    sc = _scenario(args)
+    dest = _output_path(args.out or f"worst-{_safe_stem(sc.name)}.json", "--out")
+    with progress_bar(2 * args.budget, "worst") as bar:
+        done = {"search": 0, "baseline": 0}
+
+        def tick(phase: str, n: int, total: int) -> None:
+            done[phase] = n
+            bar.update(done["search"] + done["baseline"] - bar.n)
+
+        res = run_worst(sc, radius=args.radius, budget=args.budget, seed=args.seed, scheduler=args.scheduler,
+                        progress=tick)
+    worst = max((res.search, res.baseline), key=lambda c: c.score)
+    why = explain(res, worst)
+    write_text_atomic(dest, scenario_to_json(case_scenario(res, worst)))
+    report = {"preset": sc.name, "run": res.run, "radius": args.radius, "budget": args.budget, "seed": args.seed,
+              "d1_limit": res.d1, "disturbance_searched": res.disturbed,
+              "bound_reaching": res.bound_reaching, "bound_total": res.bound_total,
+              "search": dict(_case_json(res.search, res), evaluations=len(res.search_cases),
+                             elapsed_s=round(res.elapsed_search, 3)),
+              "baseline": dict(_case_json(res.baseline, res), evaluations=len(res.baseline_cases),
+                               elapsed_s=round(res.elapsed_baseline, 3)),
+              "exceeds": bool(why), "why": why, "out": str(dest)}
+    if args.json:
+        _dump(to_jsonable(report), out)
+        return 0
+    out.write(f"{sc.name}, run {res.run}: worst case over |xi(0)| <= {args.radius:g}"
+              + (f" and disturbances with max |D'| < D1 = {_fmt(list(res.d1))} (Proposition 1, (27) as tau -> 1)"
+                 if res.disturbed else " (disturbance not searched: no observer or no disturbance)") + "\n")
+    out.write(f"  Theorem 2: T_r (42) = {_fmt(list(res.bound_reaching))} s, T (47) = {_fmt(list(res.bound_total))} s\n")
+    def never(xs: Sequence[float]) -> str:
+        return " / ".join("never" if not math.isfinite(v) else f"{v:.4g}" for v in xs)
+
+    rows = []
+    for name, case, n, t in (("search (DE)", res.search, len(res.search_cases), res.elapsed_search),
+                             ("uniform random", res.baseline, len(res.baseline_cases), res.elapsed_baseline)):
+        rows.append([name, str(n), f"{t:.1f}", never(case.reaching), never(case.settling),
+                     never([b - r for b, r in zip(res.bound_reaching, case.reaching)]),
+                     never([b - s for b, s in zip(res.bound_total, case.settling)]),
+                     _fmt(list(case.x0)), f"{case.k:.3g} / {case.m:.3g}" if res.disturbed else "-"])
+    out.write(_table(["method", "cases", "s", "T_reach", "T_settle", "T_r margin", "T margin", "x0", "amp x / freq x"],
+                     rows) + "\n")
+    out.write(("  exceeds a bound: " + "; ".join(why)) if why else "  no case exceeded T_r or T")
+    out.write(f"\nwrote {dest} (the worst case as a preset)\n")
     return 0
 
 
@@ -486,6 +649,47 @@ examples:
 """
 
 
+_DT_STUDY_HELP = f"""\
+The plant step h = dt stays fixed (RK4, accurate); only the controller's sample time Ts = loop.ts
+changes: control, observer and adaptive law run every Ts and are held in between. For each Ts the
+study runs the scenario's run once, recorded at every plant step, and measures after the
+transient (from the bound T (47), or the second half of the run): the largest |s| the controller
+saw, the largest true |x1 - xd1|, and the chattering measure. The log-log slopes over the first
+decade of Ts are printed (measured, not assumed), beside O(Ts) and O(Ts^2) reference lines in
+the plot; a run that diverged is marked at its Ts. Writes DIR/dt-study-NAME.csv and .html.
+
+examples:
+  ftsmc dt-study vdp-test2 --ts 1e-4:2e-2:12
+  ftsmc dt-study arm-test2 --ts 1e-5:1e-2:16 --dt 1e-5 --t-final 5
+
+{OVERRIDE_HELP}
+"""
+
+
+_TUNE_HELP = """\
+The objective and every constraint hold for the worst initial state and channel (max for the
+objective and NAME<=VALUE, min for NAME>=VALUE). A candidate that diverged, was refused by the
+validator or never settled is infeasible. Metrics: the columns of 'ftsmc map' (METRIC_NAMES).
+Exit 1 with "infeasible" and nothing written when no candidate meets every constraint.
+
+examples:
+  ftsmc tune vdp-test1 --minimize settling_time --subject-to 'max_abs_u<=300' --budget 2000 --out tuned.json
+  ftsmc tune arm-test1 --t-final 3 --minimize settling_time --gains 'alpha2,beta2,psi2=1.1:3' --x0 '2,1,0,0; -1,2,0,0' --out arm.json
+"""
+
+
+_WORST_HELP = """\
+Differential evolution over xi(0) (|xi(0)| <= R) and, for a run with the observer, the disturbance's
+amplitude and frequency multipliers, kept inside Theorem 1's assumption: max |D'| < D1 =
+eta0 sqrt(v_d (eta1^2/4 - eps0^2)) (Proposition 1, (27), tau -> 1). Score: max(T_reach/T_r,
+T_settle/T). The same number of uniform random cases is the baseline. See docs/tuning.md.
+
+examples:
+  ftsmc worst vdp-test3 --radius 10 --budget 200
+  ftsmc worst vdp-test3 --radius 1000 --budget 2000 --dt 1e-5 --out worst.json
+"""
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = _Parser(prog="ftsmc", description="Fixed-time NFNTSMC with an adaptive disturbance observer: "
                                           "the paper's scenarios, bounds and figures.")
@@ -541,6 +745,39 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--json", action="store_true", help="print the summary as JSON")
     q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
 
+    q = sub.add_parser("dt-study", help="the controller's sample time Ts against steady-state |s|, |e1|, chattering "
+                       "(log-log, CSV + HTML)", epilog=_DT_STUDY_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--ts", default="1e-4:2e-2:12", metavar="LO:HI:N",
+                   help="N log-spaced sample times from LO to HI s, rounded to multiples of dt (default 1e-4:2e-2:12)")
+    q.add_argument("--run", metavar="LABEL", help="the run to study (default: the first)")
+    q.add_argument("--out", default="dt-study", metavar="DIR", help="output directory (default: dt-study)")
+    q = sub.add_parser("tune", help="tune gains: minimize a metric subject to constraints (differential evolution)",
+                       epilog=_TUNE_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--minimize", required=True, metavar="METRIC", help="the metric to minimize (worst case)")
+    q.add_argument("--subject-to", action="append", default=[], metavar="NAME<=VALUE",
+                   help="a constraint NAME<=VALUE or NAME>=VALUE on the worst case; repeatable")
+    q.add_argument("--gains", metavar="NAME[=LO:HI][,...]",
+                   help="the gains to search (default alpha1,beta1,alpha2,beta2)")
+    q.add_argument("--run", metavar="LABEL", help="the run whose controller is tuned (default: the first)")
+    q.add_argument("--x0", metavar="'STATE; STATE'", help="initial states to hold for, e.g. '2,-1; 5,0'")
+    q.add_argument("--budget", type=int, default=500, help="most candidates to simulate (default 500)")
+    q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    q.add_argument("--out", required=True, metavar="FILE.json", help="the tuned preset file")
+    q.add_argument("--json", action="store_true", help="print the report as JSON")
+    q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
+
+    q = sub.add_parser("worst", help="search the worst initial state and disturbance against Theorem 2's bounds",
+                       epilog=_WORST_HELP, formatter_class=_Help)
+    _add_scenario_args(q)
+    q.add_argument("--radius", type=float, default=10.0, help="largest |xi(0)| (default 10)")
+    q.add_argument("--budget", type=int, default=200, help="cases for the search, and again for the baseline (default 200)")
+    q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
+    q.add_argument("--out", metavar="FILE.json", help="the worst case as a preset (default worst-NAME.json)")
+    q.add_argument("--json", action="store_true", help="print the report as JSON")
+    q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
+
     q = sub.add_parser("serve", help="start the browser dashboard")
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
@@ -576,6 +813,12 @@ def main(argv: Sequence[str] | None = None, *, stdout: TextIO | None = None, std
             return cmd_sweep(args, out, err)
         if args.command == "map":
             return cmd_map(args, out, err)
+        if args.command == "dt-study":
+            return cmd_dt_study(args, out, err)
+        if args.command == "tune":
+            return cmd_tune(args, out, err)
+        if args.command == "worst":
+            return cmd_worst(args, out, err)
         return cmd_serve(args, err)
     except SystemExit as exc:  # --help
         return exc.code if isinstance(exc.code, int) else 0

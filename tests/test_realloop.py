@@ -168,3 +168,59 @@ def test_defaults_are_the_paper() -> None:
     sc = load_preset("vdp-test2")
     assert sc.ts == sc.dt and not sc.loop.actuator and not sc.loop.sensor and sc.loop.delay == 0
     assert replace(sc, loop=sc.loop) == sc
+
+
+def test_dt_study_writes_csv_and_html_and_marks_divergence(tmp_path) -> None:
+    out, err = io.StringIO(), io.StringIO()
+    code = main(["dt-study", "vdp-test3", "--t-final", "3", "--ts", "1e-4:1e-2:4", "--out", str(tmp_path)],
+                stdout=out, stderr=err)
+    csv_text = (tmp_path / "dt-study-vdp-test3.csv").read_text()
+    rows = [line.split(",") for line in csv_text.splitlines()]
+    assert rows[0][:3] == ["ts_s", "status", "t_fail_s"] and len(rows) == 5
+    assert [float(r[0]) for r in rows[1:]] == pytest.approx([1e-4, 5e-4, 2.2e-3, 1e-2])
+    # vdp-test3 diverges at Ts = 1e-2 (and the CLI says so, exit 1); the fine runs are measured.
+    assert rows[-1][1] == "diverged" and float(rows[-1][2]) > 0 and code == 1 and "diverged" in err.getvalue()
+    assert rows[1][1] == "ok" and float(rows[1][3]) > 0
+    page = (tmp_path / "dt-study-vdp-test3.html").read_text()
+    assert "O(Ts^2)" in page and "diverged at t = " in page
+    assert "log-log slope" in out.getvalue()
+
+
+@pytest.mark.parametrize("ts", ["1e-5:1e-2:4", "1e-3:1e-4:3", "a:b:c", "1e-4:1e-2:0", "1e-4:100:3"])
+def test_dt_study_bad_range_exits_2(ts: str, tmp_path) -> None:
+    err = io.StringIO()
+    assert main(["dt-study", "vdp-test2", "--ts", ts, "--out", str(tmp_path)], stdout=io.StringIO(), stderr=err) == 2
+    assert err.getvalue().count("\n") == 1 and "--ts" in err.getvalue()
+
+
+def test_the_u_chart_shows_commanded_against_applied_when_limited() -> None:
+    from ftsmc.app.dashboard.panels.timeseries import build_plots
+
+    sc = apply_overrides(load_preset("arm-torque-limit"), ["t_final=2", "options.max_samples=4000"])
+    traces = simulate_all(sc)
+    u = next(sp for sp in build_plots(sc, traces, 1) if sp.key == "u")
+    labels = [s.get("label", "") for s in u.series]
+    assert "applied (solid) against commanded (dashed)" in u.title
+    assert sum(lab.startswith("u commanded") for lab in labels) == len(traces)
+    plain = next(sp for sp in build_plots(load_preset("arm-test1"), simulate_all(
+        apply_overrides(load_preset("arm-test1"), ["t_final=0.5"])), 1) if sp.key == "u")
+    assert not any(s.get("label", "").startswith("u commanded") for s in plain.series)
+
+
+def test_dashboard_model_rejects_bad_loop_values_with_the_same_line() -> None:
+    from ftsmc.app.dashboard.model.state import EditableScenario
+
+    m = EditableScenario.from_scenario(load_preset("arm-test1"))
+    m.set_loop(u_max=(-5.0, 10.0))
+    with pytest.raises(ScenarioError, match=r"^loop\.u_max\[0\]: -5"):
+        m.to_scenario(for_ui=True)
+    m.set_loop(u_max=(40.0, 15.0), ts=0.00015)
+    with pytest.raises(ScenarioError, match=r"^loop\.ts: 0\.00015 is not allowed; expected an integer multiple of dt"):
+        m.to_scenario(for_ui=True)
+    m.set_loop(ts=0.001, delay=10**6)
+    with pytest.raises(ScenarioError, match=r"^loop\.delay"):
+        m.to_scenario(for_ui=True)
+    m.set_loop(delay=2)
+    sc = m.to_scenario(for_ui=True)
+    assert sc.loop.u_max == (40.0, 15.0) and sc.ts == pytest.approx(1e-3) and sc.loop.delay == 2
+    assert EditableScenario.from_scenario(load_preset("arm-torque-limit")).to_scenario().loop.u_max == (40.0, 15.0)
