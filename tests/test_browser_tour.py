@@ -114,6 +114,9 @@ def _check_step(pg, app, i: int, step) -> None:
                 assert f"“{title.split(' (')[0]}”" in tour.look.content + tour.text.content, (step.key, key)
                 pg.wait_for_function(VISIBLE_TEXT_JS, arg=title, timeout=UI_WAIT)
                 tops.append(pg.evaluate(TOP_JS, title))
+            lc = step.scenario(0).plant.load_change
+            if lc is not None:  # the text points to the load change: the charts mark it
+                pg.wait_for_function(VISIBLE_TEXT_JS, arg=f"load change (t = {lc.t:g} s)", timeout=UI_WAIT)
             for menu in step.menus:
                 label = pg.get_by_text(menu, exact=True).locator("visible=true").first
                 label.wait_for(timeout=UI_WAIT)
