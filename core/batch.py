@@ -376,21 +376,6 @@ def warm_kernel() -> None:
         simulate(sc, sc.runs[0])
 
 
-try:
-    from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
-except ImportError:  # the cluster extra is optional
-    _WorkerPlugin = object  # type: ignore[assignment,misc]
-
-
-class KernelWarmup(_WorkerPlugin):  # type: ignore[misc,valid-type]
-    """A Dask worker plugin: each worker compiles the kernel once, when it joins (numba cache)."""
-
-    name = "ftsmc-kernel-warmup"
-
-    def setup(self, worker: Any) -> None:
-        warm_kernel()
-
-
 def dask_client(address: str, *, timeout: float = 10.0):
     """A ``distributed.Client`` for a scheduler address; one clear error if it cannot connect."""
     try:
@@ -406,6 +391,8 @@ def dask_client(address: str, *, timeout: float = 10.0):
 
 def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
     from distributed import Event  # noqa: PLC0415
+
+    from .dask_plugin import KernelWarmup  # noqa: PLC0415 - imports distributed, which costs ~1 s
 
     batch_id = uuid.uuid4().hex
     event_name = f"ftsmc-cancel-{batch_id}"

@@ -159,3 +159,13 @@ def test_every_kind_of_variant_is_a_single_run_bit_for_bit() -> None:
         for k, name in enumerate(METRICS):
             np.testing.assert_array_equal(res.values[i, 0, k], np.asarray(m[name], dtype=float), err_msg=f"{v} {name}")
     assert res.steps == sum(apply_overrides(sc, v).n_steps + 1 for v in variants)
+
+
+def test_importing_ftsmc_does_not_import_dask() -> None:
+    """The cluster extra is optional and costs about a second to import: only a Dask run loads it."""
+    import subprocess
+    import sys
+
+    code = "import sys, ftsmc, ftsmc.core.batch; print('distributed' in sys.modules, 'dask' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
