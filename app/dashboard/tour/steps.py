@@ -1022,7 +1022,7 @@ the notes below list how. Pick a version in the menu to load it; the **Metrics**
 | feed-forward of (63) | $\\dot{{q}}_d$ where $\\ddot{{q}}_d$ belongs | NFNTSMC's reaching times as printed: {ff1} / {ff2} (T_r = {Tr_arm} s; "never": $\\lvert s \\rvert$ does not stay within the tolerance) |
 | C and G of (60) | velocity indices swapped; $\\cos q_2$ for $\\cos q_1$ | a free swing ({swing} s) keeps its energy to {drift_ok} with the consistent model, drifts {drift_c} % (C) and {drift_g} % (G) as printed; closed loop: $\\xi_1$ differs by at most {cg_de} rad, because the model cancels the same terms |
 
-Two more: Remark 4's steady-state error does not exist (step 3), and Theorem 2 counts T_r from the moment
+Two more: Remark 4's steady-state error does not exist (the step on ω1 and ω0), and Theorem 2 counts T_r from the moment
 the observer has converged ($e_D = 0$ in (41)), a moment the paper does not bound (the reality check on
 the observer's initial error below).""",
         look="The **Metrics** tab: T_r and the measured times for the version chosen in the menu above.",
@@ -1127,7 +1127,7 @@ Loaded: test 2 with white noise of std {std} on the measured $x_2$ and the backw
 error of $\\hat{{D}}$ is **{rmse_noisy}** (no noise: {rmse_clean}; the same noise with the exact, unrealizable
 $\\dot{{e}}$: {rmse_ideal}). The observer now adds chattering to $u$: the Metrics tab's chattering (the RMS of $u$ above
 {f_cut} Hz) is {cu_noisy} against {cu_clean} without noise, and $|s|$ stays up to {s_noisy} (clean: {s_clean}), above the tolerance (the Metrics tab's
-reaching time: {reach_noisy}). The steep slope $\\varpi$ of the patch (step 2) amplifies the same noise once more.""",
+reaching time: {reach_noisy}). The steep slope $\\varpi$ of the patch (the step on the three regions) amplifies the same noise once more.""",
         look="**Time series**: the {chart_D} chart (D̂ is a band around D) and the {chart_u} chart; "
              "**Metrics**: D̂ RMSE.",
         challenge=Challenge(
