@@ -302,7 +302,29 @@ def _chunks(items: list, size: int) -> list[list]:
     return [items[i:i + size] for i in range(0, len(items), size)]
 
 
-def _run_threads(jobs, runs, workers, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
+def _gated(stop: threading.Event, share: Any, owner: Any) -> tuple[Callable[[], bool], Callable[[], None]]:
+    """A between-chunks callback that gives the slot back and waits for the next one, and its final release."""
+    held = [False]
+
+    def between() -> bool:
+        if held[0]:
+            share.release(owner)
+            held[0] = False
+        if stop.is_set():
+            return True
+        share.acquire(owner)
+        held[0] = True
+        return False
+
+    def done() -> None:
+        if held[0]:
+            share.release(owner)
+            held[0] = False
+
+    return between, done
+
+
+def _run_threads(jobs, runs, workers, chunk, progress, cancel, total, share=None, owner=None) -> dict[int, list[_Outcome]]:
     stop = threading.Event()
     lock = threading.Lock()
     done = [0]
@@ -312,7 +334,16 @@ def _run_threads(jobs, runs, workers, chunk, progress, cancel, total) -> dict[in
         for i, sc in items:
             if stop.is_set():
                 raise Cancelled("batch")
-            out.append((i, _evaluate(sc, runs, stop.is_set)))
+            if share is None:
+                out.append((i, _evaluate(sc, runs, stop.is_set)))
+            else:
+                between, release = _gated(stop, share, owner)
+                try:
+                    if between():  # the first chunk waits for a slot too
+                        raise Cancelled("batch")
+                    out.append((i, _evaluate(sc, runs, between)))
+                finally:
+                    release()
             with lock:
                 done[0] += 1
         return out
@@ -449,6 +480,8 @@ def run_batch(
     progress: Callable[[int, int], None] | None = None,
     cancel: Callable[[], bool] | None = None,
     max_steps: int = BATCH_STEP_BUDGET,
+    share: Any = None,
+    owner: Any = None,
 ) -> BatchResult:
     """Simulate and score every variant of ``base``.
 
@@ -472,6 +505,10 @@ def run_batch(
         Polled every :data:`POLL_S` s; once true the batch stops and raises ``Cancelled``.
     max_steps : int
         The largest total of kernel steps; more raises :class:`BatchError` before anything runs.
+    share, owner : optional
+        Local threads only: an object with ``acquire(owner)`` / ``release(owner)`` (the dashboard's
+        fair share of the cores) that each kernel chunk (:data:`~ftsmc.core.simulate.CANCEL_CHUNK`
+        steps) must hold a slot of, so that a batch shares the cores with other work.
 
     Returns
     -------
@@ -512,10 +549,10 @@ def run_batch(
         else:
             n = max(1, workers or default_workers())
             size = chunk or max(1, min(16, len(jobs) // (32 * n)))
-            if n == 1 and cancel is None and progress is None:
+            if n == 1 and cancel is None and progress is None and share is None:
                 results = {i: _evaluate(sc, run_idx, None) for i, sc in jobs}
             else:
-                results = _run_threads(jobs, run_idx, n, size, progress, cancel, total)
+                results = _run_threads(jobs, run_idx, n, size, progress, cancel, total, share, owner)
     elif progress is not None:
         progress(total, total)
     nc = base.channels

@@ -169,3 +169,31 @@ def test_importing_ftsmc_does_not_import_dask() -> None:
     code = "import sys, ftsmc, ftsmc.core.batch; print('distributed' in sys.modules, 'dask' in sys.modules)"
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.split() == ["False", "False"]
+
+
+def test_a_shared_gate_holds_one_slot_per_kernel_chunk_and_gives_them_all_back() -> None:
+    class Gate:
+        def __init__(self) -> None:
+            self.sem = threading.Semaphore(1)
+            self.lock = threading.Lock()
+            self.held = self.most = self.grants = 0
+
+        def acquire(self, owner) -> None:
+            self.sem.acquire()
+            with self.lock:
+                self.held += 1
+                self.grants += 1
+                self.most = max(self.most, self.held)
+
+        def release(self, owner) -> None:
+            with self.lock:
+                self.held -= 1
+            self.sem.release()
+
+    sc = _short("vdp-test1", 1.2)  # 12 001 steps: three kernel chunks a run
+    gate = Gate()
+    variants = [[f"alpha2={a}"] for a in (1, 2, 3, 4)]
+    gated = run_batch(sc, variants, runs=[0], workers=2, share=gate, owner="tab")
+    free = run_batch(sc, variants, runs=[0], workers=2)
+    np.testing.assert_array_equal(gated.values, free.values)
+    assert gate.most == 1 and gate.held == 0 and gate.grants == 4 * 3

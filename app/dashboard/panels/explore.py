@@ -26,6 +26,7 @@ from ftsmc.core.scenario import GAIN_NAMES, ScenarioError
 from ftsmc.core.simulate import Cancelled
 
 from ftsmc.app.dashboard.model.ranges import RANGES
+from ftsmc.app.dashboard.runtime.fairshare import FAIR_SHARE
 from ftsmc.app.dashboard.scene.heightfield import HeightField, axis_coordinate, build_field
 from ftsmc.app.gainmap import METRIC_LABELS, cell_categories, map_figure
 
@@ -198,8 +199,10 @@ class ExplorePanel:
                     self.progress.value = 100.0 * done / max(total, 1)
 
         try:
+            # Locally each kernel chunk holds a slot of the tabs' fair share of the cores, so that
+            # a map does not take them from the other tabs' slider edits.
             res = run_map(sc, x, y, run=run, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
-                          scheduler=shared_scheduler())
+                          scheduler=shared_scheduler(), share=FAIR_SHARE, owner=self)
         except Cancelled:
             with self._lock:
                 self.maps_cancelled += 1
@@ -239,6 +242,7 @@ class ExplorePanel:
         """The tab closed: stop the running map and drop the 3D nodes' callbacks."""
         self._closed = True
         self.cancel()
+        FAIR_SHARE.forget(self)
 
     # -- drawing ----------------------------------------------------------------------------
 
