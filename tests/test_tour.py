@@ -261,3 +261,19 @@ def test_walking_the_tour_applies_each_step() -> None:
             wait_until(lambda: tour.text.content == STEPS[-2].render()[0], 30.0, "text of the step gone back to")
             sweep_step = STEPS[tour_steps.step_index("fixed_time")]
             assert sweep_step.figure == "sweep"
+
+
+def test_the_learn_text_is_mathml_with_a_notation_box_and_gain_effects() -> None:
+    from ftsmc.app.dashboard.model.ranges import EFFECTS, SPECS, hint
+    from ftsmc.app.dashboard.tour.learn import learn_markdown
+
+    for name in ("vdp-test1", "arm-test2"):
+        text = learn_markdown(load_preset(name))
+        assert text.count("<math") > 20 and "$" not in re.sub(r"<math.*?</math>", "", text, flags=re.S)
+        assert "#### Notation" in text and "switched" in text and "equivalent control" in text
+        assert "#### What each gain does" in text
+    # Each slider's hint says what raising the gain does and what it costs.
+    for n, spec in SPECS.items():
+        h = hint(spec)
+        assert (EFFECTS[n] in h) if n in EFFECTS else (spec.meaning in h), n
+    assert "cost" in EFFECTS["alpha2"] and "peak |u|" in EFFECTS["alpha2"]

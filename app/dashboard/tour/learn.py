@@ -89,25 +89,32 @@ def surface_section(sc: Scenario, channel: int = 0) -> str:
     varpi, sigma = omega_coeffs(g["phi1"], g["delta"], g["theta"])
     varpi0, sigma0 = omega0_coeffs(g["phi1"], g["delta"])
     r = g["alpha1"] * g["delta"] + g["beta1"] * g["delta"] ** g["phi1"]
+    far = 1 / ((g["alpha1"] + g["beta1"]) * (g["psi1"] - 1))
+    # LaTeX in an f-string: the formula's braces are doubled; tex() in learn_markdown makes MathML.
     return f"""#### The sliding surface (15)-(17): three regions
-The controller first drives the state onto **s = 0** and then keeps it there; on the surface the
-error obeys a first-order law x2 = ẋ1 = −(α1 sig(x1)^κ1 + β1 ω(x1)). Each region has its own law:
+The controller first drives the state onto **$s = 0$** and then keeps it there; on the surface the
+error obeys a first-order law $x_2 = \\dot{{x}}_1 = -(\\alpha_1 \\operatorname{{sig}}(x_1)^{{\\kappa_1}} + \\beta_1 \\omega(x_1))$.
+Each region has its own law:
 
-- **|x1| > 1**: ẋ1 = −(α1 + β1) sig(x1)^ψ1 with ψ1 = {_f(g['psi1'])} > 1. The pull grows faster than
-  linearly with distance, so getting back to |x1| = 1 takes at most 1/((α1+β1)(ψ1−1)) = {_f(1 / ((g['alpha1'] + g['beta1']) * (g['psi1'] - 1)))} s
-  *from any distance*: this is what makes the time fixed.
-- **δ < |x1| ≤ 1**: ẋ1 = −α1 x1 − β1 sig(x1)^φ1 with φ1 = {_f(g['phi1'])} < 1. Near 0 the fractional power
-  is much stronger than a linear term, so x1 would reach 0 in finite time (a *terminal* sliding mode).
-- **|x1| ≤ δ = {_f(g['delta'])}**: the control (38) needs dω/dx1 (36), and the slope of sig(x1)^φ1 is
-  φ1|x1|^(φ1−1), infinite at 0: u would blow up (the **singularity** of (12)). Inside δ the paper swaps in
-  the patch ω = ϖ sin x1 + σ sig(x1)^θ, with ϖ = {_f(varpi, 4)}, σ = {_f(sigma, 4)}, chosen so that value and
-  slope match at |x1| = δ and the slope at 0 is finite.
+- **$|x_1| > 1$**: $\\dot{{x}}_1 = -(\\alpha_1 + \\beta_1) \\operatorname{{sig}}(x_1)^{{\\psi_1}}$ with $\\psi_1$ = {_f(g['psi1'])} > 1. The pull
+  grows faster than linearly with distance, so getting back to $|x_1| = 1$ takes at most
+  $1/((\\alpha_1+\\beta_1)(\\psi_1-1))$ = {_f(far)} s *from any distance*: this is what makes the time fixed.
+- **$\\delta < |x_1| \\le 1$**: $\\dot{{x}}_1 = -\\alpha_1 x_1 - \\beta_1 \\operatorname{{sig}}(x_1)^{{\\varphi_1}}$ with $\\varphi_1$ = {_f(g['phi1'])} < 1. Near 0
+  the fractional power is much stronger than a linear term, so $x_1$ would reach 0 in finite time (a
+  *terminal* sliding mode).
+- **$|x_1| \\le \\delta$** = {_f(g['delta'])}: the control (38) needs $d\\omega/dx_1$ (36), and the slope of
+  $\\operatorname{{sig}}(x_1)^{{\\varphi_1}}$ is $\\varphi_1 |x_1|^{{\\varphi_1 - 1}}$, infinite at 0: with $x_1 \\to 0$ while $x_2 \\ne 0$, $u$ would
+  blow up (the **singularity** of (12)). Inside δ the paper swaps in the patch
+  $\\omega = \\varpi \\sin x_1 + \\sigma \\operatorname{{sig}}(x_1)^{{\\theta}}$, with ϖ = {_f(varpi, 4)}, σ = {_f(sigma, 4)}, chosen so that
+  value and slope match at $|x_1| = \\delta$ and the slope at 0 is finite.
 
-The price of the patch: inside δ the law is almost linear, so x1 decays exponentially, not in finite
-time. Theorem 2 therefore promises the region **R**: |x1| ≤ δ, |x2| ≤ α1δ + β1δ^φ1 = {_f(r)} in fixed
-time, not the origin; inside R the error keeps decaying exponentially to 0 (Remark 4's "steady-state
-error" does not exist: see the notes). A small δ makes R small, but the patch steeper. Fig. 1 compares the paper's patch ω1 (14) with the older
-ω0 (13) of [37] (ϖ0 = {_f(varpi0, 4)}, σ0 = {_f(sigma0, 4)}): ω1 is larger on (0, δ), so x1 slides to 0 faster.
+The price of the patch: inside δ the law is almost linear, so $x_1$ decays exponentially, not in finite
+time; and its steep slope ϖ enters $u$, raising the gain from $x_2$ to $u$ and the sensitivity to noise.
+Theorem 2 therefore promises the region **R**: $|x_1| \\le \\delta$, $|x_2| \\le \\alpha_1\\delta + \\beta_1\\delta^{{\\varphi_1}}$ = {_f(r)} in
+fixed time, not the origin; inside R the error keeps decaying exponentially to 0 (Remark 4's
+"steady-state error" does not exist: see the notes). A small δ makes R small, but the patch steeper.
+Fig. 1 compares the paper's patch $\\omega_1$ (14) with the older $\\omega_0$ (13) of [37] (ϖ0 = {_f(varpi0, 4)},
+σ0 = {_f(sigma0, 4)}): $\\omega_1$ is larger on $(0, \\delta)$, so $x_1$ slides to 0 faster.
 """
 
 
