@@ -400,7 +400,10 @@ def _tune_inputs(args: argparse.Namespace) -> tuple[Scenario, int, list, list, l
     if args.run is not None and args.run not in labels:
         raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
     run = labels.index(args.run) if args.run is not None else 0
-    check_metric(sc, run, args.minimize, "--minimize")
+    if (args.minimize is None) == (args.pareto is None):
+        raise UsageError("tune: give exactly one of --minimize METRIC and --pareto METRIC,METRIC")
+    for m in ([args.minimize] if args.minimize else args.pareto.split(",")):
+        check_metric(sc, run, m.strip(), "--minimize" if args.minimize else "--pareto")
     constraints = [parse_constraint(c, sc, run) for c in args.subject_to]
     gains = [parse_gain(g, sc) for g in args.gains.split(",")] if args.gains else None
     if gains is not None and len({g.name for g in gains}) != len(gains):
@@ -409,9 +412,57 @@ def _tune_inputs(args: argparse.Namespace) -> tuple[Scenario, int, list, list, l
     return sc, run, constraints, gains, x0s
 
 
+def cmd_pareto(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    from ftsmc.core.tune import pareto
+
+    from .figures import figure_html
+    from .tune import front_csv, front_figure
+
+    out_dir = Path(args.out)
+    if out_dir.exists() and not out_dir.is_dir():
+        raise UsageError(f"--out: {args.out} is a file; with --pareto expected a directory")
+    sc, run, constraints, gains, x0s = _tune_inputs(args)
+    metrics = [m.strip() for m in args.pareto.split(",")]
+    if len(metrics) != 2 or metrics[0] == metrics[1]:
+        raise UsageError(f"--pareto: {args.pareto!r}; expected two different metrics, e.g. settling_time,max_abs_u")
+    with progress_bar(args.budget, "pareto") as bar:
+        res = pareto(sc, metrics, constraints=constraints, gains=gains, run=run, x0s=x0s, budget=args.budget,
+                     seed=args.seed, scheduler=args.scheduler, progress=lambda done, total: bar.update(done - bar.n))
+    if not res.front:
+        err.write("ftsmc: infeasible: no candidate met every constraint (or settled); nothing written\n")
+        return 1
+    out_dir.mkdir(parents=True, exist_ok=True)
+    stem = f"front-{_safe_stem(sc.name)}"
+    write_text_atomic(out_dir / f"{stem}.csv", front_csv(res))
+    write_text_atomic(out_dir / f"{stem}.html", figure_html(front_figure(res, sc.name), f"{sc.name}: front"))
+    for i, p in enumerate(res.front):
+        write_text_atomic(out_dir / f"front{i}.json", scenario_to_json(p.scenario))
+    report = {"preset": sc.name, "run": sc.runs[run].label, "pareto": metrics,
+              "subject_to": [c.text() for c in constraints], "points": len(res.front),
+              "front": [dict(p.gains, **dict(zip(metrics, p.objectives)), preset=str(out_dir / f"front{i}.json"))
+                        for i, p in enumerate(res.front)],
+              "preset_objectives": res.preset_objectives, "preset_feasible": res.preset_feasible,
+              "evaluations": res.evaluations, "population": res.population, "generations": res.generations,
+              "elapsed_s": round(res.elapsed, 3), "files": [str(out_dir / f"{stem}.csv"), str(out_dir / f"{stem}.html")]}
+    if args.json:
+        _dump(to_jsonable(report), out)
+    else:
+        out.write(f"{sc.name}, run {report['run']}: front of worst {metrics[0]} against worst {metrics[1]}; "
+                  f"{res.evaluations} candidates in {res.elapsed:.1f} s, {len(res.front)} points\n")
+        out.write(_table(["point"] + list(res.front[0].gains) + metrics,
+                         [[str(i)] + [_fmt(v) for v in p.gains.values()] + [_fmt(v) for v in p.objectives]
+                          for i, p in enumerate(res.front)]) + "\n")
+        out.write(f"  preset's gains: {metrics[0]} = {_fmt(res.preset_objectives[0])}, {metrics[1]} = "
+                  f"{_fmt(res.preset_objectives[1])}\n")
+        out.write(f"wrote {out_dir / stem}.csv, .html and front0.json ... front{len(res.front) - 1}.json\n")
+    return 0
+
+
 def cmd_tune(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from ftsmc.core.tune import tune
 
+    if args.pareto is not None and args.minimize is None:
+        return cmd_pareto(args, out, err)
     dest = _output_path(args.out, "--out")
     sc, run, constraints, gains, x0s = _tune_inputs(args)
     with progress_bar(args.budget, "tune") as bar:
@@ -692,7 +743,9 @@ def build_parser() -> argparse.ArgumentParser:
     q = sub.add_parser("tune", help="tune gains: minimize a metric subject to constraints (differential evolution)",
                        epilog=_TUNE_HELP, formatter_class=_Help)
     _add_scenario_args(q)
-    q.add_argument("--minimize", required=True, metavar="METRIC", help="the metric to minimize (worst case)")
+    q.add_argument("--minimize", metavar="METRIC", help="the metric to minimize (worst case)")
+    q.add_argument("--pareto", metavar="METRIC,METRIC",
+                   help="instead of --minimize: the front of two metrics (NSGA-II, needs ftsmc[tune]); --out is then a directory")
     q.add_argument("--subject-to", action="append", default=[], metavar="NAME<=VALUE",
                    help="a constraint NAME<=VALUE or NAME>=VALUE on the worst case; repeatable")
     q.add_argument("--gains", metavar="NAME[=LO:HI][,...]",
@@ -701,7 +754,7 @@ def build_parser() -> argparse.ArgumentParser:
     q.add_argument("--x0", metavar="'STATE; STATE'", help="initial states to hold for, e.g. '2,-1; 5,0'")
     q.add_argument("--budget", type=int, default=500, help="most candidates to simulate (default 500)")
     q.add_argument("--seed", type=int, default=0, help="random seed (default 0)")
-    q.add_argument("--out", required=True, metavar="FILE.json", help="the tuned preset file")
+    q.add_argument("--out", required=True, metavar="FILE.json|DIR", help="the tuned preset file (--pareto: a directory)")
     q.add_argument("--json", action="store_true", help="print the report as JSON")
     q.add_argument("--scheduler", metavar="ADDRESS", help="run on a Dask scheduler, e.g. tcp://10.0.0.5:8786")
 

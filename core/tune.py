@@ -41,7 +41,8 @@ from .overrides import apply_overrides, parse_value
 from .scenario import GAIN_SPECS, Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
 
 __all__ = [
-    "DEFAULT_GAINS", "MAX_BUDGET", "MIN_BUDGET", "Constraint", "GainRange", "TuneResult", "candidate_scenario",
+    "DEFAULT_GAINS", "MAX_BUDGET", "MIN_BUDGET", "Constraint", "FrontPoint", "GainRange", "ParetoResult", "TuneResult",
+    "candidate_scenario", "pareto",
     "check_metric", "parse_constraint", "parse_gain", "parse_x0s", "tune", "verify", "worst_values",
 ]
 
@@ -275,6 +276,57 @@ def verify(sc: Scenario, run_labels: Sequence[str], objective: str, constraints:
     return feasible, obj, vals
 
 
+class _Evaluator:
+    """Candidates (search-space vectors) -> worst objectives and constraint rows, one batch per call, cached.
+
+    ``g`` row 0 is "scored" (0, or :data:`UNSCORED` when refused, diverged or an objective is NaN);
+    then one row per constraint (:meth:`Constraint.violation` of the worst value).
+    """
+
+    def __init__(self, base: Scenario, label: str, ranges: Sequence[GainRange], objectives: Sequence[str],
+                 constraints: Sequence[Constraint], states: Sequence[str | None], scheduler: Any,
+                 cancel: Callable[[], bool] | None) -> None:
+        self.base, self.label, self.ranges = base, label, list(ranges)
+        self.objectives, self.constraints, self.states = list(objectives), list(constraints), list(states)
+        self.scheduler, self.cancel = scheduler, cancel
+        self.cache: dict[tuple[float, ...], tuple[np.ndarray, np.ndarray]] = {}
+        self.evals = self.runs = self.steps = 0
+        self.where = "threads"
+
+    def __call__(self, keys: Sequence[tuple[float, ...]]) -> list[tuple[np.ndarray, np.ndarray]]:
+        todo = list(dict.fromkeys(k for k in keys if k not in self.cache))
+        if todo:
+            self._run(todo)
+        return [self.cache[k] for k in keys]
+
+    def _run(self, todo: list[tuple[float, ...]]) -> None:
+        states = self.states
+        variants = [_assignments(self.ranges, k) + ([s] if s else []) for k in todo for s in states]
+        res = run_batch(self.base, variants, runs=[self.label], scheduler=self.scheduler, cancel=self.cancel)
+        self.evals += len(todo)
+        self.runs += len(variants)
+        self.steps += res.steps
+        self.where = res.scheduler
+        ns = len(states)
+        ok = (res.status[:, 0] == "ok").reshape(len(todo), ns).all(axis=1)
+
+        def over_states(metric: str, op: str) -> np.ndarray:
+            w = worst_values(res, metric, op).reshape(len(todo), ns)
+            return np.where(np.isnan(w).any(axis=1), np.nan, w.max(axis=1) if op == "<=" else w.min(axis=1))
+
+        objs = np.column_stack([over_states(m, "<=") for m in self.objectives])
+        objs[~ok] = np.nan
+        scored = np.where(ok & np.isfinite(objs).all(axis=1), 0.0, UNSCORED)
+        rows = [scored] + [np.array([c.violation(float(v)) for v in over_states(c.metric, c.op)])
+                           for c in self.constraints]
+        g = np.vstack(rows)
+        for j, k in enumerate(todo):
+            self.cache[k] = (objs[j], g[:, j])
+
+    def feasible(self, key: tuple[float, ...]) -> bool:
+        return bool((self.cache[key][1] <= 0).all())
+
+
 def tune(
     base: Scenario,
     objective: str,
@@ -338,53 +390,32 @@ def tune(
     init = qmc.scale(qmc.LatinHypercube(d=n, seed=seed).random(pop), lo, hi) if n > 1 else \
         lo + (hi - lo) * qmc.LatinHypercube(d=1, seed=seed).random(pop)
 
-    cache: dict[tuple[float, ...], tuple[float, np.ndarray]] = {}
-    counters = {"evals": 0, "runs": 0, "steps": 0, "where": "threads"}
+    ev = _Evaluator(base, label, ranges, [objective], constraints, states, scheduler, cancel)
     best: dict[str, Any] = {"obj": math.inf, "x": None}
     history: list[tuple[int, float]] = []
     t0 = time.perf_counter()
 
-    def evaluate(xs: np.ndarray) -> None:
-        """Simulate the columns of ``xs`` (shape (n, S)) that are not cached: one batch."""
-        todo = [tuple(map(float, xs[:, j])) for j in range(xs.shape[1])]
-        todo = list(dict.fromkeys(k for k in todo if k not in cache))
-        if not todo:
-            return
-        variants = [_assignments(ranges, k) + ([s] if s else []) for k in todo for s in states]
-        res = run_batch(base, variants, runs=[label], scheduler=scheduler, cancel=cancel)
-        counters["evals"] += len(todo)
-        counters["runs"] += len(variants)
-        counters["steps"] += res.steps
-        counters["where"] = res.scheduler
-        ns = len(states)
-        ok = (res.status[:, 0] == "ok").reshape(len(todo), ns).all(axis=1)
-        obj = worst_values(res, objective).reshape(len(todo), ns)
-        obj = np.where(np.isnan(obj).any(axis=1), np.nan, obj.max(axis=1))
-        cons = []
-        for c in constraints:
-            w = worst_values(res, c.metric, c.op).reshape(len(todo), ns)
-            w = np.where(np.isnan(w).any(axis=1), np.nan, w.max(axis=1) if c.op == "<=" else w.min(axis=1))
-            cons.append([c.violation(float(v)) for v in w])
-        # Row 0: "scored" (not refused or diverged, objective settled); then one row per constraint.
-        g = np.vstack([np.where(ok & np.isfinite(obj), 0.0, UNSCORED)] + [np.array(c) for c in cons]) \
-            if cons else np.where(ok & np.isfinite(obj), 0.0, UNSCORED)[None, :]
-        for j, k in enumerate(todo):
-            cache[k] = (float(obj[j]) if ok[j] else math.nan, g[:, j])
-            if (g[:, j] <= 0).all() and obj[j] < best["obj"]:
-                best["obj"], best["x"] = float(obj[j]), k
-        history.append((counters["evals"], best["obj"] if best["x"] is not None else math.nan))
-        if progress is not None:
-            progress(counters["evals"], budget, history[-1][1])
+    def evaluate(xs: np.ndarray) -> list[tuple[float, ...]]:
+        keys = [tuple(map(float, xs[:, j])) for j in range(xs.shape[1])]
+        before = ev.evals
+        ev(keys)
+        if ev.evals != before:
+            for k in keys:
+                o = float(ev.cache[k][0][0])
+                if ev.feasible(k) and o < best["obj"]:
+                    best["obj"], best["x"] = o, k
+            history.append((ev.evals, best["obj"] if best["x"] is not None else math.nan))
+            if progress is not None:
+                progress(ev.evals, budget, history[-1][1])
+        return keys
 
     def constraint_fun(xs: np.ndarray) -> np.ndarray:
-        xs = np.asarray(xs, dtype=float).reshape(n, -1)
-        evaluate(xs)
-        return np.array([cache[tuple(map(float, xs[:, j]))][1] for j in range(xs.shape[1])]).T
+        keys = evaluate(np.asarray(xs, dtype=float).reshape(n, -1))
+        return np.array([ev.cache[k][1] for k in keys]).T
 
     def objective_fun(xs: np.ndarray) -> np.ndarray:
-        xs = np.asarray(xs, dtype=float).reshape(n, -1)
-        evaluate(xs)
-        out = np.array([cache[tuple(map(float, xs[:, j]))][0] for j in range(xs.shape[1])])
+        keys = evaluate(np.asarray(xs, dtype=float).reshape(n, -1))
+        out = np.array([ev.cache[k][0][0] for k in keys])
         return np.where(np.isfinite(out), out, UNSCORED)
 
     m = 1 + len(constraints)
@@ -400,9 +431,9 @@ def tune(
     preset_sc = candidate_scenario(base, run, {}, x0s, suffix="preset") if x0s else base
     preset_labels = [r.label for r in preset_sc.runs] if x0s else [label]
     preset_feasible, preset_obj, _ = verify(preset_sc, preset_labels, objective, constraints, scheduler=scheduler)
-    common = dict(preset_objective=preset_obj, preset_feasible=preset_feasible, evaluations=counters["evals"],
-                  runs=counters["runs"], steps=counters["steps"], generations=gens, population=pop,
-                  history=history, scheduler=counters["where"])
+    common = dict(preset_objective=preset_obj, preset_feasible=preset_feasible, evaluations=ev.evals,
+                  runs=ev.runs, steps=ev.steps, generations=gens, population=pop,
+                  history=history, scheduler=ev.where)
     if best["x"] is None:
         return TuneResult(False, {}, math.nan, {}, None, elapsed=time.perf_counter() - t0,
                           message="infeasible: no candidate met every constraint (or settled)", **common)
@@ -419,3 +450,119 @@ def tune(
                                   f"{obj!r} rerun)", **common)
     return TuneResult(True, tuned, obj, worst, sc, elapsed=time.perf_counter() - t0, **common)
 
+
+
+@dataclass(frozen=True)
+class FrontPoint:
+    """One non-dominated feasible candidate: its gains, worst objective values and constrained metrics."""
+
+    gains: dict[str, float]
+    objectives: tuple[float, ...]
+    scenario: Scenario
+
+
+@dataclass(frozen=True)
+class ParetoResult:
+    """The outcome of :func:`pareto`: the feasible front (sorted by the first objective) and the preset's point."""
+
+    objectives: tuple[str, ...]
+    front: list[FrontPoint]
+    preset_objectives: tuple[float, ...]
+    preset_feasible: bool
+    evaluations: int
+    runs: int
+    elapsed: float
+    generations: int
+    population: int
+    scheduler: str = "threads"
+
+
+def pareto(
+    base: Scenario,
+    objectives: Sequence[str],
+    *,
+    constraints: Sequence[Constraint] = (),
+    gains: Sequence[GainRange] | None = None,
+    run: int = 0,
+    x0s: Sequence[str] = (),
+    budget: int = 500,
+    seed: int = 0,
+    scheduler: Any = None,
+    progress: Callable[[int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
+) -> ParetoResult:
+    """The front of the worst ``objectives`` (all minimized) with pymoo's NSGA-II, one batch per generation.
+
+    Same search space, worst case, feasibility and budget rules as :func:`tune`. Every front point
+    is simulated again from its own preset file's scenario before it is returned (a point that
+    does not reproduce is dropped). Needs the ``tune`` extra (``pip install 'ftsmc[tune]'``).
+    """
+    try:
+        from pymoo.algorithms.moo.nsga2 import NSGA2  # noqa: PLC0415
+        from pymoo.core.problem import Problem  # noqa: PLC0415
+        from pymoo.operators.sampling.lhs import LHS  # noqa: PLC0415
+        from pymoo.optimize import minimize  # noqa: PLC0415
+    except ImportError:
+        raise ScenarioError("--pareto: pymoo is not installed; install the extra: pip install 'ftsmc[tune]'") from None
+    objectives = list(objectives)
+    if len(objectives) < 2 or len(set(objectives)) != len(objectives):
+        raise ScenarioError(f"--pareto: {','.join(objectives)}; expected two or more different metrics")
+    for m in objectives:
+        check_metric(base, run, m, "--pareto")
+    if not MIN_BUDGET <= budget <= MAX_BUDGET:
+        raise ScenarioError(f"--budget: {budget}; expected {MIN_BUDGET} to {MAX_BUDGET} evaluations")
+    ranges = list(gains) if gains else [parse_gain(g, base) for g in DEFAULT_GAINS]
+    label = base.runs[run].label
+    states = list(x0s) or [None]
+    n = len(ranges)
+    ev = _Evaluator(base, label, ranges, objectives, constraints, states, scheduler, cancel)
+    lo = np.array([g.bounds[0] for g in ranges])
+    hi = np.array([g.bounds[1] for g in ranges])
+
+    class _Problem(Problem):
+        def __init__(self) -> None:
+            super().__init__(n_var=n, n_obj=len(objectives), n_ieq_constr=1 + len(constraints), xl=lo, xu=hi)
+
+        def _evaluate(self, X, out, *args, **kwargs):  # noqa: N803 - pymoo's names
+            keys = [tuple(map(float, x)) for x in np.asarray(X, dtype=float)]
+            vals = ev(keys)
+            F = np.array([v[0] for v in vals])
+            out["F"] = np.where(np.isfinite(F), F, UNSCORED)
+            out["G"] = np.array([v[1] for v in vals])
+            if progress is not None:
+                progress(ev.evals, budget)
+
+    pop = int(max(4, min(40, budget // 4)))
+    gens = max(1, budget // pop)
+    t0 = time.perf_counter()
+    minimize(_Problem(), NSGA2(pop_size=pop, sampling=LHS(), eliminate_duplicates=True), ("n_gen", gens),
+             seed=seed, verbose=False)
+    # The front from every feasible candidate seen (not only the last population).
+    feas = [k for k in ev.cache if ev.feasible(k)]
+    F = np.array([ev.cache[k][0] for k in feas]) if feas else np.zeros((0, len(objectives)))
+    keep = [i for i in range(len(feas)) if not any(
+        (F[j] <= F[i]).all() and (F[j] < F[i]).any() for j in range(len(feas)) if j != i)]
+    keep.sort(key=lambda i: tuple(F[i]))
+    seen: set[tuple[float, ...]] = set()
+    front = []
+    for idx, i in enumerate(keep):
+        if tuple(F[i]) in seen:  # equal objectives: one point is enough
+            continue
+        seen.add(tuple(F[i]))
+        g = {r.name: r.value(z) for r, z in zip(ranges, feas[i])}
+        sc = candidate_scenario(base, run, g, x0s, suffix=f"front{len(front)}", note=(
+            f"ftsmc tune --pareto {','.join(objectives)}: point {len(front)}, budget {budget}, seed {seed}"))
+        labels = [r.label for r in sc.runs] if x0s else [label]
+        rerun = run_batch(sc, [[]], runs=labels, scheduler=scheduler)
+        objs = tuple(float(np.max(rerun.value(m)[0])) for m in objectives)
+        if (rerun.status == "ok").all() and objs == tuple(map(float, F[i])):
+            front.append(FrontPoint(g, objs, sc))
+    preset_sc = candidate_scenario(base, run, {}, x0s, suffix="preset") if x0s else base
+    labels = [r.label for r in preset_sc.runs] if x0s else [label]
+    rr = run_batch(preset_sc, [[]], runs=labels, scheduler=scheduler)
+    p_objs = tuple(float(np.max(rr.value(m)[0])) for m in objectives)
+    p_ok = bool((rr.status == "ok").all()) and all(math.isfinite(v) for v in p_objs) and all(
+        c.met(float(np.max(rr.value(c.metric)[0]) if c.op == "<=" else np.min(rr.value(c.metric)[0])))
+        for c in constraints)
+    return ParetoResult(tuple(objectives), front, p_objs, p_ok, ev.evals, ev.runs, time.perf_counter() - t0,
+                        gens, pop, ev.where)

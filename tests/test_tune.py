@@ -120,3 +120,38 @@ def test_parse_helpers():
     assert not f.log and 0 < f.lo < f.hi < 1
     with pytest.raises(ScenarioError):
         parse_constraint("max_abs_u<=inf", sc)
+
+
+def test_pareto_front_files_reproduce(tmp_path):
+    import csv
+
+    out_dir = tmp_path / "front"
+    code, out, err = cli("tune", "vdp-test1", "--t-final", "2", "--pareto", "settling_time,max_abs_u",
+                         "--gains", "alpha2=2:6,beta2=2:6", "--budget", "16", "--seed", "1", "--out", str(out_dir), "--json")
+    assert code == 0, err
+    rep = json.loads(out)
+    assert rep["points"] >= 2 and rep["evaluations"] <= 16
+    rows = list(csv.DictReader((out_dir / "front-vdp-test1.csv").open()))
+    assert len(rows) == rep["points"]
+    pts = [(float(r["settling_time"]), float(r["max_abs_u"])) for r in rows]
+    for a in pts:  # non-dominated
+        assert not any(b[0] <= a[0] and b[1] <= a[1] and b != a for b in pts)
+    for r in rows[:3]:
+        code, o, e = cli("run", str(out_dir / r["preset"]), "--json")
+        assert code == 0, e
+        m = next(x for x in json.loads(o)["runs"] if x["label"] == "NFNTSMC")["metrics"]
+        assert (m["settling_time"][0], m["max_abs_u"][0]) == (float(r["settling_time"]), float(r["max_abs_u"]))
+        assert json.loads((out_dir / r["preset"]).read_text())["gains"]["alpha2"] == float(r["alpha2"])
+    page = (out_dir / "front-vdp-test1.html").read_text()
+    assert "vdp-test1's own gains" in page and "alpha2 = " in page and "plotly" in page
+
+
+@pytest.mark.parametrize("extra, needle", [
+    (("--pareto", "settling_time"), "expected two different metrics"),
+    (("--pareto", "settling_time,bogus"), "'bogus' is not a metric"),
+    (("--pareto", "settling_time,max_abs_u", "--minimize", "iae"), "exactly one of"),
+])
+def test_bad_pareto_exits_2(tmp_path, extra, needle):
+    code, out, err = cli("tune", "vdp-test1", "--t-final", "2", "--budget", "16", *extra, "--out", str(tmp_path / "f"))
+    assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
+    assert not (tmp_path / "f").exists()
