@@ -156,6 +156,8 @@ class BatchResult:
         Wall time of the batch, s.
     scheduler : str
         ``threads`` or the Dask scheduler's address.
+    run_indices : tuple of int
+        Where the runs are in ``base.runs``.
     """
 
     base: Scenario
@@ -168,6 +170,7 @@ class BatchResult:
     elapsed: float
     scheduler: str = "threads"
     metric_names: tuple[str, ...] = field(default=METRIC_NAMES)
+    run_indices: tuple[int, ...] = ()  # of the runs in ``base.runs``
 
     def __len__(self) -> int:
         return len(self.variants)
@@ -579,4 +582,5 @@ def run_batch(
         steps=done_steps,
         elapsed=time.perf_counter() - t0,
         scheduler=where,
+        run_indices=tuple(run_idx),
     )

@@ -75,6 +75,7 @@ def test_a_map_is_drawn_and_a_cell_loads_its_gains(dash) -> None:
         assert heat and np.array(heat[0].z, dtype=float).shape == (4, 4)
         assert ex.field.field is not None and len(ex.field.field.heights) == 16
         assert "16 cells" in ex.status.content
+        assert res.batch.base.runs[res.batch.run_indices[0]].label == "NFNTSMC"
         # the marker sits over the current gains (the map is centred on them)
         gx = axis_coordinate(app.model.gains["alpha2"][0], res.x.lo, res.x.hi, 4, False)
         assert ex.field.marker.visible and ex.field.marker.position[0] == pytest.approx(gx)

@@ -21,6 +21,7 @@ import plotly.graph_objects as go
 import viser
 
 from ftsmc.core.batch import METRIC_NAMES, dask_client
+from ftsmc.core.bounds import has_theorem2_bounds
 from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map
 from ftsmc.core.scenario import GAIN_NAMES, ScenarioError
 from ftsmc.core.simulate import Cancelled
@@ -251,6 +252,10 @@ class ExplorePanel:
         if res is None or self._closed:
             return
         metric = str(self.metric.value)
+        controller = res.batch.base.runs[res.batch.run_indices[0]].controller
+        if metric.startswith("bound_") and not has_theorem2_bounds(controller):
+            self._say(f"Theorem 2 gives no bound for {controller}: choose another metric or run.", error=True)
+            return
         self.plot.figure = map_figure(res, metric, height=560)
         field = build_field(res.grid(metric), cell_categories(res, metric))
         self.field.show(field, res.x.name, res.y.name, f"{metric} ({res.batch.runs[0]})")
