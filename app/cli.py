@@ -575,9 +575,9 @@ def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
               "d1_limit": res.d1, "disturbance_searched": res.disturbed,
               "bound_reaching": res.bound_reaching, "bound_total": res.bound_total,
               "search": dict(_case_json(res.search, res), evaluations=len(res.search_cases),
-                             elapsed_s=round(res.elapsed_search, 3)),
+                             elapsed_s=round(res.elapsed_search, 3), over=sum(c.score > 1 for c in res.search_cases)),
               "baseline": dict(_case_json(res.baseline, res), evaluations=len(res.baseline_cases),
-                               elapsed_s=round(res.elapsed_baseline, 3)),
+                               elapsed_s=round(res.elapsed_baseline, 3), over=sum(c.score > 1 for c in res.baseline_cases)),
               "exceeds": bool(why), "why": why, "out": str(dest)}
     if args.json:
         _dump(to_jsonable(report), out)
@@ -598,6 +598,7 @@ def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                      _fmt(list(case.x0)), f"{case.k:.3g} / {case.m:.3g}" if res.disturbed else "-"])
     out.write(_table(["method", "cases", "s", "T_reach", "T_settle", "T_r margin", "T margin", "x0", "amp x / freq x"],
                      rows) + "\n")
+    out.write(f"  cases over a bound or never (search / random): {report['search']['over']} / {report['baseline']['over']}\n")
     out.write(("  exceeds a bound: " + "; ".join(why)) if why else "  no case exceeded T_r or T")
     out.write(f"\nwrote {dest} (the worst case as a preset)\n")
     return 0

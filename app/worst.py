@@ -48,7 +48,7 @@ D1_MARGIN = 1e-3
 K_MAX = 3.0
 #: The frequency multiplier spans [1 / M_SPAN, M_SPAN].
 M_SPAN = 10.0
-#: Score of a case that never reached or never settled within the run (the dwell rule).
+#: Score added per time that never happened within the run (the dwell rule); a diverged run scores it once.
 NEVER = 1e6
 
 
@@ -182,9 +182,10 @@ def run_worst(
             if st != "ok":
                 s = NEVER
             else:
-                ratios = [r / t_r[c] if math.isfinite(r) else NEVER for c, r in enumerate(reach[i])]
-                ratios += [r / t_tot[c] if math.isfinite(r) else NEVER for c, r in enumerate(settle[i])]
-                s = max(ratios)
+                ratios = [r / t_r[c] for c, r in enumerate(reach[i])] + [r / t_tot[c] for c, r in enumerate(settle[i])]
+                finite = [r for r in ratios if math.isfinite(r)]
+                # Each "never" outranks any measured time; among equals the largest measured ratio decides.
+                s = NEVER * (len(ratios) - len(finite)) + max(finite, default=0.0)
             out.append(WorstCase(tuple(map(float, x0 - xd0)), tuple(map(float, x0)), k, m, tuple(ddot),
                                  tuple(map(float, reach[i])), tuple(map(float, settle[i])), str(st), float(s),
                                  tuple(assign)))
