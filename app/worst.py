@@ -38,7 +38,6 @@ from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.scenario import Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
 from ftsmc.core.simulate import simulate
 
-from .sweep import desired_at_zero
 
 __all__ = ["D1_MARGIN", "K_MAX", "M_SPAN", "WorstCase", "WorstResult", "d1_limit", "ddot_bound", "run_worst"]
 
@@ -134,6 +133,8 @@ def run_worst(
     from scipy.optimize import differential_evolution  # noqa: PLC0415
     from scipy.stats import qmc  # noqa: PLC0415
 
+    from .sweep import desired_at_zero, sample_errors  # noqa: PLC0415 - sweep imports plotly; `import ftsmc` must not
+
     if not (radius > 0 and math.isfinite(radius)):
         raise ScenarioError(f"--radius: {radius}; expected a finite radius > 0")
     if not 10 <= budget <= 1_000_000:
@@ -220,8 +221,6 @@ def run_worst(
     # The baseline: the same number of cases, uniform in the ball (and in (k, log m)).
     rng = np.random.default_rng(seed + 1)
     t0 = time.perf_counter()
-    from .sweep import sample_errors  # noqa: PLC0415
-
     xi = sample_errors(len(search_cases), radius, dim, rng)
     extra = np.column_stack([rng.uniform(0, K_MAX, len(xi)), rng.uniform(-math.log(M_SPAN), math.log(M_SPAN), len(xi))]) \
         if disturbed else np.zeros((len(xi), 0))

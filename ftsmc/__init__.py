@@ -30,11 +30,12 @@ from ftsmc.core.batch import BatchResult, run_batch
 from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.gainmap import Axis, MapResult, parse_axis, run_map
 from ftsmc.core.overrides import apply_overrides
-from ftsmc.core.tune import TuneResult, tune
+from ftsmc.core.tune import ParetoResult, TuneResult, parse_constraint, parse_gain, pareto, tune
+from ftsmc.app.worst import WorstResult, run_worst
 
 __all__ = [
     "Axis", "BatchResult", "Bounds", "MapResult", "Result", "Scenario", "ScenarioError", "Trace", "all_metrics", "apply_overrides", "figure", "load",
     "load_preset", "load_scenario", "override", "parse_axis", "parse_scenario_json", "preset_names", "run", "run_batch", "run_map", "save_preset",
     "scenario_bounds", "scenario_from_dict", "schema", "simulate", "simulate_all", "theorem2_bounds", "TuneResult",
-    "tune",
+    "tune", "ParetoResult", "pareto", "parse_constraint", "parse_gain", "WorstResult", "run_worst",
 ]
