@@ -38,7 +38,6 @@ from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.scenario import Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
 from ftsmc.core.simulate import simulate
 
-from .sweep import desired_at_zero
 
 __all__ = ["D1_MARGIN", "K_MAX", "M_SPAN", "WorstCase", "WorstResult", "d1_limit", "ddot_bound", "run_worst"]
 
@@ -48,7 +47,7 @@ D1_MARGIN = 1e-3
 K_MAX = 3.0
 #: The frequency multiplier spans [1 / M_SPAN, M_SPAN].
 M_SPAN = 10.0
-#: Score of a case that never reached or never settled within the run (the dwell rule).
+#: Score added per time that never happened within the run (the dwell rule); a diverged run scores it once.
 NEVER = 1e6
 
 
@@ -134,6 +133,8 @@ def run_worst(
     from scipy.optimize import differential_evolution  # noqa: PLC0415
     from scipy.stats import qmc  # noqa: PLC0415
 
+    from .sweep import desired_at_zero, sample_errors  # noqa: PLC0415 - sweep imports plotly; `import ftsmc` must not
+
     if not (radius > 0 and math.isfinite(radius)):
         raise ScenarioError(f"--radius: {radius}; expected a finite radius > 0")
     if not 10 <= budget <= 1_000_000:
@@ -182,9 +183,10 @@ def run_worst(
             if st != "ok":
                 s = NEVER
             else:
-                ratios = [r / t_r[c] if math.isfinite(r) else NEVER for c, r in enumerate(reach[i])]
-                ratios += [r / t_tot[c] if math.isfinite(r) else NEVER for c, r in enumerate(settle[i])]
-                s = max(ratios)
+                ratios = [r / t_r[c] for c, r in enumerate(reach[i])] + [r / t_tot[c] for c, r in enumerate(settle[i])]
+                finite = [r for r in ratios if math.isfinite(r)]
+                # Each "never" outranks any measured time; among equals the largest measured ratio decides.
+                s = NEVER * (len(ratios) - len(finite)) + max(finite, default=0.0)
             out.append(WorstCase(tuple(map(float, x0 - xd0)), tuple(map(float, x0)), k, m, tuple(ddot),
                                  tuple(map(float, reach[i])), tuple(map(float, settle[i])), str(st), float(s),
                                  tuple(assign)))
@@ -219,8 +221,6 @@ def run_worst(
     # The baseline: the same number of cases, uniform in the ball (and in (k, log m)).
     rng = np.random.default_rng(seed + 1)
     t0 = time.perf_counter()
-    from .sweep import sample_errors  # noqa: PLC0415
-
     xi = sample_errors(len(search_cases), radius, dim, rng)
     extra = np.column_stack([rng.uniform(0, K_MAX, len(xi)), rng.uniform(-math.log(M_SPAN), math.log(M_SPAN), len(xi))]) \
         if disturbed else np.zeros((len(xi), 0))
