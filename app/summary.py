@@ -12,6 +12,7 @@ from typing import Any
 
 import numpy as np
 
+from ftsmc.core.assumptions import assumption_checks, broken
 from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.metrics import CHATTER_FROM, DWELL, F_CUT, S_TOL, all_metrics
 from ftsmc.core.scenario import Scenario
@@ -40,27 +41,9 @@ METRIC_DEFINITIONS = {
 }
 
 
-def channel_bounds(
-    sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None
-) -> list[tuple[float, float, float]]:
-    """(T_r, T_s, T) of Theorem 2 for each channel, for ``controller``.
-
-    Parameters
-    ----------
-    sc : Scenario
-        Gains and options (``options.reaching_as_printed`` selects the reaching law's bound).
-    controller : str
-        ``nfntsmc`` (Theorem 2), or ``fntsmc`` / ``ntsmc`` (the same argument with Lemma 2 / 1);
-        for the classical ``smc`` / ``smc_bl`` no bound applies and every value is NaN.
-    as_printed : bool, optional
-        Use the printed log term of (42)/(45); default ``options.bounds_as_printed``.
-    """
-    return [(b.reaching, b.sliding, b.total) for b in scenario_bounds(sc, controller, as_printed=as_printed)]
-
-
 def max_bounds(sc: Scenario, controller: str = "nfntsmc", *, as_printed: bool | None = None) -> dict[str, float]:
     """``{"bound_reaching", "bound_sliding", "bound_total"}``, each the largest over the channels."""
-    per = np.array(channel_bounds(sc, controller, as_printed=as_printed))
+    per = np.array([(b.reaching, b.sliding, b.total) for b in scenario_bounds(sc, controller, as_printed=as_printed)])
     return {
         "bound_reaching": float(per[:, 0].max()),
         "bound_sliding": float(per[:, 1].max()),
@@ -108,6 +91,7 @@ def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
     """
     m = all_metrics(tr)  # NaN (null) for every measured metric of a diverged run
     metrics = {**m, **max_bounds(sc, tr.controller)}
+    checks = assumption_checks(sc, tr)
     return {
         "label": tr.label,
         "controller": tr.controller,
@@ -116,4 +100,6 @@ def run_summary(sc: Scenario, tr: Trace) -> dict[str, Any]:
         "status": tr.status,
         "message": tr.message,
         "metrics": {k: to_jsonable(metrics[k]) for k in METRIC_KEYS},
+        "assumptions": [{"name": a.name, "held": a.held, "text": a.text} for a in checks],
+        "theorem2_applies": not broken(checks),
     }

@@ -156,6 +156,8 @@ class BatchResult:
         Wall time of the batch, s.
     scheduler : str
         ``threads`` or the Dask scheduler's address.
+    run_indices : tuple of int
+        Where the runs are in ``base.runs``.
     """
 
     base: Scenario
@@ -168,6 +170,7 @@ class BatchResult:
     elapsed: float
     scheduler: str = "threads"
     metric_names: tuple[str, ...] = field(default=METRIC_NAMES)
+    run_indices: tuple[int, ...] = ()  # of the runs in ``base.runs``
 
     def __len__(self) -> int:
         return len(self.variants)
@@ -302,7 +305,29 @@ def _chunks(items: list, size: int) -> list[list]:
     return [items[i:i + size] for i in range(0, len(items), size)]
 
 
-def _run_threads(jobs, runs, workers, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
+def _gated(stop: threading.Event, share: Any, owner: Any) -> tuple[Callable[[], bool], Callable[[], None]]:
+    """A between-chunks callback that gives the slot back and waits for the next one, and its final release."""
+    held = [False]
+
+    def between() -> bool:
+        if held[0]:
+            share.release(owner)
+            held[0] = False
+        if stop.is_set():
+            return True
+        share.acquire(owner)
+        held[0] = True
+        return False
+
+    def done() -> None:
+        if held[0]:
+            share.release(owner)
+            held[0] = False
+
+    return between, done
+
+
+def _run_threads(jobs, runs, workers, chunk, progress, cancel, total, share=None, owner=None) -> dict[int, list[_Outcome]]:
     stop = threading.Event()
     lock = threading.Lock()
     done = [0]
@@ -312,7 +337,16 @@ def _run_threads(jobs, runs, workers, chunk, progress, cancel, total) -> dict[in
         for i, sc in items:
             if stop.is_set():
                 raise Cancelled("batch")
-            out.append((i, _evaluate(sc, runs, stop.is_set)))
+            if share is None:
+                out.append((i, _evaluate(sc, runs, stop.is_set)))
+            else:
+                between, release = _gated(stop, share, owner)
+                try:
+                    if between():  # the first chunk waits for a slot too
+                        raise Cancelled("batch")
+                    out.append((i, _evaluate(sc, runs, between)))
+                finally:
+                    release()
             with lock:
                 done[0] += 1
         return out
@@ -376,21 +410,6 @@ def warm_kernel() -> None:
         simulate(sc, sc.runs[0])
 
 
-try:
-    from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
-except ImportError:  # the cluster extra is optional
-    _WorkerPlugin = object  # type: ignore[assignment,misc]
-
-
-class KernelWarmup(_WorkerPlugin):  # type: ignore[misc,valid-type]
-    """A Dask worker plugin: each worker compiles the kernel once, when it joins (numba cache)."""
-
-    name = "ftsmc-kernel-warmup"
-
-    def setup(self, worker: Any) -> None:
-        warm_kernel()
-
-
 def dask_client(address: str, *, timeout: float = 10.0):
     """A ``distributed.Client`` for a scheduler address; one clear error if it cannot connect."""
     try:
@@ -406,7 +425,8 @@ def dask_client(address: str, *, timeout: float = 10.0):
 
 def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
     from distributed import Event  # noqa: PLC0415
-    from distributed import wait as dask_wait  # noqa: PLC0415
+
+    from .dask_plugin import KernelWarmup  # noqa: PLC0415 - imports distributed, which costs ~1 s
 
     batch_id = uuid.uuid4().hex
     event_name = f"ftsmc-cancel-{batch_id}"
@@ -420,11 +440,12 @@ def _run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, l
     done = 0
     try:
         while pending:
-            try:
-                finished, not_done = dask_wait(pending, timeout=POLL_S, return_when="FIRST_COMPLETED")
-                pending = list(not_done)
-            except TimeoutError:
-                finished = set()
+            # A future's state is kept current by the client's own event loop: polling it needs no
+            # default client (distributed.wait does), so a client made with set_as_default=False works.
+            time.sleep(POLL_S)
+            states = [(f, f.done()) for f in pending]
+            finished = [f for f, d in states if d]
+            pending = [f for f, d in states if not d]
             for f in finished:
                 results.update(f.result())  # re-raises a task's error here
                 done += size[f.key]
@@ -462,6 +483,8 @@ def run_batch(
     progress: Callable[[int, int], None] | None = None,
     cancel: Callable[[], bool] | None = None,
     max_steps: int = BATCH_STEP_BUDGET,
+    share: Any = None,
+    owner: Any = None,
 ) -> BatchResult:
     """Simulate and score every variant of ``base``.
 
@@ -485,6 +508,10 @@ def run_batch(
         Polled every :data:`POLL_S` s; once true the batch stops and raises ``Cancelled``.
     max_steps : int
         The largest total of kernel steps; more raises :class:`BatchError` before anything runs.
+    share, owner : optional
+        Local threads only: an object with ``acquire(owner)`` / ``release(owner)`` (the dashboard's
+        fair share of the cores) that each kernel chunk (:data:`~ftsmc.core.simulate.CANCEL_CHUNK`
+        steps) must hold a slot of, so that a batch shares the cores with other work.
 
     Returns
     -------
@@ -517,7 +544,7 @@ def run_batch(
             client = dask_client(scheduler) if own else scheduler
             try:
                 where = str(client.scheduler.address)
-                size = chunk or max(1, math.ceil(len(jobs) / (4 * _dask_threads(client))))
+                size = chunk or max(1, math.ceil(len(jobs) / (8 * _dask_threads(client))))
                 results = _run_dask(jobs, run_idx, client, size, progress, cancel, total)
             finally:
                 if own:
@@ -525,10 +552,10 @@ def run_batch(
         else:
             n = max(1, workers or default_workers())
             size = chunk or max(1, min(16, len(jobs) // (32 * n)))
-            if n == 1 and cancel is None and progress is None:
+            if n == 1 and cancel is None and progress is None and share is None:
                 results = {i: _evaluate(sc, run_idx, None) for i, sc in jobs}
             else:
-                results = _run_threads(jobs, run_idx, n, size, progress, cancel, total)
+                results = _run_threads(jobs, run_idx, n, size, progress, cancel, total, share, owner)
     elif progress is not None:
         progress(total, total)
     nc = base.channels
@@ -555,4 +582,5 @@ def run_batch(
         steps=done_steps,
         elapsed=time.perf_counter() - t0,
         scheduler=where,
+        run_indices=tuple(run_idx),
     )

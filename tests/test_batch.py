@@ -145,3 +145,55 @@ def test_unreachable_scheduler_is_one_clear_error() -> None:
         from ftsmc.core.batch import dask_client
 
         dask_client("tcp://127.0.0.1:9", timeout=1)
+
+
+def test_every_kind_of_variant_is_a_single_run_bit_for_bit() -> None:
+    sc = _short("arm-test2", 0.3)
+    variants = [["plant.params.m2=2.0"], ["disturbance.amp=1.5,0.5"], ["disturbance.freq_hz=2"], ["dt=2e-4"],
+                ["x0=0.5,1.0,0.1,0.0"], ["init.v=2"], ["alpha4[0]=3", "options.noise_std=0.01"]]
+    res = run_batch(sc, variants, runs=[0], workers=2, chunk=1)
+    assert list(res.variant_status()) == ["ok"] * len(variants)
+    for i, v in enumerate(variants):
+        one = apply_overrides(sc, v)
+        m = all_metrics(simulate(one, one.runs[0]))
+        for k, name in enumerate(METRICS):
+            np.testing.assert_array_equal(res.values[i, 0, k], np.asarray(m[name], dtype=float), err_msg=f"{v} {name}")
+    assert res.steps == sum(apply_overrides(sc, v).n_steps + 1 for v in variants)
+
+
+def test_importing_ftsmc_does_not_import_dask() -> None:
+    """The cluster extra is optional and costs about a second to import: only a Dask run loads it."""
+    import subprocess
+    import sys
+
+    code = "import sys, ftsmc, ftsmc.core.batch; print('distributed' in sys.modules, 'dask' in sys.modules)"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.split() == ["False", "False"]
+
+
+def test_a_shared_gate_holds_one_slot_per_kernel_chunk_and_gives_them_all_back() -> None:
+    class Gate:
+        def __init__(self) -> None:
+            self.sem = threading.Semaphore(1)
+            self.lock = threading.Lock()
+            self.held = self.most = self.grants = 0
+
+        def acquire(self, owner) -> None:
+            self.sem.acquire()
+            with self.lock:
+                self.held += 1
+                self.grants += 1
+                self.most = max(self.most, self.held)
+
+        def release(self, owner) -> None:
+            with self.lock:
+                self.held -= 1
+            self.sem.release()
+
+    sc = _short("vdp-test1", 1.2)  # 12 001 steps: three kernel chunks a run
+    gate = Gate()
+    variants = [[f"alpha2={a}"] for a in (1, 2, 3, 4)]
+    gated = run_batch(sc, variants, runs=[0], workers=2, share=gate, owner="tab")
+    free = run_batch(sc, variants, runs=[0], workers=2)
+    np.testing.assert_array_equal(gated.values, free.values)
+    assert gate.most == 1 and gate.held == 0 and gate.grants == 4 * 3

@@ -17,7 +17,7 @@ import pytest
 
 from ftsmc.app.cli import main
 from ftsmc.core import load_preset, load_scenario, simulate_all
-from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.bounds import BOUND_GAINS, theorem2_bounds
 from ftsmc.core.export import load_traces
 from ftsmc.core.overrides import apply_overrides
 
@@ -63,8 +63,10 @@ def test_run_json_has_exactly_the_documented_shape():
     sc = load_preset("arm-test2")
     assert [r["label"] for r in data["runs"]] == [r.label for r in sc.runs]
     for r, run in zip(data["runs"], sc.runs):
-        assert list(r) == ["label", "controller", "observer", "x0", "status", "message", "metrics"]
+        assert list(r) == ["label", "controller", "observer", "x0", "status", "message", "metrics", "assumptions",
+                           "theorem2_applies"]
         assert (r["status"], r["message"]) == ("ok", "")
+        assert r["assumptions"] == [] and r["theorem2_applies"] is True  # the paper's ideal loop
         assert (r["controller"], r["observer"], r["x0"]) == (run.controller, run.observer, list(run.x0))
         m = r["metrics"]
         assert list(m) == METRIC_KEYS
@@ -83,7 +85,7 @@ def test_run_json_has_exactly_the_documented_shape():
 def test_run_json_bounds_follow_each_runs_controller():
     data = run_json("vdp-test1")
     sc = load_preset("vdp-test1")
-    g = {k: sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")}
+    g = {k: sc.gain(k) for k in BOUND_GAINS}
     for r in data["runs"]:
         b = theorem2_bounds(**g, controller=r["controller"])
         assert r["metrics"]["bound_reaching"] == pytest.approx(b.reaching)

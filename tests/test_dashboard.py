@@ -20,12 +20,12 @@ from ftsmc.app.dashboard.model.ranges import GAIN_GROUPS, RANGES, SPECS
 from ftsmc.app.dashboard.model.state import VARIANTS, EditableScenario, parse_x0_list
 from ftsmc.app.dashboard.panels.timeseries import build_plots, minmax_decimate
 from ftsmc.app.dashboard.runtime.worker import SimWorker
-from ftsmc.core.bounds import theorem2_bounds
+from ftsmc.core.bounds import BOUND_GAINS, theorem2_bounds
 from ftsmc.core.export import scenario_to_json
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import GAIN_NAMES, GAIN_SPECS, LAMBDA_FORMS, Options, parse_scenario_json, scenario_from_dict
 from ftsmc.core.simulate import simulate_all
-from dash_tabs import served, settled, tab
+from dash_tabs import served, settled, tab, wait_until
 
 pytestmark = pytest.mark.timeout(120)
 
@@ -46,7 +46,7 @@ def _arr(v) -> np.ndarray:
 
 
 def _phase_traces(app) -> dict[str, list]:
-    fig = json.loads(app.phase_plot._plotly_json_str)
+    fig = json.loads(app.results.phase_plot._plotly_json_str)
     return {t.get("name"): t for t in fig["data"]}
 
 
@@ -76,7 +76,7 @@ def test_gui_holds_every_gain_per_joint(dash) -> None:
 def test_slider_update_changes_the_plotted_data(dash) -> None:
     with tab(dash) as (client, app):
         before_phase = _phase_traces(app)["NFNTSMC-ADO"]
-        s_before = app.series.handles["s"].data
+        s_before = app.results.series.handles["s"].data
         published = app.published
         mark = client.mark()
         app.gains_panel.sliders[("alpha2", 0)].value = 6.0  # as a moved slider would
@@ -87,10 +87,10 @@ def test_slider_update_changes_the_plotted_data(dash) -> None:
         y0, y1 = _arr(before_phase["y"]), _arr(after_phase["y"])
         assert y0.size > 100 and y1.size > 100
         assert y0.size != y1.size or not np.allclose(y0, y1)
-        s_after = app.series.handles["s"].data
+        s_after = app.results.series.handles["s"].data
         assert not np.allclose(s_before[1], s_after[1])
         # ... and the new figure reached the tab, tagged with the simulation's revision.
-        uuid = app.phase_plot._impl.uuid
+        uuid = app.results.phase_plot._impl.uuid
         rev = app.last.rev
 
         def got_new_figure(c) -> bool:
@@ -206,13 +206,13 @@ def test_downloads_are_valid_files(dash) -> None:
 def test_two_tabs_explore_independently(dash) -> None:
     with tab(dash) as (_, first), tab(dash) as (_, second):
         assert first is not second
-        figure = second.phase_plot._plotly_json_str
+        figure = second.results.phase_plot._plotly_json_str
         first.gains_panel.sliders[("alpha1", 0)].value = 4.0
         settled(first, first.published + 1)
         time.sleep(0.3)
         assert first.model.gains["alpha1"][0] == 4.0
         assert second.model.gains["alpha1"][0] == 1.5
-        assert second.phase_plot._plotly_json_str == figure
+        assert second.results.phase_plot._plotly_json_str == figure
 
 
 def test_worker_collapses_a_burst_to_the_latest_request() -> None:
@@ -275,7 +275,7 @@ def test_time_series_mark_theorem2_bounds() -> None:
     sc = load_preset("vdp-test3")
     traces = simulate_all(replace(sc, t_final=3.0, options=replace(sc.options, max_samples=1500)))
     specs = {s.key: s for s in build_plots(sc, traces)}
-    b = theorem2_bounds(*(sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "alpha2", "beta2", "psi2", "phi2")))
+    b = theorem2_bounds(*(sc.gain(k) for k in BOUND_GAINS))
     assert b.reaching == pytest.approx(0.744, abs=1e-3) and b.total == pytest.approx(1.86, abs=1e-2)
     for key, t_mark in (("s", b.reaching), ("x1", b.total)):
         spec = specs[key]
@@ -319,16 +319,16 @@ def test_long_request_shows_progress_then_hides_it(dash) -> None:
 
 def test_joint_choice_redraws_the_plots_for_that_joint(dash) -> None:
     with tab(dash) as (client, app):
-        assert app.joint_phase.visible and app.joint_series.visible
+        assert app.results.joint_phase.visible and app.results.joint_series.visible
         published = app.published
-        client.set_value(app.joint_series._impl.uuid, "2")
+        client.set_value(app.results.joint_series._impl.uuid, "2")
         end = time.monotonic() + WAIT
         while app.published == published and time.monotonic() < end:
             time.sleep(0.01)
-        fig = json.loads(app.phase_plot._plotly_json_str)
+        fig = json.loads(app.results.phase_plot._plotly_json_str)
         assert "joint 2" in fig["layout"]["title"]["text"]
-        assert app.joint_phase.value == "2"  # the two selectors stay in step
-        assert "q2 against the desired q2,d" in app.series.handles["q"].title
+        assert app.results.joint_phase.value == "2"  # the two selectors stay in step
+        assert "q2 against the desired q2,d" in app.results.series.handles["q"].title
 
 
 def test_disturbance_and_load_widgets_edit_the_scenario(dash) -> None:
@@ -355,13 +355,13 @@ def test_a_paused_redraw_keeps_the_value_the_user_just_dragged_in(dash) -> None:
     """The race CI once hit: the redraw after a pause read a fresh user value and wrote the old t."""
     with tab(dash) as (client, app):
         settled(app, scene=True)
-        app._frame(0.213)  # the clock draws t = 0.213 ...
-        assert app.time_slider.value == pytest.approx(0.213)
-        app.time_slider.value = 3.0  # ... the user's 3.0 lands before its callback runs ...
-        app._frame(0.213)  # ... and the pause redraws the same t
-        assert app.time_slider.value == 3.0
-        app._frame(1.5)  # a clock that moved (a seek, a clamp) still moves the slider
-        assert app.time_slider.value == pytest.approx(1.5)
+        app.playback_panel.frame(0.213)  # the clock draws t = 0.213 ...
+        assert app.playback_panel.time_slider.value == pytest.approx(0.213)
+        app.playback_panel.time_slider.value = 3.0  # ... the user's 3.0 lands before its callback runs ...
+        app.playback_panel.frame(0.213)  # ... and the pause redraws the same t
+        assert app.playback_panel.time_slider.value == 3.0
+        app.playback_panel.frame(1.5)  # a clock that moved (a seek, a clamp) still moves the slider
+        assert app.playback_panel.time_slider.value == pytest.approx(1.5)
 
 
 def test_the_animation_holds_while_a_new_result_is_computed(dash, monkeypatch) -> None:
@@ -371,32 +371,32 @@ def test_the_animation_holds_while_a_new_result_is_computed(dash, monkeypatch) -
     with tab(dash) as (client, app):
         settled(app, scene=True)
         # A playing clock, without the real one's own frames racing the calls below.
-        monkeypatch.setattr(app, "playback", SimpleNamespace(playing=True))
-        before = app.time_slider.value
+        monkeypatch.setattr(app.playback_panel, "clock", SimpleNamespace(playing=True))
+        before = app.playback_panel.time_slider.value
         monkeypatch.setattr(app.worker, "idle", lambda: False)  # a simulation is running
-        app._frame(before + 1.25)
-        assert app.time_slider.value == before
+        app.playback_panel.frame(before + 1.25)
+        assert app.playback_panel.time_slider.value == before
         monkeypatch.setattr(app.worker, "idle", lambda: True)
-        app._frame(before + 1.25)
-        assert app.time_slider.value == pytest.approx(before + 1.25)
+        app.playback_panel.frame(before + 1.25)
+        assert app.playback_panel.time_slider.value == pytest.approx(before + 1.25)
         monkeypatch.undo()  # the tab's own clock back before the tab closes (close() stops it)
 
 
 def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
     with tab(dash) as (client, app):
         settled(app, scene=True)
-        client.set_value(app.play._impl.uuid, True)  # a click
+        client.set_value(app.playback_panel.play._impl.uuid, True)  # a click
         end = time.monotonic() + WAIT
         while app.playback.t < 0.2 and time.monotonic() < end:
             time.sleep(0.02)
         assert app.playback.playing and app.playback.t >= 0.2
-        assert app.play.label == "Pause"
-        client.set_value(app.play._impl.uuid, True)  # a second click pauses
+        assert app.playback_panel.play.label == "Pause"
+        client.set_value(app.playback_panel.play._impl.uuid, True)  # a second click pauses
         end = time.monotonic() + WAIT
         while app.playback.playing and time.monotonic() < end:
             time.sleep(0.01)
-        assert not app.playback.playing and app.play.label == "Play"
-        client.set_value(app.time_slider._impl.uuid, 3.0)
+        assert not app.playback.playing and app.playback_panel.play.label == "Play"
+        client.set_value(app.playback_panel.time_slider._impl.uuid, 3.0)
         end = time.monotonic() + WAIT
         while abs(app.playback.t - 3.0) > 1e-9 and time.monotonic() < end:
             time.sleep(0.01)
@@ -412,14 +412,14 @@ def test_playback_plays_and_the_scrubber_seeks(dash) -> None:
 def test_learn_text_follows_the_scenario_and_gains(dash) -> None:
     with tab(dash) as (client, app):
         settled(app, scene=True)
-        text = app.learn_md.content
+        text = app.results.learn_md.content
         assert "Fig. 11" in text and "T_r (42)** = 1.12 s" in text
         for name in ("alpha2", "beta2"):
             app.gains_panel.sliders[(name, 0)].value = 4.0
         settled(app, app.published + 1, scene=True)
         b = theorem2_bounds(1.5, 1.5, 3.0, 0.6, 4.0, 4.0, 2.0, 0.6)
-        assert f"T_r (42)** = {b.reaching:.3g} s" in app.learn_md.content
-        assert f"{b.reaching:.3g} s" in app.bounds_html.content
+        assert f"T_r (42)** = {b.reaching:.3g} s" in app.results.learn_md.content
+        assert f"{b.reaching:.3g} s" in app.results.bounds_html.content
 
 
 def test_scenario_panel_offers_every_option_and_applies_it(dash) -> None:
@@ -438,3 +438,27 @@ def test_scenario_panel_offers_every_option_and_applies_it(dash) -> None:
         settled(app, app.published + 1)
         opts = app.last.scenario.options
         assert opts.lambda_form == "difference" and opts.noise_std == 0.01 and opts.reaching_as_printed
+
+
+def test_real_loop_folder_edits_refuses_and_studies(dash) -> None:
+    with tab(dash) as (client, app):
+        w = app.scenario_panel.widgets
+        w["loop.u_max"].value = "-5"  # a negative limit: refused with the validator's one line
+        assert app.model.loop.u_max is None
+        assert "loop.u_max" in app.scenario_panel.warning.content
+        w["loop.u_max"].value = "40, 15"
+        settled(app, app.published + 1)
+        assert app.last.scenario.loop.u_max == (40.0, 15.0)
+        assert (np.abs(app.last.traces[0]["u"]) <= np.array([40.0, 15.0])).all()
+        w["loop.ts"].value = 1.5e-4  # not a multiple of dt = 1e-4
+        assert app.model.loop.ts is None and "loop.ts" in app.scenario_panel.warning.content
+        w["loop.ts"].value = 1e-3
+        settled(app, app.published + 1)
+        assert app.last.scenario.ts == pytest.approx(1e-3)
+        # The Metrics tab: no pass/fail against the bound, but what the loop did.
+        wait_until(lambda: "u saturated for" in app.results.metrics_html.content, WAIT, "real-loop verdict")
+        assert "no verdict: assumptions broken" in app.results.metrics_html.content
+        sp = app.scenario_panel
+        sp._ts_study(sp.study_button)  # what the button's click does
+        wait_until(lambda: sp.study_plot.visible, 60.0, "Ts study figure")
+        assert "O(Ts^2)" in sp.study_plot._plotly_json_str and "log-log slope" in sp.study_text.content

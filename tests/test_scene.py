@@ -48,6 +48,13 @@ def test_the_valley_holds_the_runs_and_a_click_restarts_them_there() -> None:
         ticks = [lab._impl.props.text for lab in scene._labels if "tick" in lab.name]
         assert len(ticks) >= 10 and "0" in ticks
 
+        # live mode: a run's newest (e1, e2, s) lands on the valley; a state far outside asks for a rescale
+        pts = [np.array([[1.0, -0.5, 0.3], [0.5, -0.2, 0.1]])] * scene.lane_count
+        assert scene.show_live(pts)
+        k = scene._k
+        assert np.allclose(scene._runs[0]["dot"].position, (0.5 * k[0], -0.2 * k[1], 0.5 * 0.1**2 * k[2]))
+        assert not scene.show_live([np.array([[50.0, 0.0, 1.0]])] * scene.lane_count)
+
         before = app.published
         target = (1.0, 0.5)
         k = scene._k
@@ -66,3 +73,16 @@ def test_the_arm_scene_has_a_metre_scale() -> None:
         labels = app._scene.tick_labels
         assert {"0 m", "1 m", "2 m", "4 m"} <= set(labels)
         assert labels.count("+1 m") == app._scene.lane_count == 2
+
+
+def test_the_charts_time_axis_follows_a_preset_change() -> None:
+    """vdp-test2 runs 10 s, vdp-test1 5 s: after the switch every chart's time axis ends at 5 s."""
+    with served("vdp-test2") as dash, tab(dash) as (_, app):
+        assert app.results.series.handles["x1"].scales["x"]["range"][1] == pytest.approx(10.0)
+        before = app.published
+        app.select_preset("vdp-test1")
+        settled(app, published_at_least=before + 1)
+        for key, h in app.results.series.handles.items():
+            if h.visible:
+                assert h.scales["x"]["range"] == pytest.approx((0.0, 5.0)), key
+        assert [k for k, h in app.results.series.handles.items() if h.visible][:3] == ["x1", "x2", "s"]

@@ -54,30 +54,69 @@ def figure_section(sc: Scenario) -> str:
     return text
 
 
+def real_loop_section(sc: Scenario) -> str:
+    """What the scenario's real loop (actuator, sample time, sensors) does to Theorem 2; empty for the paper's loop."""
+    lp = sc.loop
+    parts = []
+    if lp.u_max is not None:
+        parts.append(f"- **saturation** |u| ≤ {' / '.join(f'{x:g}' for x in lp.u_max)}: while u is clipped, s does not "
+                     "follow the reaching law (37), so Lemma 3's bound T_r (42) does not apply to that stretch.")
+    if lp.rate_max is not None:
+        parts.append(f"- **rate limit** |du/dt| ≤ {' / '.join(f'{x:g}' for x in lp.rate_max)} per s: the "
+                     "discontinuous-looking parts of (38) cannot be followed.")
+    if lp.tau_a > 0:
+        parts.append(f"- **actuator lag** τa = {lp.tau_a:g} s: u arrives filtered, the proof assumes it at once.")
+    if lp.delay > 0:
+        parts.append(f"- **input delay** of {lp.delay} sample(s): the loop acts on old information.")
+    if sc.ts > sc.dt:
+        parts.append(f"- **digital controller**, Ts = {sc.ts:g} s (the plant is integrated at h = {sc.dt:g} s): "
+                     "control, observer and adaptive law are held between samples; the proof is continuous-time.")
+    if lp.sensor:
+        parts.append("- **sensors**: " + ", ".join(
+            x for x in ((f"position noise σ = {lp.pos_noise_std:g}" if lp.pos_noise_std else ""),
+                        (f"quantization step {lp.quantum:g}" if lp.quantum else ""),
+                        ("velocities from finite differences" if lp.vel_from_diff else "")) if x)
+                     + ": the law sees a measurement, not the state.")
+    if not parts:
+        return ""
+    note = sc.notes.get("real_loop", "")
+    return ("#### The real loop: what hardware does to the guarantee\n" + "\n".join(parts)
+            + ("\n\n" + note if note else "")
+            + "\n\nThe Metrics tab says which of Theorem 2's assumptions did not hold instead of a pass/fail "
+              "against the bound; `ftsmc dt-study` measures the effect of Ts.")
+
+
 def surface_section(sc: Scenario, channel: int = 0) -> str:
     g = {k: sc.gain(k, channel) for k in ("alpha1", "beta1", "psi1", "phi1", "delta", "theta")}
     varpi, sigma = omega_coeffs(g["phi1"], g["delta"], g["theta"])
     varpi0, sigma0 = omega0_coeffs(g["phi1"], g["delta"])
     r = g["alpha1"] * g["delta"] + g["beta1"] * g["delta"] ** g["phi1"]
+    far = 1 / ((g["alpha1"] + g["beta1"]) * (g["psi1"] - 1))
+    # LaTeX in an f-string: the formula's braces are doubled; tex() in learn_markdown makes MathML.
     return f"""#### The sliding surface (15)-(17): three regions
-The controller first drives the state onto **s = 0** and then keeps it there; on the surface the
-error obeys a first-order law x2 = ẋ1 = −(α1 sig(x1)^κ1 + β1 ω(x1)). Each region has its own law:
+The controller first drives the state onto **$s = 0$** and then keeps it there; on the surface the
+error obeys a first-order law $x_2 = \\dot{{x}}_1 = -(\\alpha_1 \\operatorname{{sig}}(x_1)^{{\\kappa_1}} + \\beta_1 \\omega(x_1))$.
+Each region has its own law:
 
-- **|x1| > 1**: ẋ1 = −(α1 + β1) sig(x1)^ψ1 with ψ1 = {_f(g['psi1'])} > 1. The pull grows faster than
-  linearly with distance, so getting back to |x1| = 1 takes at most 1/((α1+β1)(ψ1−1)) = {_f(1 / ((g['alpha1'] + g['beta1']) * (g['psi1'] - 1)))} s
-  *from any distance*: this is what makes the time fixed.
-- **δ < |x1| ≤ 1**: ẋ1 = −α1 x1 − β1 sig(x1)^φ1 with φ1 = {_f(g['phi1'])} < 1. Near 0 the fractional power
-  is much stronger than a linear term, so x1 would reach 0 in finite time (a *terminal* sliding mode).
-- **|x1| ≤ δ = {_f(g['delta'])}**: the control (38) needs dω/dx1 (36), and the slope of sig(x1)^φ1 is
-  φ1|x1|^(φ1−1), infinite at 0: u would blow up (the **singularity** of (12)). Inside δ the paper swaps in
-  the patch ω = ϖ sin x1 + σ sig(x1)^θ, with ϖ = {_f(varpi, 4)}, σ = {_f(sigma, 4)}, chosen so that value and
-  slope match at |x1| = δ and the slope at 0 is finite.
+- **$|x_1| > 1$**: $\\dot{{x}}_1 = -(\\alpha_1 + \\beta_1) \\operatorname{{sig}}(x_1)^{{\\psi_1}}$ with $\\psi_1$ = {_f(g['psi1'])} > 1. The pull
+  grows faster than linearly with distance, so getting back to $|x_1| = 1$ takes at most
+  $1/((\\alpha_1+\\beta_1)(\\psi_1-1))$ = {_f(far)} s *from any distance*: this is what makes the time fixed.
+- **$\\delta < |x_1| \\le 1$**: $\\dot{{x}}_1 = -\\alpha_1 x_1 - \\beta_1 \\operatorname{{sig}}(x_1)^{{\\varphi_1}}$ with $\\varphi_1$ = {_f(g['phi1'])} < 1. Near 0
+  the fractional power is much stronger than a linear term, so $x_1$ would reach 0 in finite time (a
+  *terminal* sliding mode).
+- **$|x_1| \\le \\delta$** = {_f(g['delta'])}: the control (38) needs $d\\omega/dx_1$ (36), and the slope of
+  $\\operatorname{{sig}}(x_1)^{{\\varphi_1}}$ is $\\varphi_1 |x_1|^{{\\varphi_1 - 1}}$, infinite at 0: with $x_1 \\to 0$ while $x_2 \\ne 0$, $u$ would
+  blow up (the **singularity** of (12)). Inside δ the paper swaps in the patch
+  $\\omega = \\varpi \\sin x_1 + \\sigma \\operatorname{{sig}}(x_1)^{{\\theta}}$, with ϖ = {_f(varpi, 4)}, σ = {_f(sigma, 4)}, chosen so that
+  value and slope match at $|x_1| = \\delta$ and the slope at 0 is finite.
 
-The price of the patch: inside δ the law is almost linear, so x1 decays exponentially, not in finite
-time. Theorem 2 therefore promises the region **R**: |x1| ≤ δ, |x2| ≤ α1δ + β1δ^φ1 = {_f(r)} in fixed
-time, not the origin; inside R the error keeps decaying exponentially to 0 (Remark 4's "steady-state
-error" does not exist: see the notes). A small δ makes R small, but the patch steeper. Fig. 1 compares the paper's patch ω1 (14) with the older
-ω0 (13) of [37] (ϖ0 = {_f(varpi0, 4)}, σ0 = {_f(sigma0, 4)}): ω1 is larger on (0, δ), so x1 slides to 0 faster.
+The price of the patch: inside δ the law is almost linear, so $x_1$ decays exponentially, not in finite
+time; and its steep slope ϖ enters $u$, raising the gain from $x_2$ to $u$ and the sensitivity to noise.
+Theorem 2 therefore promises the region **R**: $|x_1| \\le \\delta$, $|x_2| \\le \\alpha_1\\delta + \\beta_1\\delta^{{\\varphi_1}}$ = {_f(r)} in
+fixed time, not the origin; inside R the error keeps decaying exponentially to 0 (Remark 4's
+"steady-state error" does not exist: see the notes). A small δ makes R small, but the patch steeper.
+Fig. 1 compares the paper's patch $\\omega_1$ (14) with the older $\\omega_0$ (13) of [37] (ϖ0 = {_f(varpi0, 4)},
+σ0 = {_f(sigma0, 4)}): $\\omega_1$ is larger on $(0, \\delta)$, so $x_1$ slides to 0 faster.
 """
 
 
@@ -173,7 +212,8 @@ def gains_section() -> str:
 
 
 def learn_markdown(sc: Scenario, channel: int = 0) -> str:
-    return tex("\n\n".join([NOTATION, figure_section(sc), phases_section(), surface_section(sc, channel),
+    return tex("\n\n".join([NOTATION, figure_section(sc), *filter(None, [real_loop_section(sc)]), phases_section(),
+                              surface_section(sc, channel),
                              bound_section(sc, channel), observer_section(sc), printed_section(), gains_section()]))
 
 
@@ -183,7 +223,8 @@ def phase_caption(sc: Scenario, channel: int = 0) -> str:
         "Each run first travels to the surface s = 0 (the reaching phase, bounded by T_r), then slides "
         "along it to the origin. Shading and the thick surface line mark the three regions of (17): far "
         f"(|x1| > 1, purple), middle (gold) and the patched |x1| ≤ δ = {d:g} (grey, see the zoom). Dashed "
-        "grey curves are the FNTSMC and NTSMC surfaces when those controllers run."
+        "grey curves are the FNTSMC and NTSMC surfaces, the dash-dot line the classical SMC's linear "
+        "s = x2 + c x1, when those controllers run; a cross marks where each run arrives on s = 0."
     )
 
 

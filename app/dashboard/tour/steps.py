@@ -333,10 +333,6 @@ LOAD_WINDOW = 2.0
 SWING_SECONDS = 3.0
 
 
-def _bounds(sc: Scenario, channel: int = 0, controller: str = "nfntsmc"):
-    return channel_bounds(sc, channel, controller)
-
-
 def _reach(tr: Trace, channel: int = 0) -> float:
     """The run's reaching time on one channel (NaN if it never reaches)."""
     return float(reaching_time(tr)[channel])
@@ -382,7 +378,7 @@ def sweep(overrides: tuple[str, ...] = ()) -> Sweep:
     sc = apply_overrides(load_preset(SWEEP_PRESET), ["t_final=6", "options.max_samples=3000", *overrides])
     states = [(r * a, r * b) for a, b in SWEEP_DIRECTIONS for r in SWEEP_RADII]
     res = run_batch(sc, [{"x0": x0} for x0 in states], runs=[0])
-    b = _bounds(sc)
+    b = channel_bounds(sc, 0, "nfntsmc")
     return Sweep(
         norm=np.array([math.hypot(*x) for x in states]),
         reaching=res.value("reaching_time", 0)[:, 0],
@@ -399,13 +395,13 @@ def sweep(overrides: tuple[str, ...] = ()) -> Sweep:
 
 def _tr_text(sc: Scenario, channel: int = 0, controller: str = "nfntsmc") -> str:
     """T_r (42) as the Metrics tab's bound table shows it."""
-    return g3(_bounds(sc, channel, controller).reaching)
+    return g3(channel_bounds(sc, channel, controller).reaching)
 
 
 def facts_welcome() -> Facts:
     sh = shown("arm-test1")
     sc = sh.scenario
-    b = [_bounds(sc, c) for c in (0, 1)]
+    b = [channel_bounds(sc, c, "nfntsmc") for c in (0, 1)]
     f = Facts({"Tr": g3(b[0].reaching), "T": g3(b[0].total), "n_steps": f"{sc.n_steps:,}", "dt": g3(sc.dt),
                "s_tol": g3(S_TOL), "delta": g3(sc.gain("delta"))})
     f.cell("r1", sh, "NFNTSMC", "reaching", 0)
@@ -482,8 +478,8 @@ def facts_fixed_time() -> Facts:
     ok_f, ok_l = np.isfinite(fixed.reaching), np.isfinite(linear.reaching)
     reach = [r["reaching"] for r in sh.rows]
     settle = [r["settling"] for r in sh.rows]
-    b = _bounds(sc)
-    bl = _bounds(apply_overrides(sc, list(NEAR_LINEAR)))
+    b = channel_bounds(sc, 0, "nfntsmc")
+    bl = channel_bounds(apply_overrides(sc, list(NEAR_LINEAR)), 0, "nfntsmc")
     return Facts({
         "n": str(fixed.norm.size), "rmin": g3(fixed.norm.min()), "rmax": g3(fixed.norm.max()),
         "f_small": f3(fixed.reaching[small]), "f_large": f3(fixed.reaching[large]),
@@ -606,7 +602,7 @@ def facts_critical() -> Facts:
     a2, b2, phi2 = sc.gain("alpha2"), sc.gain("beta2"), sc.gain("phi2")
     f.update({"a2": g3(a2), "b2": g3(b2), "ratio": g3(b2 / a2),
               "Tr_d": _tr_text(sc), "Tr_p": _tr_text(log_p.scenario),
-              "Tr_ratio": f"{_bounds(sc).reaching / _bounds(log_p.scenario).reaching:.1f}",
+              "Tr_ratio": f"{channel_bounds(sc, 0, 'nfntsmc').reaching / channel_bounds(log_p.scenario, 0, 'nfntsmc').reaching:.1f}",
               "log_d": g3(_log_term(a2, b2, phi2, False)), "log_p": g3(_log_term(a2, b2, phi2, True))})
     f.cell("log_reach", log_d, "NFNTSMC", "reaching", version=1)
     # 2. ω̇
@@ -617,7 +613,7 @@ def facts_critical() -> Facts:
     f.cell("od_u", od_p, "NFNTSMC", "max_u", version=3)
     # 3. the reaching exponent
     rx_d, rx_p = shown("vdp-test3"), shown("vdp-test3", ("options.reaching_as_printed=true",))
-    tr3 = _bounds(rx_d.scenario).reaching
+    tr3 = channel_bounds(rx_d.scenario, 0, "nfntsmc").reaching
     f["Tr3"] = g3(tr3)
     f["Tr_l2"] = _tr_text(rx_p.scenario)
     rp = [r for r in rx_p.rows]
@@ -662,6 +658,19 @@ def facts_effort() -> Facts:
     return f
 
 
+def facts_actuator() -> Facts:
+    lim, free = shown("arm-torque-limit"), shown("arm-torque-limit", ACTUATOR_FREE)
+    sc = lim.scenario
+    tr = lim.by_label()["NFNTSMC"]
+    f = Facts({"umax1": g3(sc.loop.u_max[0]), "umax2": g3(sc.loop.u_max[1]), "Tr": _tr_text(sc, 1),
+               "t_sat2": g3(tr.meta["t_saturated"][1]),
+               "u_free2": g3(float(np.abs(free.by_label()["NFNTSMC"]["u"][:, 1]).max()))})
+    f.cell("r_lim", lim, "NFNTSMC", "reaching", joint=1)
+    f.cell("r_free", free, "NFNTSMC", "reaching", joint=1, version=1)
+    return f
+
+
+ACTUATOR_FREE = ("loop.u_max=null",)
 SAMPLING_DTS = (1e-3, 1e-2)
 
 
@@ -715,7 +724,7 @@ def facts_observer_init() -> Facts:
 
 def facts_live() -> Facts:
     sc = load_preset("arm-test2")
-    b = [_bounds(sc, c) for c in (0, 1)]
+    b = [channel_bounds(sc, c, "nfntsmc") for c in (0, 1)]
     return Facts({"Tr": g3(max(x.reaching for x in b)), "m2": g3(sc.plant.params.m2)})  # type: ignore[union-attr]
 
 
@@ -1013,7 +1022,7 @@ the notes below list how. Pick a version in the menu to load it; the **Metrics**
 | feed-forward of (63) | $\\dot{{q}}_d$ where $\\ddot{{q}}_d$ belongs | NFNTSMC's reaching times as printed: {ff1} / {ff2} (T_r = {Tr_arm} s; "never": $\\lvert s \\rvert$ does not stay within the tolerance) |
 | C and G of (60) | velocity indices swapped; $\\cos q_2$ for $\\cos q_1$ | a free swing ({swing} s) keeps its energy to {drift_ok} with the consistent model, drifts {drift_c} % (C) and {drift_g} % (G) as printed; closed loop: $\\xi_1$ differs by at most {cg_de} rad, because the model cancels the same terms |
 
-Two more: Remark 4's steady-state error does not exist (step 3), and Theorem 2 counts T_r from the moment
+Two more: Remark 4's steady-state error does not exist (the step on ω1 and ω0), and Theorem 2 counts T_r from the moment
 the observer has converged ($e_D = 0$ in (41)), a moment the paper does not bound (the reality check on
 the observer's initial error below).""",
         look="The **Metrics** tab: T_r and the measured times for the version chosen in the menu above.",
@@ -1044,6 +1053,31 @@ No real actuator delivers that; a real design saturates $u$, and then the fixed-
             label="NFNTSMC",
             criteria=(Criterion("settling", "<=", 1.5, "settling time (enter R)", " s"),
                       Criterion("max_u", "<=", 500.0, "max |u|"))),
+    ),
+    TourStep(
+        key="actuator",
+        title="Reality check: a real actuator and the fixed-time bound",
+        preset="arm-torque-limit",
+        versions=(Version("no torque limit (the paper)", ACTUATOR_FREE),),
+        facts=facts_actuator,
+        notes=("## The real loop",),
+        tabs=("Time series", "Metrics"),
+        charts=("u",),
+        predict="The motors of this arm deliver at most a few tens of N m. Does the fixed-time bound T_r still "
+                "hold when the law asks for more?",
+        answer="No promise is left: joint 2 saturates for {t_sat2} s and reaches $s = 0$ at {r_lim} s, later than "
+               "T_r = {Tr} s (without the limit: {r_free} s).",
+        text="""Theorem 2 substitutes (38) into (35) to get $\\dot s = -\\alpha_2 \\operatorname{{sig}}(s)^{{\\kappa_2}} - \\beta_2 \\operatorname{{sig}}(s)^{{\\gamma_2}}$ (39): that
+step needs the actuator to deliver whatever $u$ the law computes, at once. This arm's motors stop at
+{umax1} N m (joint 1) and {umax2} N m (joint 2), while the law asks joint 2 for up to {u_free2} N m. While $u$ is clipped,
+$s$ does not obey the reaching law, and Lemma 3's bound has nothing to say about that stretch.
+
+Joint 2 saturates for **{t_sat2} s** and reaches $s = 0$ at {r_lim} s against T_r = {Tr} s; without the limit it
+reaches at {r_free} s. The **Metrics** tab therefore gives no pass or fail against the bound: it says that
+Theorem 2's assumptions did not hold and for how long $u$ saturated. The observer sees the applied torque,
+the standard remedy against windup (see the notes). The **Real loop** folder of the Scenario tab also
+has a rate limit, a lag, an input delay, the controller's sample time and the sensors.""",
+        look="**Time series**: the {chart_u} chart, applied against commanded; **Metrics**: the lines under the table.",
     ),
     TourStep(
         key="sampling",
@@ -1093,7 +1127,7 @@ Loaded: test 2 with white noise of std {std} on the measured $x_2$ and the backw
 error of $\\hat{{D}}$ is **{rmse_noisy}** (no noise: {rmse_clean}; the same noise with the exact, unrealizable
 $\\dot{{e}}$: {rmse_ideal}). The observer now adds chattering to $u$: the Metrics tab's chattering (the RMS of $u$ above
 {f_cut} Hz) is {cu_noisy} against {cu_clean} without noise, and $|s|$ stays up to {s_noisy} (clean: {s_clean}), above the tolerance (the Metrics tab's
-reaching time: {reach_noisy}). The steep slope $\\varpi$ of the patch (step 2) amplifies the same noise once more.""",
+reaching time: {reach_noisy}). The steep slope $\\varpi$ of the patch (the step on the three regions) amplifies the same noise once more.""",
         look="**Time series**: the {chart_D} chart (D̂ is a band around D) and the {chart_u} chart; "
              "**Metrics**: D̂ RMSE.",
         challenge=Challenge(
