@@ -3,8 +3,8 @@
 viser renders ``add_markdown`` as Markdown with raw HTML enabled and ``add_html`` as raw HTML,
 neither sanitized, and plotly reads its own subset of HTML (``<b>``, ``<a href>``, ``<br>``) in
 titles, trace names and hover text. :func:`escape_text` is the one encoder for all three: every
-character that Markdown, HTML or plotly could read as markup (``< > & * _ [ ] ` ! | ~ % \\``
-anywhere, ``# - + = >`` and ``1.`` at the start of a line) becomes a numeric character reference
+character that Markdown, HTML or plotly could read as markup (``< > & * [ ] ` ! | ~ % \\``
+anywhere, ``_`` at a word's edge, ``# - + = >`` and ``1.`` at the start of a line) becomes a numeric character reference
 (``&#60;`` for ``<``), which CommonMark and HTML show as the literal character and plotly decodes
 only after it has split its tags; a word joiner breaks GFM's autolinks (``www.``, ``http(s)://``, ``@``). So a title ``<img src=x onerror=...>`` or
 ``[link](javascript:...)`` shows as exactly those characters, never as an element or a link.
@@ -24,8 +24,10 @@ __all__ = ["escape_text", "plain_text", "safe_name"]
 # Characters that are markup anywhere: HTML's tags and references, Markdown's emphasis, code,
 # links and images, GFM's tables and strikethrough, and plotly's hovertemplate fields. Other
 # punctuation is inert inside a line and stays readable ("1,050,000", "gains.phi1").
-_ALWAYS = frozenset("&<>\\`*_[]!|~%")
+_ALWAYS = frozenset("&<>\\`*[]!|~%")
 _TABLE = {ord(c): f"&#{ord(c)};" for c in _ALWAYS}
+# "_" opens or closes emphasis only at a word's edge, so identifiers such as u_max stay as typed.
+_EDGE_UNDERSCORE = re.compile(r"(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])")
 # At the start of a line Markdown also reads headings (#), lists (-, +, 1. 1)), setext rules (=)
 # and quotes (>).
 _LINE_START = re.compile(r"(?m)^([ \t]*)([#+=>-]|\d+[.)])")
@@ -52,6 +54,7 @@ def escape_text(text: object, *, newlines: bool = False) -> str:
         s = s.replace("\n", " ")
     s = _AUTOLINK.sub(lambda m: _WJ.join(g for g in m.groups() if g) + (_WJ if m.group(5) else ""), s)
     s = s.translate(_TABLE)
+    s = _EDGE_UNDERSCORE.sub("&#95;", s)
     s = _LINE_START.sub(_line_start, s)
     if newlines:
         # A lone newline joins lines in Markdown; two spaces before it keep the break.

@@ -13,7 +13,8 @@ from ftsmc.app.text import escape_text, plain_text, safe_name
 @given(st.text())
 def test_escaped_text_has_no_markup_character_and_decodes_back(s: str) -> None:
     out = escape_text(s)
-    assert not re.search(r"[<>\[\]`*_!\\|~%]", out)
+    assert not re.search(r"[<>\[\]`*!\\|~%]", out)
+    assert not re.search(r"(?<![A-Za-z0-9])_|_(?![A-Za-z0-9])", out)
     assert not re.search(r"(?m)^[ \t]*([#+=>-]|\d+[.)])", out)
     # An HTML parser (and CommonMark, and plotly) reads the references back as the original text,
     # minus the control characters, with line breaks as spaces and word joiners in autolinks.

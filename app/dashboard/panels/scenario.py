@@ -9,7 +9,6 @@ depend on the plant are rebuilt when the plant changes.
 
 from __future__ import annotations
 
-import html
 import threading
 from dataclasses import replace
 from typing import Any, Callable, Protocol
@@ -281,9 +280,9 @@ class ScenarioPanel:
                 fig.update_layout(height=360, title=None, legend=dict(orientation="h", font=dict(size=9)))
                 self.study_plot.figure = fig
                 self.study_plot.visible = True
-                self.study_text.content = "<small>" + html.escape(" ".join(summary_lines(st)[1:])) + "</small>"
+                self.study_text.content = "<small>" + escape_text(" ".join(summary_lines(st)[1:])) + "</small>"
             except Exception as exc:  # shown, never lost in a thread
-                self.study_text.content = f"<small style='color:#cf222e'>Ts study failed: {html.escape(str(exc))}</small>"
+                self.study_text.content = f"<small style='color:#cf222e'>Ts study failed: {escape_text(exc)}</small>"
             finally:
                 button.disabled = False
 

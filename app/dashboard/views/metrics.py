@@ -144,8 +144,8 @@ def metrics_html(sc: Scenario, traces: list[Trace]) -> str:
     diverged = [escape_text(tr.message) for tr in traces if not tr.ok]
     warn = "".join(f"<p style='color:#cf222e;font-size:12px;margin:2px 0'>{m}</p>" for m in diverged)
     for r, checks in real_loop:
-        bad = [html.escape(a.text) for a in checks if not a.held]
-        good = [html.escape(a.text) for a in checks if a.held]
+        bad = [escape_text(a.text) for a in checks if not a.held]
+        good = [escape_text(a.text) for a in checks if a.held]
         head = (f"<b>{escape_text(r['label'])}</b>: Theorem 2's assumptions did not hold, so the bounds promise "
                 "nothing for this run: " + "; ".join(bad)) if bad else f"<b>{escape_text(r['label'])}</b>: "
         warn += (f"<p class='ftsmc-real-loop' style='color:{'#9a6700' if bad else '#555'};font-size:12px;"
