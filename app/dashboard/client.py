@@ -22,6 +22,7 @@ from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.tour import learn
 from ftsmc.app.dashboard.panels.explore import ExplorePanel
+from ftsmc.app.dashboard.panels.tune import TunePanel
 from ftsmc.app.dashboard.panels.files import ExportPanel
 from ftsmc.app.dashboard.panels.gains import GainsPanel
 from ftsmc.app.dashboard.panels.live import LivePanel
@@ -159,6 +160,7 @@ class ClientApp:
         self.explore_tab = self.plots.add_tab("Explore", viser.Icon.MAP)
         with self.explore_tab:
             self.explore = ExplorePanel(gui, self, self.client.scene)
+            self.tune = TunePanel(gui, self)
         self.plots.dock_right()
         self.plots.set_width(PLOTS_WIDTH)
 
@@ -290,6 +292,7 @@ class ClientApp:
             self.results.show_joints(m.channels)
             self._ensure_scene(m.base)
             self.explore.scenario_replaced()
+            self.tune.scenario_replaced()
             self.warn("")
             if simulate:
                 sc = m.to_scenario(for_ui=True)
@@ -470,6 +473,7 @@ class ClientApp:
     def close(self) -> None:
         self._closed = True
         self.explore.close()
+        self.tune.close()
         self.live.close()
         self.worker.close()
         self.playback_panel.close()

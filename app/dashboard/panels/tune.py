@@ -1,0 +1,186 @@
+"""The Explore tab's tuning section: ``ftsmc tune`` on the tab's scenario, live, cancellable, per tab.
+
+Objective, constraints (``NAME<=VALUE``, comma separated: parsed by
+:func:`ftsmc.core.tune.parse_constraint`, never evaluated), gains (``alpha2,beta2=1:5``), run,
+budget and seed; *Tune* runs :func:`ftsmc.core.tune.tune` on a thread of the tab, with a progress
+bar, a live convergence plot (best feasible objective against candidates) and *Cancel*. A newer
+tuning, *Cancel*, a new preset and closing the tab stop the running one (the batch engine's cancel
+latency). *Apply best* loads the tuned gains into the sliders and simulates them.
+"""
+
+from __future__ import annotations
+
+import html
+import math
+import threading
+import time
+from typing import TYPE_CHECKING
+
+import plotly.graph_objects as go
+import viser
+
+from ftsmc.core.batch import METRIC_NAMES
+from ftsmc.core.scenario import ScenarioError
+from ftsmc.core.simulate import Cancelled
+from ftsmc.core.tune import DEFAULT_GAINS, MAX_BUDGET, MIN_BUDGET, TuneResult, parse_constraint, parse_gain, tune
+
+if TYPE_CHECKING:
+    from ftsmc.app.dashboard.client import ClientApp
+
+#: Seconds between two redraws of the convergence plot.
+PLOT_EVERY = 0.3
+
+
+def convergence_figure(history: list[tuple[int, float]], objective: str, budget: int) -> go.Figure:
+    """Best feasible objective against candidates simulated (gaps before the first feasible one)."""
+    xs = [e for e, _ in history]
+    ys = [None if not math.isfinite(b) else b for _, b in history]
+    fig = go.Figure(go.Scatter(x=xs, y=ys, mode="lines+markers", line={"shape": "hv"}, name="best feasible"))
+    fig.update_layout(xaxis={"title": "candidates", "range": [0, budget]}, yaxis_title=f"worst {objective}",
+                      margin={"l": 50, "r": 10, "t": 30, "b": 40}, title="convergence", template="plotly_white")
+    return fig
+
+
+class TunePanel:
+    """The tuning controls, progress, convergence plot and *Apply best* of one tab."""
+
+    def __init__(self, gui: viser.GuiApi, app: "ClientApp") -> None:
+        self._app = app
+        self._lock = threading.Lock()
+        self._job = 0
+        self._cancel: threading.Event | None = None
+        self._thread: threading.Thread | None = None
+        self._closed = False
+        self.result: TuneResult | None = None
+        self.tunes_done = self.tunes_cancelled = 0
+        with gui.add_folder("Tune gains (ftsmc tune)", expand_by_default=False):
+            gui.add_markdown("Minimize the worst value of a metric subject to constraints, by differential "
+                             "evolution over the chosen gains (docs/tuning.md).")
+            self.run = gui.add_dropdown("Tune run", [r.label for r in app.model.base.runs])
+            self.objective = gui.add_dropdown("Minimize", list(METRIC_NAMES), initial_value="settling_time")
+            self.constraints = gui.add_text("Subject to", "max_abs_u<=300", hint="NAME<=VALUE or NAME>=VALUE, comma separated")
+            self.gains = gui.add_text("Gains", ",".join(DEFAULT_GAINS), hint="comma separated; NAME=LO:HI sets a range")
+            self.budget = gui.add_number("Budget", 200, min=MIN_BUDGET, max=MAX_BUDGET, step=1)
+            self.seed = gui.add_number("Seed", 0, step=1)
+            self.start_button = gui.add_button("Tune", icon=viser.Icon.ADJUSTMENTS)
+            self.stop = gui.add_button("Cancel tuning", icon=viser.Icon.PLAYER_STOP, disabled=True)
+            self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
+            self.status = gui.add_markdown("")
+            self.plot = gui.add_plotly(go.Figure(), aspect=0.6)
+            self.apply = gui.add_button("Apply best", icon=viser.Icon.CHECK, disabled=True)
+        self.start_button.on_click(lambda _: self.start())
+        self.stop.on_click(lambda _: self.cancel())
+        self.apply.on_click(lambda _: self.apply_best())
+
+    def start(self) -> None:
+        """Tune the current scenario; a running tuning is cancelled first."""
+        if self._closed:
+            return
+        try:
+            sc = self._app.current_scenario()
+            labels = [r.label for r in sc.runs]
+            run = labels.index(self.run.value) if self.run.value in labels else 0
+            objective = str(self.objective.value)
+            cons = [parse_constraint(c, sc, run) for c in str(self.constraints.value).split(",") if c.strip()]
+            gains = [parse_gain(g, sc) for g in str(self.gains.value).split(",") if g.strip()] or None
+            budget = int(self.budget.value)
+            seed = int(self.seed.value)
+        except (ScenarioError, ValueError) as exc:
+            self._say(f"Not started: {exc}", error=True)
+            return
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+            self._job += 1
+            job = self._job
+            cancel = threading.Event()
+            self._cancel = cancel
+        self.result = None
+        self.apply.disabled = True
+        self.stop.disabled = False
+        self.progress.value = 0.0
+        self.progress.visible = True
+        self._say(f"Tuning {html.escape(', '.join(g.name for g in gains) if gains else ', '.join(DEFAULT_GAINS))}…")
+        t = threading.Thread(target=self._work, args=(job, sc, run, objective, cons, gains, budget, seed, cancel),
+                             daemon=True, name=f"ftsmc-tune-{self._app.client.client_id}")
+        self._thread = t
+        t.start()
+
+    def _work(self, job, sc, run, objective, cons, gains, budget, seed, cancel: threading.Event) -> None:
+        history: list[tuple[int, float]] = []
+        last = [0.0]
+
+        def progress(done: int, total: int, best: float) -> None:
+            history.append((done, best))
+            now = time.monotonic()
+            if cancel.is_set() or now - last[0] < PLOT_EVERY and done < total:
+                return
+            last[0] = now
+            self.progress.value = 100.0 * done / max(total, 1)
+            self.plot.figure = convergence_figure(history, objective, total)
+
+        try:
+            res = tune(sc, objective, constraints=cons, gains=gains, run=run, budget=budget, seed=seed,
+                       progress=progress, cancel=cancel.is_set)
+        except Cancelled:
+            with self._lock:
+                self.tunes_cancelled += 1
+            if job == self._job and not self._closed:
+                self._finish("Tuning cancelled.")
+            return
+        except ScenarioError as exc:
+            if job == self._job and not self._closed:
+                self._finish(f"Not tuned: {exc}", error=True)
+            return
+        if cancel.is_set() or job != self._job or self._closed:
+            return
+        self.result = res
+        self.plot.figure = convergence_figure(res.history, objective, budget)
+        if res.feasible:
+            gains_text = ", ".join(f"{k} = {v:.4g}" for k, v in res.gains.items())
+            self.apply.disabled = False
+            self._finish(f"{res.evaluations} candidates in {res.elapsed:.1f} s: worst {objective} = "
+                         f"{res.objective:.4g} (preset {res.preset_objective:.4g}); {html.escape(gains_text)}")
+        else:
+            self._finish(f"Infeasible: {res.message}", error=True)
+        self.tunes_done += 1
+
+    def _finish(self, message: str, error: bool = False) -> None:
+        self.progress.visible = False
+        self.stop.disabled = True
+        self._say(message, error)
+
+    def apply_best(self) -> None:
+        res = self.result
+        if res is None or not res.feasible or self._closed:
+            return
+        self._app.load_gains(dict(res.gains))
+        self._say("Applied: " + html.escape(", ".join(f"{k} = {v:.6g}" for k, v in res.gains.items())))
+
+    def cancel(self) -> None:
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+
+    @property
+    def running(self) -> bool:
+        t = self._thread
+        return t is not None and t.is_alive()
+
+    def close(self) -> None:
+        """The tab closed: stop the running tuning."""
+        self._closed = True
+        self.cancel()
+
+    def scenario_replaced(self) -> None:
+        """A new preset: its runs; the old result no longer applies to it."""
+        self.cancel()
+        labels = [r.label for r in self._app.model.base.runs]
+        if list(self.run.options) != labels:
+            self.run.options = labels
+        self.result = None
+        self.apply.disabled = True
+        self._say("")
+
+    def _say(self, message: str, error: bool = False) -> None:
+        self.status.content = f"<span style='color:#cf222e'>{html.escape(message)}</span>" if error else message

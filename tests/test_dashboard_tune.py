@@ -1,0 +1,83 @@
+"""The Explore tab's tuning section on a served dashboard (headless tabs): tune, Apply best, cancel, tab close."""
+
+from __future__ import annotations
+
+import threading
+import time
+
+import pytest
+
+from ftsmc.app.dashboard.panels.tune import convergence_figure
+
+from dash_tabs import served, tab, wait_until
+
+pytestmark = pytest.mark.timeout(300)
+
+
+def _click(client, handle) -> None:
+    """A button press as the browser sends it."""
+    client.send({"type": "GuiUpdateMessage", "uuid": handle._impl.uuid, "updates": {"value": True}})
+
+
+def _tune_threads() -> int:
+    return sum(t.name.startswith(("ftsmc-tune", "ftsmc-batch")) for t in threading.enumerate())
+
+
+def test_convergence_figure_leaves_gaps_before_the_first_feasible():
+    fig = convergence_figure([(1, float("nan")), (15, 0.9), (30, 0.85)], "settling_time", 40)
+    assert list(fig.data[0].y) == [None, 0.9, 0.85] and list(fig.data[0].x) == [1, 15, 30]
+
+
+@pytest.fixture(scope="module")
+def dash():
+    with served("vdp-test1") as d:
+        yield d
+
+
+def test_tune_then_apply_best_sets_the_sliders(dash) -> None:
+    with tab(dash) as (client, app):
+        tp = app.tune
+        app.model.set_timing(t_final=2.0)
+        tp.run.value = "NFNTSMC"
+        tp.constraints.value = "max_abs_u<=2000"
+        tp.gains.value = "alpha2=2:6,beta2=2:6"
+        tp.budget.value = 20
+        _click(client, tp.start_button)
+        wait_until(lambda: tp.tunes_done == 1, 120, "the tuning")
+        res = tp.result
+        assert res.feasible and res.worst["max_abs_u<=2000.0"] <= 2000
+        assert len(tp.plot.figure.data[0].x) >= 2 and "candidates" in tp.status.content
+        assert not tp.apply.disabled and tp.stop.disabled
+        _click(client, tp.apply)
+        wait_until(lambda: app.model.gains["alpha2"] == [res.gains["alpha2"]]
+                   and app.model.gains["beta2"] == [res.gains["beta2"]]
+                   and app.gains_panel.sliders[("beta2", 0)].value == res.gains["beta2"], 10, "the gains applied")
+        assert app.gains_panel.sliders[("alpha2", 0)].value == res.gains["alpha2"]
+        assert app.gains_panel.sliders[("beta2", 0)].value == res.gains["beta2"]
+
+
+def test_bad_constraint_is_one_line_and_nothing_runs(dash) -> None:
+    with tab(dash) as (client, app):
+        tp = app.tune
+        tp.constraints.value = "max_abs_u<300"
+        _click(client, tp.start_button)
+        wait_until(lambda: "Not started" in tp.status.content, 10, "the refusal")
+        assert "expected NAME&lt;=VALUE" in tp.status.content and not tp.running
+
+
+def test_cancel_and_tab_close_stop_the_tuning(dash) -> None:
+    with tab(dash) as (client, app):
+        tp = app.tune
+        tp.budget.value = 5000
+        _click(client, tp.start_button)
+        wait_until(lambda: tp.running and tp.progress.visible, 20, "the tuning started")
+        time.sleep(0.5)
+        _click(client, tp.stop)
+        wait_until(lambda: not tp.running, 10, "the tuning stopped")
+        assert tp.tunes_cancelled == 1 and tp.tunes_done == 0 and tp.status.content == "Tuning cancelled."
+        _click(client, tp.start_button)
+        wait_until(lambda: tp.running, 20, "the second tuning started")
+        time.sleep(0.3)
+    wait_until(lambda: not tp.running, 10, "the closed tab's tuning stopped")
+    assert tp.tunes_cancelled == 2
+    wait_until(lambda: _tune_threads() == 0, 10, "no tuning thread left")
