@@ -205,14 +205,29 @@ def write_traces(path: str | Path, traces: Sequence[Trace]) -> None:
 # Reading
 
 
+#: The signals of files written before the real loop added u_cmd (whose u was then also the command).
+_BEFORE_U_CMD = tuple(n for n in SIGNALS if n != "u_cmd")
+
+
+def _with_u_cmd(run: dict[str, np.ndarray]) -> dict[str, np.ndarray]:
+    if "u_cmd" not in run:
+        run["u_cmd"] = run["u"].copy()
+    return run
+
+
 def _load_csv(path: Path) -> dict[str, dict[str, np.ndarray]]:
     with path.open(newline="", encoding="utf-8") as fh:
         rows = csv.reader(fh)
         header = next(rows, None)
-        if not header or header[:2] != ["run", "t"] or (len(header) - 2) % len(SIGNALS):
+        names = SIGNALS
+        if header and header[:2] == ["run", "t"] and (len(header) - 2) % len(SIGNALS) \
+                and not (len(header) - 2) % len(_BEFORE_U_CMD) and "u_cmd_1" not in header:
+            names = _BEFORE_U_CMD
+        if not header or header[:2] != ["run", "t"] or (len(header) - 2) % len(names):
             raise ExportError(f"{path}: not an ftsmc trace CSV (expected columns run, t, x1_1, ...)")
-        nc = (len(header) - 2) // len(SIGNALS)
-        if header != _columns(nc):
+        nc = (len(header) - 2) // len(names)
+        expected = ["run", "t"] + [f"{name}_{c + 1}" for name in names for c in range(nc)]
+        if header != expected:
             raise ExportError(f"{path}: unexpected columns; expected {', '.join(_columns(nc)[:4])}, ...")
         grouped: dict[str, list[list[float]]] = {}
         for lineno, row in enumerate(rows, start=2):
@@ -223,9 +238,9 @@ def _load_csv(path: Path) -> dict[str, dict[str, np.ndarray]]:
     for label, values in grouped.items():
         table = np.array(values, dtype=np.float64)
         run = {"t": table[:, 0].copy()}
-        for i, name in enumerate(SIGNALS):
+        for i, name in enumerate(names):
             run[name] = np.ascontiguousarray(table[:, 1 + i * nc: 1 + (i + 1) * nc])
-        out[label] = run
+        out[label] = _with_u_cmd(run)
     return out
 
 
@@ -235,7 +250,8 @@ def _load_npz(path: Path) -> dict[str, dict[str, np.ndarray]]:
             raise ExportError(f"{path}: not an ftsmc trace archive (no 'runs' entry)")
         info = json.loads(str(z["runs"]))
         return {
-            run["label"]: {"t": z[f"run{i}/t"], **{name: z[f"run{i}/{name}"] for name in SIGNALS}}
+            run["label"]: _with_u_cmd({"t": z[f"run{i}/t"], **{name: z[f"run{i}/{name}"] for name in SIGNALS
+                                                              if name != "u_cmd" or f"run{i}/u_cmd" in z.files}})
             for i, run in enumerate(info)
         }
 
@@ -260,8 +276,10 @@ def _load_json(path: Path) -> dict[str, dict[str, np.ndarray]]:
     for run in data["runs"]:
         arrays = {"t": _from_json(run["t"])}
         for name in SIGNALS:
+            if name == "u_cmd" and name not in run["signals"]:
+                continue
             arrays[name] = _from_json(run["signals"][name]).reshape(len(arrays["t"]), int(run["channels"]))
-        out[run["label"]] = arrays
+        out[run["label"]] = _with_u_cmd(arrays)
     return out
 
 

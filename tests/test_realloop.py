@@ -224,3 +224,31 @@ def test_dashboard_model_rejects_bad_loop_values_with_the_same_line() -> None:
     sc = m.to_scenario(for_ui=True)
     assert sc.loop.u_max == (40.0, 15.0) and sc.ts == pytest.approx(1e-3) and sc.loop.delay == 2
     assert EditableScenario.from_scenario(load_preset("arm-torque-limit")).to_scenario().loop.u_max == (40.0, 15.0)
+
+
+def test_trace_files_written_before_u_cmd_still_load(tmp_path) -> None:
+    from ftsmc.core.export import load_traces
+
+    sc = apply_overrides(load_preset("vdp-test1"), ["t_final=0.05"])
+    tr = simulate(sc, sc.runs[0])
+    from ftsmc.core.export import write_traces
+
+    for ext in ("csv", "json", "npz"):
+        path = tmp_path / f"t.{ext}"
+        write_traces(path, [tr])
+        if ext == "csv":  # the file as it was before: no u_cmd columns
+            lines = path.read_text().splitlines()
+            head = lines[0].split(",")
+            keep = [i for i, h in enumerate(head) if not h.startswith("u_cmd_")]
+            path.write_text("\n".join(",".join(r.split(",")[i] for i in keep) for r in lines) + "\n")
+        elif ext == "json":
+            d = json.loads(path.read_text())
+            for run in d["runs"]:
+                del run["signals"]["u_cmd"]
+            path.write_text(json.dumps(d))
+        else:
+            z = dict(np.load(path))
+            del z["run0/u_cmd"]
+            np.savez(path, **z)
+        run = load_traces(path)[tr.label]
+        assert np.array_equal(run["u_cmd"], run["u"]) and np.array_equal(run["x1"], tr["x1"]), ext
