@@ -21,11 +21,13 @@ import plotly.graph_objects as go
 import viser
 
 from ftsmc.core.batch import METRIC_NAMES, dask_client
+from ftsmc.core.bounds import has_theorem2_bounds
 from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map
 from ftsmc.core.scenario import GAIN_NAMES, ScenarioError
 from ftsmc.core.simulate import Cancelled
 
 from ftsmc.app.dashboard.model.ranges import RANGES
+from ftsmc.app.dashboard.runtime.fairshare import FAIR_SHARE
 from ftsmc.app.dashboard.scene.heightfield import HeightField, axis_coordinate, build_field
 from ftsmc.app.gainmap import METRIC_LABELS, cell_categories, map_figure
 
@@ -198,8 +200,10 @@ class ExplorePanel:
                     self.progress.value = 100.0 * done / max(total, 1)
 
         try:
+            # Locally each kernel chunk holds a slot of the tabs' fair share of the cores, so that
+            # a map does not take them from the other tabs' slider edits.
             res = run_map(sc, x, y, run=run, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
-                          scheduler=shared_scheduler())
+                          scheduler=shared_scheduler(), share=FAIR_SHARE, owner=self)
         except Cancelled:
             with self._lock:
                 self.maps_cancelled += 1
@@ -239,6 +243,7 @@ class ExplorePanel:
         """The tab closed: stop the running map and drop the 3D nodes' callbacks."""
         self._closed = True
         self.cancel()
+        FAIR_SHARE.forget(self)
 
     # -- drawing ----------------------------------------------------------------------------
 
@@ -247,6 +252,10 @@ class ExplorePanel:
         if res is None or self._closed:
             return
         metric = str(self.metric.value)
+        controller = res.batch.base.runs[res.batch.run_indices[0]].controller
+        if metric.startswith("bound_") and not has_theorem2_bounds(controller):
+            self._say(f"Theorem 2 gives no bound for {controller}: choose another metric or run.", error=True)
+            return
         self.plot.figure = map_figure(res, metric, height=560)
         field = build_field(res.grid(metric), cell_categories(res, metric))
         self.field.show(field, res.x.name, res.y.name, f"{metric} ({res.batch.runs[0]})")
