@@ -23,7 +23,7 @@ def cli(*argv: str) -> tuple[int, str, str]:
 def test_the_paper_presets_and_the_real_loop_presets_ship():
     assert PRESETS == sorted([
         "fig1-omega", "fig2-surface", "vdp-test1", "vdp-test2", "vdp-test3",
-        "arm-test1", "arm-test2", "arm-load", "arm-test3", "arm-torque-limit", "vdp-1khz-adc",
+        "arm-test1", "arm-test2", "arm-load", "arm-test3", "arm-torque-limit", "vdp-1khz-adc", "arm-servo",
     ])
 
 

@@ -14,7 +14,7 @@ def base() -> dict:
 
 
 def test_every_preset_round_trips() -> None:
-    assert len(preset_names()) == 11
+    assert len(preset_names()) == 12
     for name in preset_names():
         sc = load_preset(name)
         assert scenario_from_dict(json.loads(json.dumps(sc.to_dict()))) == sc
