@@ -128,6 +128,7 @@ def run_worst(
     seed: int = 0,
     scheduler: Any = None,
     progress: Callable[[str, int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
 ) -> WorstResult:
     """Search and sample the worst initial state and disturbance of ``sc``'s first run (module docstring)."""
     from scipy.optimize import differential_evolution  # noqa: PLC0415
@@ -175,7 +176,7 @@ def run_worst(
 
     def score_batch(zs: list[np.ndarray]) -> list[WorstCase]:
         decoded = [case_assignments(z) for z in zs]
-        res = run_batch(sc, [d[4] for d in decoded], runs=[0], scheduler=scheduler)
+        res = run_batch(sc, [d[4] for d in decoded], runs=[0], scheduler=scheduler, cancel=cancel)
         reach, settle = res.value("reaching_time", 0), res.value("settling_time", 0)
         out = []
         for i, (x0, k, m, ddot, assign) in enumerate(decoded):

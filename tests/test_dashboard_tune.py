@@ -81,3 +81,22 @@ def test_cancel_and_tab_close_stop_the_tuning(dash) -> None:
     wait_until(lambda: not tp.running, 10, "the closed tab's tuning stopped")
     assert tp.tunes_cancelled == 2
     wait_until(lambda: _tune_threads() == 0, 10, "no tuning thread left")
+
+
+def test_worst_case_search_and_load(dash) -> None:
+    with tab(dash) as (client, app):
+        wp = app.worst
+        app.model.set_timing(t_final=2.0)
+        wp.budget.value = 10
+        wp.radius.value = 5.0
+        _click(client, wp.start_button)
+        wait_until(lambda: wp.done == 1, 120, "the worst-case search")
+        res = wp.result
+        assert "search (DE)" in wp.status.content and "uniform random" in wp.status.content
+        assert "T_r (42) = 0.7443" in wp.status.content
+        assert all(sum(v * v for v in c.xi0) ** 0.5 <= 5.0 * (1 + 1e-12) for c in res.search_cases + res.baseline_cases)
+        assert not wp.load.disabled
+        _click(client, wp.load)
+        wait_until(lambda: app.model.base.name == "vdp-test1-worst", 20, "the worst case loaded")
+        worst = max((res.search, res.baseline), key=lambda c: c.score)
+        assert tuple(app.model.base.runs[0].x0) == worst.x0

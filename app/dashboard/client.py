@@ -22,7 +22,7 @@ from ftsmc.core.trace import Trace
 
 from ftsmc.app.dashboard.tour import learn
 from ftsmc.app.dashboard.panels.explore import ExplorePanel
-from ftsmc.app.dashboard.panels.tune import TunePanel
+from ftsmc.app.dashboard.panels.tune import TunePanel, WorstPanel
 from ftsmc.app.dashboard.panels.files import ExportPanel
 from ftsmc.app.dashboard.panels.gains import GainsPanel
 from ftsmc.app.dashboard.panels.live import LivePanel
@@ -161,6 +161,7 @@ class ClientApp:
         with self.explore_tab:
             self.explore = ExplorePanel(gui, self, self.client.scene)
             self.tune = TunePanel(gui, self)
+            self.worst = WorstPanel(gui, self)
         self.plots.dock_right()
         self.plots.set_width(PLOTS_WIDTH)
 
@@ -293,6 +294,7 @@ class ClientApp:
             self._ensure_scene(m.base)
             self.explore.scenario_replaced()
             self.tune.scenario_replaced()
+            self.worst.scenario_replaced()
             self.warn("")
             if simulate:
                 sc = m.to_scenario(for_ui=True)
@@ -474,6 +476,7 @@ class ClientApp:
         self._closed = True
         self.explore.close()
         self.tune.close()
+        self.worst.close()
         self.live.close()
         self.worker.close()
         self.playback_panel.close()

@@ -24,6 +24,8 @@ from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import Cancelled
 from ftsmc.core.tune import DEFAULT_GAINS, MAX_BUDGET, MIN_BUDGET, TuneResult, parse_constraint, parse_gain, tune
 
+from ftsmc.app.worst import WorstResult, case_scenario, explain, run_worst
+
 if TYPE_CHECKING:
     from ftsmc.app.dashboard.client import ClientApp
 
@@ -181,6 +183,144 @@ class TunePanel:
         self.result = None
         self.apply.disabled = True
         self._say("")
+
+    def _say(self, message: str, error: bool = False) -> None:
+        self.status.content = f"<span style='color:#cf222e'>{html.escape(message)}</span>" if error else message
+
+
+class WorstPanel:
+    """``ftsmc worst`` on the tab's scenario: radius, budget, seed; the search against the random
+    baseline; *Load worst case* opens the worst case as a scenario (it appears among the presets)."""
+
+    def __init__(self, gui: viser.GuiApi, app: "ClientApp") -> None:
+        self._app = app
+        self._lock = threading.Lock()
+        self._job = 0
+        self._cancel: threading.Event | None = None
+        self._thread: threading.Thread | None = None
+        self._closed = False
+        self.result: WorstResult | None = None
+        self.done = self.cancelled = 0
+        with gui.add_folder("Worst case of the bound (ftsmc worst)", expand_by_default=False):
+            gui.add_markdown("Search x(0) with |xi(0)| <= R and the disturbance's amplitude and frequency inside "
+                             "Theorem 1's assumption (max |D'| below Proposition 1's limit) for the longest reaching "
+                             "and settling times against T_r (42) and T (47); the same number of random cases is "
+                             "the baseline. The first run of the scenario is used.")
+            self.radius = gui.add_number("Radius R", 10.0, min=1e-6, step=0.1)
+            self.budget = gui.add_number("Cases", 100, min=10, max=100_000, step=1)
+            self.seed = gui.add_number("Search seed", 0, step=1)
+            self.start_button = gui.add_button("Search worst case", icon=viser.Icon.SEARCH)
+            self.stop = gui.add_button("Cancel search", icon=viser.Icon.PLAYER_STOP, disabled=True)
+            self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
+            self.status = gui.add_markdown("")
+            self.load = gui.add_button("Load worst case", icon=viser.Icon.FILE_IMPORT, disabled=True)
+        self.start_button.on_click(lambda _: self.start())
+        self.stop.on_click(lambda _: self.cancel())
+        self.load.on_click(lambda _: self.load_worst())
+
+    def start(self) -> None:
+        if self._closed:
+            return
+        try:
+            sc = self._app.current_scenario()
+            radius, budget, seed = float(self.radius.value), int(self.budget.value), int(self.seed.value)
+        except (ScenarioError, ValueError) as exc:
+            self._say(f"Not started: {exc}", error=True)
+            return
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+            self._job += 1
+            job = self._job
+            cancel = threading.Event()
+            self._cancel = cancel
+        self.result = None
+        self.load.disabled = True
+        self.stop.disabled = False
+        self.progress.value = 0.0
+        self.progress.visible = True
+        self._say("Searching…")
+        t = threading.Thread(target=self._work, args=(job, sc, radius, budget, seed, cancel), daemon=True,
+                             name=f"ftsmc-tune-worst-{self._app.client.client_id}")
+        self._thread = t
+        t.start()
+
+    def _work(self, job, sc, radius, budget, seed, cancel: threading.Event) -> None:
+        done = {"search": 0, "baseline": 0}
+
+        def progress(phase: str, n: int, total: int) -> None:
+            done[phase] = n
+            if not cancel.is_set():
+                self.progress.value = 100.0 * (done["search"] + done["baseline"]) / (2 * budget)
+
+        try:
+            res = run_worst(sc, radius=radius, budget=budget, seed=seed, progress=progress, cancel=cancel.is_set)
+        except Cancelled:
+            with self._lock:
+                self.cancelled += 1
+            if job == self._job and not self._closed:
+                self._finish("Search cancelled.")
+            return
+        except ScenarioError as exc:
+            if job == self._job and not self._closed:
+                self._finish(f"Not searched: {exc}", error=True)
+            return
+        if cancel.is_set() or job != self._job or self._closed:
+            return
+        self.result = res
+        self.load.disabled = False
+        self._finish(self.report(res))
+        self.done += 1
+
+    @staticmethod
+    def report(res: WorstResult) -> str:
+        """The search against the baseline as an HTML table (numbers only: nothing typed is echoed)."""
+
+        def t(xs) -> str:
+            return " / ".join("never" if not math.isfinite(v) else f"{v:.4g}" for v in xs)
+
+        rows = "".join(
+            f"<tr><td>{name}</td><td>{len(cases)}</td><td>{t(c.reaching)}</td><td>{t(c.settling)}</td>"
+            f"<td>{' / '.join(f'{v:.4g}' for v in c.x0)}</td></tr>"
+            for name, c, cases in (("search (DE)", res.search, res.search_cases),
+                                   ("uniform random", res.baseline, res.baseline_cases)))
+        worst = max((res.search, res.baseline), key=lambda c: c.score)
+        why = explain(res, worst)
+        return (f"T_r (42) = {t(res.bound_reaching)} s, T (47) = {t(res.bound_total)} s"
+                + (f"; max |D'| < D1 = {t(res.d1)}" if res.disturbed else "")
+                + "<table><tr><th>method</th><th>cases</th><th>T_reach</th><th>T_settle</th><th>x0</th></tr>"
+                + rows + "</table>"
+                + (html.escape("Exceeds: " + "; ".join(why)) if why else "No case exceeded T_r or T."))
+
+    def load_worst(self) -> None:
+        res = self.result
+        if res is None or self._closed:
+            return
+        worst = max((res.search, res.baseline), key=lambda c: c.score)
+        sc = case_scenario(res, worst)
+        self._app.apply_uploaded(sc, f"{sc.name}.json")
+
+    def _finish(self, message: str, error: bool = False) -> None:
+        self.progress.visible = False
+        self.stop.disabled = True
+        self._say(message, error)
+
+    def cancel(self) -> None:
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+
+    @property
+    def running(self) -> bool:
+        t = self._thread
+        return t is not None and t.is_alive()
+
+    def close(self) -> None:
+        self._closed = True
+        self.cancel()
+
+    def scenario_replaced(self) -> None:
+        self.cancel()
 
     def _say(self, message: str, error: bool = False) -> None:
         self.status.content = f"<span style='color:#cf222e'>{html.escape(message)}</span>" if error else message
