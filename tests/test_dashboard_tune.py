@@ -100,3 +100,24 @@ def test_worst_case_search_and_load(dash) -> None:
         wait_until(lambda: app.model.base.name == "vdp-test1-worst", 20, "the worst case loaded")
         worst = max((res.search, res.baseline), key=lambda c: c.score)
         assert tuple(app.model.base.runs[0].x0) == worst.x0
+
+
+def test_front_and_apply_a_point(dash) -> None:
+    with tab(dash) as (client, app):
+        tp = app.tune
+        app.model.set_timing(t_final=2.0)
+        tp.run.value = "NFNTSMC"
+        tp.constraints.value = ""
+        tp.second.value = "max_abs_u"
+        tp.gains.value = "alpha2=2:6,beta2=2:6"
+        tp.budget.value = 16
+        _click(client, tp.start_button)
+        wait_until(lambda: tp.tunes_done == 1, 120, "the front")
+        front = tp.front
+        assert front is not None and len(front.front) >= 2 and len(tp.point.options) == len(front.front)
+        assert any("own gains" in (t.name or "") for t in tp.plot.figure.data)
+        tp.point.value = tp.point.options[1]
+        _click(client, tp.apply)
+        want = front.front[1].gains
+        wait_until(lambda: app.gains_panel.sliders[("alpha2", 0)].value == want["alpha2"]
+                   and app.gains_panel.sliders[("beta2", 0)].value == want["beta2"], 10, "the point applied")

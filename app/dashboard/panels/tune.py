@@ -22,7 +22,11 @@ import viser
 from ftsmc.core.batch import METRIC_NAMES
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import Cancelled
-from ftsmc.core.tune import DEFAULT_GAINS, MAX_BUDGET, MIN_BUDGET, TuneResult, parse_constraint, parse_gain, tune
+from ftsmc.core.tune import (
+    DEFAULT_GAINS, MAX_BUDGET, MIN_BUDGET, ParetoResult, TuneResult, parse_constraint, parse_gain, pareto, tune,
+)
+
+from ftsmc.app.tune import front_figure
 
 from ftsmc.app.worst import WorstResult, case_scenario, explain, run_worst
 
@@ -31,6 +35,8 @@ if TYPE_CHECKING:
 
 #: Seconds between two redraws of the convergence plot.
 PLOT_EVERY = 0.3
+#: The "second metric" choice that means: one objective (differential evolution), no front.
+NO_FRONT = "(none: one objective)"
 
 
 def convergence_figure(history: list[tuple[int, float]], objective: str, budget: int) -> go.Figure:
@@ -54,12 +60,15 @@ class TunePanel:
         self._thread: threading.Thread | None = None
         self._closed = False
         self.result: TuneResult | None = None
+        self.front: ParetoResult | None = None
         self.tunes_done = self.tunes_cancelled = 0
         with gui.add_folder("Tune gains (ftsmc tune)", expand_by_default=False):
             gui.add_markdown("Minimize the worst value of a metric subject to constraints, by differential "
                              "evolution over the chosen gains (docs/tuning.md).")
             self.run = gui.add_dropdown("Tune run", [r.label for r in app.model.base.runs])
             self.objective = gui.add_dropdown("Minimize", list(METRIC_NAMES), initial_value="settling_time")
+            self.second = gui.add_dropdown("Front against", [NO_FRONT] + list(METRIC_NAMES), initial_value=NO_FRONT,
+                                           hint="a second metric: the Pareto front of both (NSGA-II, pymoo)")
             self.constraints = gui.add_text("Subject to", "max_abs_u<=300", hint="NAME<=VALUE or NAME>=VALUE, comma separated")
             self.gains = gui.add_text("Gains", ",".join(DEFAULT_GAINS), hint="comma separated; NAME=LO:HI sets a range")
             self.budget = gui.add_number("Budget", 200, min=MIN_BUDGET, max=MAX_BUDGET, step=1)
@@ -69,6 +78,7 @@ class TunePanel:
             self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
             self.status = gui.add_markdown("")
             self.plot = gui.add_plotly(go.Figure(), aspect=0.6)
+            self.point = gui.add_dropdown("Front point", ["-"], disabled=True)
             self.apply = gui.add_button("Apply best", icon=viser.Icon.CHECK, disabled=True)
         self.start_button.on_click(lambda _: self.start())
         self.stop.on_click(lambda _: self.cancel())
@@ -83,6 +93,9 @@ class TunePanel:
             labels = [r.label for r in sc.runs]
             run = labels.index(self.run.value) if self.run.value in labels else 0
             objective = str(self.objective.value)
+            second = None if self.second.value == NO_FRONT else str(self.second.value)
+            if second == objective:
+                raise ScenarioError("Front against: choose a metric other than the one minimized")
             cons = [parse_constraint(c, sc, run) for c in str(self.constraints.value).split(",") if c.strip()]
             gains = [parse_gain(g, sc) for g in str(self.gains.value).split(",") if g.strip()] or None
             budget = int(self.budget.value)
@@ -98,17 +111,20 @@ class TunePanel:
             cancel = threading.Event()
             self._cancel = cancel
         self.result = None
+        self.front = None
         self.apply.disabled = True
+        self.point.disabled = True
         self.stop.disabled = False
         self.progress.value = 0.0
         self.progress.visible = True
         self._say(f"Tuning {html.escape(', '.join(g.name for g in gains) if gains else ', '.join(DEFAULT_GAINS))}…")
-        t = threading.Thread(target=self._work, args=(job, sc, run, objective, cons, gains, budget, seed, cancel),
+        t = threading.Thread(target=self._work, args=(job, sc, run, objective, cons, gains, budget, seed, cancel, second),
                              daemon=True, name=f"ftsmc-tune-{self._app.client.client_id}")
         self._thread = t
         t.start()
 
-    def _work(self, job, sc, run, objective, cons, gains, budget, seed, cancel: threading.Event) -> None:
+    def _work(self, job, sc, run, objective, cons, gains, budget, seed, cancel: threading.Event,
+              second: str | None = None) -> None:
         history: list[tuple[int, float]] = []
         last = [0.0]
 
@@ -122,8 +138,14 @@ class TunePanel:
             self.plot.figure = convergence_figure(history, objective, total)
 
         try:
-            res = tune(sc, objective, constraints=cons, gains=gains, run=run, budget=budget, seed=seed,
-                       progress=progress, cancel=cancel.is_set)
+            if second is not None:
+                front = pareto(sc, [objective, second], constraints=cons, gains=gains, run=run, budget=budget,
+                               seed=seed, cancel=cancel.is_set,
+                               progress=lambda done, total: None if cancel.is_set() else
+                               setattr(self.progress, "value", 100.0 * done / max(total, 1)))
+            else:
+                res = tune(sc, objective, constraints=cons, gains=gains, run=run, budget=budget, seed=seed,
+                           progress=progress, cancel=cancel.is_set)
         except Cancelled:
             with self._lock:
                 self.tunes_cancelled += 1
@@ -136,6 +158,9 @@ class TunePanel:
             return
         if cancel.is_set() or job != self._job or self._closed:
             return
+        if second is not None:
+            self._show_front(front, sc.name)
+            return
         self.result = res
         self.plot.figure = convergence_figure(res.history, objective, budget)
         if res.feasible:
@@ -147,14 +172,40 @@ class TunePanel:
             self._finish(f"Infeasible: {res.message}", error=True)
         self.tunes_done += 1
 
+    def _show_front(self, front: ParetoResult, name: str) -> None:
+        if not front.front:
+            self._finish("Infeasible: no candidate met every constraint (or settled)", error=True)
+            self.tunes_done += 1
+            return
+        self.front = front
+        self.plot.figure = front_figure(front, name)
+        m1, m2 = front.objectives
+        self.point.options = [f"{i}: {m1} {p.objectives[0]:.4g}, {m2} {p.objectives[1]:.4g}"
+                              for i, p in enumerate(front.front)]
+        self.point.value = self.point.options[0]
+        self.point.disabled = False
+        self.apply.disabled = False
+        self._finish(f"{front.evaluations} candidates in {front.elapsed:.1f} s: {len(front.front)} front points "
+                     "(the star: the scenario's own gains); choose one and Apply.")
+        self.tunes_done += 1
+
     def _finish(self, message: str, error: bool = False) -> None:
         self.progress.visible = False
         self.stop.disabled = True
         self._say(message, error)
 
     def apply_best(self) -> None:
+        """Apply the best tuned gains, or the chosen front point's."""
+        if self._closed:
+            return
+        if self.front is not None:
+            i = int(str(self.point.value).split(":", 1)[0])
+            gains = dict(self.front.front[i].gains)
+            self._app.load_gains(gains)
+            self._say(f"Applied front point {i}: " + html.escape(", ".join(f"{k} = {v:.6g}" for k, v in gains.items())))
+            return
         res = self.result
-        if res is None or not res.feasible or self._closed:
+        if res is None or not res.feasible:
             return
         self._app.load_gains(dict(res.gains))
         self._say("Applied: " + html.escape(", ".join(f"{k} = {v:.6g}" for k, v in res.gains.items())))
@@ -181,7 +232,9 @@ class TunePanel:
         if list(self.run.options) != labels:
             self.run.options = labels
         self.result = None
+        self.front = None
         self.apply.disabled = True
+        self.point.disabled = True
         self._say("")
 
     def _say(self, message: str, error: bool = False) -> None:
