@@ -359,7 +359,7 @@ def cmd_dt_study(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         st = ts_study(sc, grid, run_index=labels.index(args.run) if args.run else 0, on_done=lambda: bar.update(1))
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"dt-study-{sc.name}"
-    write_text_atomic(out_dir / f"{stem}.csv", st.to_csv())
+    write_text_atomic(out_dir / f"{stem}.csv", st.csv_text())
     write_text_atomic(out_dir / f"{stem}.html", figure_html(study_figure(st), f"Ts study of {sc.name}"))
     out.write("\n".join(summary_lines(st)) + f"\nwrote {out_dir / stem}.csv and .html\n")
     n_bad = sum(s != "ok" for s in st.status)

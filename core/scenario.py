@@ -471,11 +471,11 @@ def _real_loop(f: Any, nc: int, dt: float, t_final: float) -> RealLoop:
     """The checks across fields: Ts a multiple of dt, the delay within the run, one limit per channel."""
     n_ts = 1
     if f.ts is not None:
+        if f.ts > t_final:  # first: a huge ts would overflow the multiple's check
+            raise _fail("loop.ts", f.ts, f"ts <= t_final ({t_final:g})")
         n = f.ts / dt
         if n < 1.0 - 1e-9 or abs(n - round(n)) > 1e-6 * n:
             raise _fail("loop.ts", f.ts, f"an integer multiple of dt ({dt:g} s)")
-        if f.ts > t_final:
-            raise _fail("loop.ts", f.ts, f"ts <= t_final ({t_final:g})")
         n_ts = int(round(n))
     budget = min(MAX_DELAY, int(round(t_final / dt)) // n_ts)
     if f.delay > budget:

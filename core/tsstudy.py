@@ -93,7 +93,8 @@ class TsStudy:
         bad = [ts for ts, st in zip(self.ts, self.status) if st != "ok"]
         return float(min(bad)) if bad else math.nan
 
-    def to_csv(self) -> str:
+    def csv_text(self) -> str:
+        """The study as CSV text (one row per Ts; empty cells for NaN), for a caller to write."""
         nc = self.s_ss.shape[1]
         buf = io.StringIO()
         w = csv.writer(buf, lineterminator="\n")
