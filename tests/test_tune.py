@@ -155,3 +155,12 @@ def test_bad_pareto_exits_2(tmp_path, extra, needle):
     code, out, err = cli("tune", "vdp-test1", "--t-final", "2", "--budget", "16", *extra, "--out", str(tmp_path / "f"))
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "f").exists()
+
+
+def test_same_result_on_a_dask_cluster(tmp_path, dask_cluster):
+    a, fa = tune_json(tmp_path, "--seed", "4", "--subject-to", "max_abs_u<=2000", name="threads.json")
+    b, fb = tune_json(tmp_path, "--seed", "4", "--subject-to", "max_abs_u<=2000",
+                      "--scheduler", dask_cluster.scheduler.address, name="dask.json")
+    assert b["scheduler"] == dask_cluster.scheduler.address
+    assert (a["gains"], a["objective"], a["history"]) == (b["gains"], b["objective"], b["history"])
+    assert fa.read_text() == fb.read_text()

@@ -85,3 +85,10 @@ def test_bad_input_exits_2(tmp_path, extra, needle):
     code, out, err = cli("worst", "vdp-test3", "--t-final", "2", *extra, "--out", str(tmp_path / "w.json"))
     assert code == 2 and needle in err and len(err.strip().splitlines()) == 1
     assert not (tmp_path / "w.json").exists()
+
+
+def test_same_seed_same_worst_case():
+    sc = apply_overrides(load_preset("vdp-test3"), ["t_final=2"])
+    a = run_worst(sc, radius=10.0, budget=12, seed=5)
+    b = run_worst(sc, radius=10.0, budget=12, seed=5)
+    assert a.search == b.search and a.baseline == b.baseline and a.history == b.history
