@@ -91,4 +91,5 @@ def test_same_seed_same_worst_case():
     sc = apply_overrides(load_preset("vdp-test3"), ["t_final=2"])
     a = run_worst(sc, radius=10.0, budget=12, seed=5)
     b = run_worst(sc, radius=10.0, budget=12, seed=5)
-    assert a.search == b.search and a.baseline == b.baseline and a.history == b.history
+    # repr: NaN ("never") is not == NaN, but its text is the same
+    assert repr(a.search) == repr(b.search) and repr(a.baseline) == repr(b.baseline) and a.history == b.history
