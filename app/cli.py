@@ -532,8 +532,8 @@ def cmd_tune(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         out.write(f"  preset's gains: {args.minimize} = {_fmt(res.preset_objective)}"
                   f"{'' if res.preset_feasible else ' (infeasible)'}\n")
         if res.feasible:
-            out.write(f"  tuned: {args.minimize} = {_fmt(res.objective)}; "
-                      + ", ".join(f"{k} = {_fmt(v)}" for k, v in res.worst.items()) + "\n")
+            out.write(f"  tuned: {args.minimize} = {_fmt(res.objective)}"
+                      + "".join(f"; {k}: {_fmt(v)}" for k, v in res.worst.items()) + "\n")
             out.write("  gains: " + ", ".join(f"{k}={v!r}" for k, v in res.gains.items()) + "\n")
             out.write(f"wrote {dest} (ftsmc run {dest} reproduces these numbers)\n")
     if not res.feasible:

@@ -259,8 +259,15 @@ def explain(res: WorstResult, case: WorstCase) -> list[str]:
     if not over and case.status == "ok":
         return []
     sc = case_scenario(res, case)
-    tr = simulate(sc, sc.runs[0])
     why = []
+    from ftsmc.core.metrics import DWELL  # noqa: PLC0415
+
+    short = [c for c in over if sc.t_final - DWELL < max(res.bound_total[c], res.bound_reaching[c])]
+    if short:
+        why.append(f"the run is too short to measure it: a time counts only if {DWELL:g} s of the run follow it, "
+                   f"and t_final - {DWELL:g} = {sc.t_final - DWELL:.3g} s < T = {max(res.bound_total):.3g} s "
+                   "(a longer --t-final)")
+    tr = simulate(sc, sc.runs[0])
     if not tr.ok:
         return [f"the run diverged: {tr.message}"]
     from ftsmc.core.assumptions import assumption_checks, broken  # noqa: PLC0415
@@ -276,6 +283,9 @@ def explain(res: WorstResult, case: WorstCase) -> list[str]:
                 why.append(f"channel {c + 1}: the observer had not converged before T* (v > |D'| from "
                            f"{'never' if not math.isfinite(g) else f'{g:.3g} s'}; Theorem 2 needs T* < T_r = "
                            f"{res.bound_reaching[c]:.3g} s)")
+    if sc.plant.kind == "arm" and sc.options.disturbance_input == "torque" and res.disturbed:
+        why.append("on the arm the torque d enters as D = M(q)^-1 d, so max |d'| bounds the observer's |D'| only "
+                   "up to M^-1 and its change with q: the assumption is checked on d, not on D")
     if max(case.ddot + (0.0,)) >= min(res.d1):
         why.append("max |D'| is not below the observer's limit D1 (assumption of Theorem 1 violated)")
     if not why:
