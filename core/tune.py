@@ -261,7 +261,7 @@ def candidate_scenario(base: Scenario, run: int, gains: dict[str, float], x0s: S
 def verify(sc: Scenario, run_labels: Sequence[str], objective: str, constraints: Sequence[Constraint],
            *, scheduler: Any = None) -> tuple[bool, float, dict[str, float]]:
     """Simulate ``sc``'s runs again: (feasible, worst objective, worst constrained metrics)."""
-    res = run_batch(sc, [[]] * 1, runs=list(run_labels), scheduler=scheduler)
+    res = run_batch(sc, [[]], runs=list(run_labels), scheduler=scheduler)
     ok = bool((res.status == "ok").all())
 
     def worst(metric: str, op: str) -> float:
@@ -387,8 +387,7 @@ def tune(
     maxiter = budget // pop - 1
     lo = np.array([g.bounds[0] for g in ranges])
     hi = np.array([g.bounds[1] for g in ranges])
-    init = qmc.scale(qmc.LatinHypercube(d=n, seed=seed).random(pop), lo, hi) if n > 1 else \
-        lo + (hi - lo) * qmc.LatinHypercube(d=1, seed=seed).random(pop)
+    init = qmc.scale(qmc.LatinHypercube(d=n, seed=seed).random(pop), lo, hi)
 
     ev = _Evaluator(base, label, ranges, [objective], constraints, states, scheduler, cancel)
     best: dict[str, Any] = {"obj": math.inf, "x": None}
@@ -449,7 +448,6 @@ def tune(
                           message=f"the best candidate did not verify (objective {best['obj']!r} in the search, "
                                   f"{obj!r} rerun)", **common)
     return TuneResult(True, tuned, obj, worst, sc, elapsed=time.perf_counter() - t0, **common)
-
 
 
 @dataclass(frozen=True)
