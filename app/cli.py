@@ -592,6 +592,10 @@ def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     rows = []
     for name, case, n, t in (("search (DE)", res.search, len(res.search_cases), res.elapsed_search),
                              ("uniform random", res.baseline, len(res.baseline_cases), res.elapsed_baseline)):
+        if case.status != "ok":
+            rows.append([name, str(n), f"{t:.1f}", case.status, case.status, "-", "-", _fmt(list(case.x0)),
+                         f"{case.k:.3g} / {case.m:.3g}" if res.disturbed else "-"])
+            continue
         rows.append([name, str(n), f"{t:.1f}", never(case.reaching), never(case.settling),
                      never([b - r for b, r in zip(res.bound_reaching, case.reaching)]),
                      never([b - s for b, s in zip(res.bound_total, case.settling)]),

@@ -268,12 +268,14 @@ def explain(res: WorstResult, case: WorstCase) -> list[str]:
                    f"and t_final - {DWELL:g} = {sc.t_final - DWELL:.3g} s < T = {max(res.bound_total):.3g} s "
                    "(a longer --t-final)")
     tr = simulate(sc, sc.runs[0])
-    if not tr.ok:
-        return [f"the run diverged: {tr.message}"]
     from ftsmc.core.assumptions import assumption_checks, broken  # noqa: PLC0415
 
+    if not tr.ok:
+        why.append(f"the run diverged: {tr.message}")
     for a in broken(assumption_checks(sc, tr)):
         why.append(f"assumption broken ({a.name}): {a.text}")
+    if not tr.ok:
+        return why
     m = all_metrics(tr)
     gct = m.get("gain_condition_time")
     if sc.runs[0].observer and gct is not None:
