@@ -93,3 +93,14 @@ def test_same_seed_same_worst_case():
     b = run_worst(sc, radius=10.0, budget=12, seed=5)
     # repr: NaN ("never") is not == NaN, but its text is the same
     assert repr(a.search) == repr(b.search) and repr(a.baseline) == repr(b.baseline) and a.history == b.history
+
+
+def test_a_diverged_worst_case_names_the_sample_time_assumption():
+    from ftsmc.app.worst import explain
+
+    sc = apply_overrides(load_preset("vdp-test3"), ["t_final=1.5"])
+    res = run_worst(sc, radius=1000.0, budget=10, seed=0)
+    assert res.search.status == "diverged" and res.search.score >= 1e6
+    why = explain(res, res.search)
+    assert why[0].startswith("the run is too short") or why[0].startswith("the run diverged")
+    assert any("sample time" in w and "overshoots" in w for w in why)
