@@ -164,3 +164,14 @@ def test_same_result_on_a_dask_cluster(tmp_path, dask_cluster):
     assert b["scheduler"] == dask_cluster.scheduler.address
     assert (a["gains"], a["objective"], a["history"]) == (b["gains"], b["objective"], b["history"])
     assert fa.read_text() == fb.read_text()
+
+
+def test_pareto_same_seed_same_front(tmp_path):
+    texts = []
+    for name in ("a", "b"):
+        code, out, err = cli("tune", "vdp-test1", "--t-final", "2", "--pareto", "settling_time,max_abs_u",
+                             "--gains", "alpha2=2:6,beta2=2:6", "--budget", "16", "--seed", "3",
+                             "--out", str(tmp_path / name))
+        assert code == 0, err
+        texts.append((tmp_path / name / "front-vdp-test1.csv").read_text())
+    assert texts[0] == texts[1]
