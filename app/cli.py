@@ -397,7 +397,7 @@ def cmd_dt_study(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         st = ts_study(sc, grid, run_index=labels.index(args.run) if args.run else 0, on_done=lambda: bar.update(1))
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"dt-study-{safe_name(sc.name)}"
-    write_text_atomic(out_dir / f"{stem}.csv", st.to_csv())
+    write_text_atomic(out_dir / f"{stem}.csv", st.csv_text())
     write_text_atomic(out_dir / f"{stem}.html", figure_html(study_figure(st), f"Ts study of {sc.name}"))
     out.write("\n".join(summary_lines(st)) + f"\nwrote {out_dir / stem}.csv and .html\n")
     n_bad = sum(s != "ok" for s in st.status)
@@ -570,8 +570,8 @@ def cmd_tune(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         out.write(f"  preset's gains: {args.minimize} = {_fmt(res.preset_objective)}"
                   f"{'' if res.preset_feasible else ' (infeasible)'}\n")
         if res.feasible:
-            out.write(f"  tuned: {args.minimize} = {_fmt(res.objective)}; "
-                      + ", ".join(f"{k} = {_fmt(v)}" for k, v in res.worst.items()) + "\n")
+            out.write(f"  tuned: {args.minimize} = {_fmt(res.objective)}"
+                      + "".join(f"; {k}: {_fmt(v)}" for k, v in res.worst.items()) + "\n")
             out.write("  gains: " + ", ".join(f"{k}={v!r}" for k, v in res.gains.items()) + "\n")
             out.write(f"wrote {dest} (ftsmc run {dest} reproduces these numbers)\n")
     if not res.feasible:
@@ -630,6 +630,10 @@ def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     rows = []
     for name, case, n, t in (("search (DE)", res.search, len(res.search_cases), res.elapsed_search),
                              ("uniform random", res.baseline, len(res.baseline_cases), res.elapsed_baseline)):
+        if case.status != "ok":
+            rows.append([name, str(n), f"{t:.1f}", case.status, case.status, "-", "-", _fmt(list(case.x0)),
+                         f"{case.k:.3g} / {case.m:.3g}" if res.disturbed else "-"])
+            continue
         rows.append([name, str(n), f"{t:.1f}", never(case.reaching), never(case.settling),
                      never([b - r for b, r in zip(res.bound_reaching, case.reaching)]),
                      never([b - s for b, s in zip(res.bound_total, case.settling)]),

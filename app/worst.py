@@ -128,6 +128,7 @@ def run_worst(
     seed: int = 0,
     scheduler: Any = None,
     progress: Callable[[str, int, int], None] | None = None,
+    cancel: Callable[[], bool] | None = None,
 ) -> WorstResult:
     """Search and sample the worst initial state and disturbance of ``sc``'s first run (module docstring)."""
     from scipy.optimize import differential_evolution  # noqa: PLC0415
@@ -175,7 +176,7 @@ def run_worst(
 
     def score_batch(zs: list[np.ndarray]) -> list[WorstCase]:
         decoded = [case_assignments(z) for z in zs]
-        res = run_batch(sc, [d[4] for d in decoded], runs=[0], scheduler=scheduler)
+        res = run_batch(sc, [d[4] for d in decoded], runs=[0], scheduler=scheduler, cancel=cancel)
         reach, settle = res.value("reaching_time", 0), res.value("settling_time", 0)
         out = []
         for i, (x0, k, m, ddot, assign) in enumerate(decoded):
@@ -258,14 +259,23 @@ def explain(res: WorstResult, case: WorstCase) -> list[str]:
     if not over and case.status == "ok":
         return []
     sc = case_scenario(res, case)
-    tr = simulate(sc, sc.runs[0])
     why = []
-    if not tr.ok:
-        return [f"the run diverged: {tr.message}"]
+    from ftsmc.core.metrics import DWELL  # noqa: PLC0415
+
+    short = [c for c in over if sc.t_final - DWELL < max(res.bound_total[c], res.bound_reaching[c])]
+    if short:
+        why.append(f"the run is too short to measure it: a time counts only if {DWELL:g} s of the run follow it, "
+                   f"and t_final - {DWELL:g} = {sc.t_final - DWELL:.3g} s < T = {max(res.bound_total):.3g} s "
+                   "(a longer --t-final)")
+    tr = simulate(sc, sc.runs[0])
     from ftsmc.core.assumptions import assumption_checks, broken  # noqa: PLC0415
 
+    if not tr.ok:
+        why.append(f"the run diverged: {tr.message}")
     for a in broken(assumption_checks(sc, tr)):
         why.append(f"assumption broken ({a.name}): {a.text}")
+    if not tr.ok:
+        return why
     m = all_metrics(tr)
     gct = m.get("gain_condition_time")
     if sc.runs[0].observer and gct is not None:
@@ -275,6 +285,9 @@ def explain(res: WorstResult, case: WorstCase) -> list[str]:
                 why.append(f"channel {c + 1}: the observer had not converged before T* (v > |D'| from "
                            f"{'never' if not math.isfinite(g) else f'{g:.3g} s'}; Theorem 2 needs T* < T_r = "
                            f"{res.bound_reaching[c]:.3g} s)")
+    if sc.plant.kind == "arm" and sc.options.disturbance_input == "torque" and res.disturbed:
+        why.append("on the arm the torque d enters as D = M(q)^-1 d, so max |d'| bounds the observer's |D'| only "
+                   "up to M^-1 and its change with q: the assumption is checked on d, not on D")
     if max(case.ddot + (0.0,)) >= min(res.d1):
         why.append("max |D'| is not below the observer's limit D1 (assumption of Theorem 1 violated)")
     if not why:
