@@ -53,6 +53,18 @@ def _ratio(sc: Scenario, controller: str, c: int):
     return lambda s: float(reaching(ctrl, s, G, c, printed)) / s
 
 
+def _last_safe(overshoots, *, safe: float, unsafe: float) -> float:
+    """10**e at the boundary between the exponents e of |s| where one held sample does not
+    overshoot 0 and where it does, by 60 bisections from ``safe`` towards ``unsafe`` (the safe side)."""
+    for _ in range(60):
+        mid = 0.5 * (safe + unsafe)
+        if overshoots(mid):
+            unsafe = mid
+        else:
+            safe = mid
+    return 10.0**safe
+
+
 def reaching_band(sc: Scenario, controller: str, c: int = 0, ts: float | None = None) -> float:
     """The |s| below which one sample of the held reaching law overshoots 0: Ts r(s) / s = 2.
 
@@ -61,36 +73,22 @@ def reaching_band(sc: Scenario, controller: str, c: int = 0, ts: float | None = 
     """
     ts = sc.ts if ts is None else ts
     _r_over_s = _ratio(sc, controller, c)
-    lo, hi = -300.0, 0.0
-    if ts * _r_over_s(10.0**lo) < 2.0:
+    if ts * _r_over_s(1e-300) < 2.0:
         return 0.0
     if ts * _r_over_s(1.0) > 2.0:
         return 1.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if ts * _r_over_s(10.0**mid) > 2.0:
-            lo = mid
-        else:
-            hi = mid
-    return 10.0**hi
+    return _last_safe(lambda e: ts * _r_over_s(10.0**e) > 2.0, safe=0.0, unsafe=-300.0)
 
 
 def overshoot_limit(sc: Scenario, controller: str, c: int = 0, ts: float | None = None) -> float:
     """The |s| above 1 beyond which one held sample overshoots 0 (inf when none below 1e12)."""
     ts = sc.ts if ts is None else ts
     _r_over_s = _ratio(sc, controller, c)
-    lo, hi = 0.0, 12.0
-    if ts * _r_over_s(10.0**hi) < 2.0:
+    if ts * _r_over_s(1e12) < 2.0:
         return math.inf
     if ts * _r_over_s(1.0) > 2.0:
         return 1.0
-    for _ in range(60):
-        mid = 0.5 * (lo + hi)
-        if ts * _r_over_s(10.0**mid) > 2.0:
-            hi = mid
-        else:
-            lo = mid
-    return 10.0**lo
+    return _last_safe(lambda e: ts * _r_over_s(10.0**e) > 2.0, safe=0.0, unsafe=12.0)
 
 
 def _joints(values: tuple[float, ...] | list[float], unit: str, nc: int) -> str:
