@@ -7,6 +7,7 @@ import time
 
 import pytest
 
+from ftsmc.app.text import escape_text
 from ftsmc.app.dashboard.panels.tune import convergence_figure
 
 from dash_tabs import served, tab, wait_until
@@ -62,7 +63,7 @@ def test_bad_constraint_is_one_line_and_nothing_runs(dash) -> None:
         tp.constraints.value = "max_abs_u<300"
         _click(client, tp.start_button)
         wait_until(lambda: "Not started" in tp.status.content, 10, "the refusal")
-        assert "expected NAME&lt;=VALUE" in tp.status.content and not tp.running
+        assert escape_text("expected NAME<=VALUE") in tp.status.content and not tp.running
 
 
 def test_cancel_and_tab_close_stop_the_tuning(dash) -> None:

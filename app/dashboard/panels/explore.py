@@ -25,6 +25,7 @@ from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map
 from ftsmc.core.scenario import GAIN_NAMES, ScenarioError
 from ftsmc.core.simulate import Cancelled
 
+from ftsmc.app.dashboard.panels.jobs import JobPanel
 from ftsmc.app.dashboard.model.ranges import RANGES
 from ftsmc.app.text import escape_text
 from ftsmc.app.dashboard.runtime.fairshare import FAIR_SHARE
@@ -81,21 +82,17 @@ def default_range(name: str, value: float) -> tuple[float, float]:
     return float(round(lo, 6)), float(round(hi, 6))
 
 
-class ExplorePanel:
+class ExplorePanel(JobPanel):
     """The controls, the heatmap and the 3D field of one tab's map."""
 
     def __init__(self, gui: viser.GuiApi, app: "ClientApp", scene: viser.SceneApi) -> None:
         self._gui = gui
         self._app = app
-        self._lock = threading.Lock()
-        self._job = 0
-        self._cancel: threading.Event | None = None
-        self._thread: threading.Thread | None = None
+        self._init_job()
         self.result: MapResult | None = None
         self.maps_started = 0
         self.maps_done = 0
         self.maps_cancelled = 0
-        self._closed = False
         channels = app.model.channels
         gui.add_markdown("Map a metric over two gains of this scenario. Click a bar of the 3D height field to "
                          "load its gains; the orange sphere marks the current gains.")
@@ -172,22 +169,10 @@ class ExplorePanel:
             self._say(f"Not started: {exc}", error=True)
             return
         run = [r.label for r in sc.runs].index(self.run.value) if self.run.value in [r.label for r in sc.runs] else 0
-        with self._lock:
-            if self._cancel is not None:
-                self._cancel.set()
-            self._job += 1
-            job = self._job
-            cancel = threading.Event()
-            self._cancel = cancel
-            self.maps_started += 1
-        self.stop.disabled = False
-        self.progress.value = 0.0
-        self.progress.visible = True
+        job, cancel = self._begin()
+        self.maps_started += 1
         self._say(f"Mapping {x.n} × {y.n} cells of {escape_text(sc.runs[run].label)}…")
-        t = threading.Thread(target=self._work, args=(job, sc, x, y, run, cancel), daemon=True,
-                             name=f"ftsmc-map-{self._app.client.client_id}")
-        self._thread = t
-        t.start()
+        self._launch(self._work, (job, sc, x, y, run, cancel), f"ftsmc-map-{self._app.client.client_id}")
 
     def _work(self, job, sc, x, y, run, cancel: threading.Event) -> None:
         last = [0.0]
@@ -207,14 +192,14 @@ class ExplorePanel:
         except Cancelled:
             with self._lock:
                 self.maps_cancelled += 1
-            if job == self._job and not self._closed:
+            if self._is_current(job):
                 self._finish("Map cancelled.")
             return
         except ScenarioError as exc:
-            if job == self._job and not self._closed:
+            if self._is_current(job):
                 self._finish(f"Not drawn: {exc}", error=True)
             return
-        if cancel.is_set() or job != self._job or self._closed:
+        if cancel.is_set() or not self._is_current(job):
             return
         self.result = res
         self._redraw()
@@ -224,25 +209,9 @@ class ExplorePanel:
                      + (f" · {diverged} diverged" if diverged else ""))
         self.maps_done += 1
 
-    def _finish(self, message: str, error: bool = False) -> None:
-        self.progress.visible = False
-        self.stop.disabled = True
-        self._say(message, error)
-
-    def cancel(self) -> None:
-        with self._lock:
-            if self._cancel is not None:
-                self._cancel.set()
-
-    @property
-    def running(self) -> bool:
-        t = self._thread
-        return t is not None and t.is_alive()
-
     def close(self) -> None:
-        """The tab closed: stop the running map and drop the 3D nodes' callbacks."""
-        self._closed = True
-        self.cancel()
+        """The tab closed: stop the running map and give up its share of the cores."""
+        super().close()
         FAIR_SHARE.forget(self)
 
     # -- drawing ----------------------------------------------------------------------------
@@ -307,5 +276,3 @@ class ExplorePanel:
         self._reset_ranges()
         self._say("")
 
-    def _say(self, message: str, error: bool = False) -> None:
-        self.status.content = f"<span style='color:#cf222e'>{escape_text(message)}</span>" if error else message

@@ -10,7 +10,6 @@ latency). *Apply best* loads the tuned gains into the sliders and simulates them
 
 from __future__ import annotations
 
-import html
 import math
 import threading
 import time
@@ -26,6 +25,8 @@ from ftsmc.core.tune import (
     DEFAULT_GAINS, MAX_BUDGET, MIN_BUDGET, ParetoResult, TuneResult, parse_constraint, parse_gain, pareto, tune,
 )
 
+from ftsmc.app.dashboard.panels.jobs import JobPanel
+from ftsmc.app.text import escape_text
 from ftsmc.app.tune import front_figure
 
 from ftsmc.app.worst import WorstResult, case_scenario, explain, run_worst
@@ -49,16 +50,12 @@ def convergence_figure(history: list[tuple[int, float]], objective: str, budget:
     return fig
 
 
-class TunePanel:
+class TunePanel(JobPanel):
     """The tuning controls, progress, convergence plot and *Apply best* of one tab."""
 
     def __init__(self, gui: viser.GuiApi, app: "ClientApp") -> None:
         self._app = app
-        self._lock = threading.Lock()
-        self._job = 0
-        self._cancel: threading.Event | None = None
-        self._thread: threading.Thread | None = None
-        self._closed = False
+        self._init_job()
         self.result: TuneResult | None = None
         self.front: ParetoResult | None = None
         self.tunes_done = self.tunes_cancelled = 0
@@ -103,25 +100,14 @@ class TunePanel:
         except (ScenarioError, ValueError) as exc:
             self._say(f"Not started: {exc}", error=True)
             return
-        with self._lock:
-            if self._cancel is not None:
-                self._cancel.set()
-            self._job += 1
-            job = self._job
-            cancel = threading.Event()
-            self._cancel = cancel
+        job, cancel = self._begin()
         self.result = None
         self.front = None
         self.apply.disabled = True
         self.point.disabled = True
-        self.stop.disabled = False
-        self.progress.value = 0.0
-        self.progress.visible = True
-        self._say(f"Tuning {html.escape(', '.join(g.name for g in gains) if gains else ', '.join(DEFAULT_GAINS))}…")
-        t = threading.Thread(target=self._work, args=(job, sc, run, objective, cons, gains, budget, seed, cancel, second),
-                             daemon=True, name=f"ftsmc-tune-{self._app.client.client_id}")
-        self._thread = t
-        t.start()
+        self._say(f"Tuning {escape_text(', '.join(g.name for g in gains) if gains else ', '.join(DEFAULT_GAINS))}…")
+        self._launch(self._work, (job, sc, run, objective, cons, gains, budget, seed, cancel, second),
+                     f"ftsmc-tune-{self._app.client.client_id}")
 
     def _work(self, job, sc, run, objective, cons, gains, budget, seed, cancel: threading.Event,
               second: str | None = None) -> None:
@@ -149,14 +135,14 @@ class TunePanel:
         except Cancelled:
             with self._lock:
                 self.tunes_cancelled += 1
-            if job == self._job and not self._closed:
+            if self._is_current(job):
                 self._finish("Tuning cancelled.")
             return
         except ScenarioError as exc:
-            if job == self._job and not self._closed:
+            if self._is_current(job):
                 self._finish(f"Not tuned: {exc}", error=True)
             return
-        if cancel.is_set() or job != self._job or self._closed:
+        if cancel.is_set() or not self._is_current(job):
             return
         if second is not None:
             self._show_front(front, sc.name)
@@ -167,7 +153,7 @@ class TunePanel:
             gains_text = ", ".join(f"{k} = {v:.4g}" for k, v in res.gains.items())
             self.apply.disabled = False
             self._finish(f"{res.evaluations} candidates in {res.elapsed:.1f} s: worst {objective} = "
-                         f"{res.objective:.4g} (preset {res.preset_objective:.4g}); {html.escape(gains_text)}")
+                         f"{res.objective:.4g} (preset {res.preset_objective:.4g}); {escape_text(gains_text)}")
         else:
             self._finish(f"Infeasible: {res.message}", error=True)
         self.tunes_done += 1
@@ -189,11 +175,6 @@ class TunePanel:
                      "(the star: the scenario's own gains); choose one and Apply.")
         self.tunes_done += 1
 
-    def _finish(self, message: str, error: bool = False) -> None:
-        self.progress.visible = False
-        self.stop.disabled = True
-        self._say(message, error)
-
     def apply_best(self) -> None:
         """Apply the best tuned gains, or the chosen front point's."""
         if self._closed:
@@ -202,28 +183,13 @@ class TunePanel:
             i = int(str(self.point.value).split(":", 1)[0])
             gains = dict(self.front.front[i].gains)
             self._app.load_gains(gains)
-            self._say(f"Applied front point {i}: " + html.escape(", ".join(f"{k} = {v:.6g}" for k, v in gains.items())))
+            self._say(f"Applied front point {i}: " + escape_text(", ".join(f"{k} = {v:.6g}" for k, v in gains.items())))
             return
         res = self.result
         if res is None or not res.feasible:
             return
         self._app.load_gains(dict(res.gains))
-        self._say("Applied: " + html.escape(", ".join(f"{k} = {v:.6g}" for k, v in res.gains.items())))
-
-    def cancel(self) -> None:
-        with self._lock:
-            if self._cancel is not None:
-                self._cancel.set()
-
-    @property
-    def running(self) -> bool:
-        t = self._thread
-        return t is not None and t.is_alive()
-
-    def close(self) -> None:
-        """The tab closed: stop the running tuning."""
-        self._closed = True
-        self.cancel()
+        self._say("Applied: " + escape_text(", ".join(f"{k} = {v:.6g}" for k, v in res.gains.items())))
 
     def scenario_replaced(self) -> None:
         """A new preset: its runs; the old result no longer applies to it."""
@@ -237,21 +203,15 @@ class TunePanel:
         self.point.disabled = True
         self._say("")
 
-    def _say(self, message: str, error: bool = False) -> None:
-        self.status.content = f"<span style='color:#cf222e'>{html.escape(message)}</span>" if error else message
 
 
-class WorstPanel:
+class WorstPanel(JobPanel):
     """``ftsmc worst`` on the tab's scenario: radius, budget, seed; the search against the random
     baseline; *Load worst case* opens the worst case as a scenario (it appears among the presets)."""
 
     def __init__(self, gui: viser.GuiApi, app: "ClientApp") -> None:
         self._app = app
-        self._lock = threading.Lock()
-        self._job = 0
-        self._cancel: threading.Event | None = None
-        self._thread: threading.Thread | None = None
-        self._closed = False
+        self._init_job()
         self.result: WorstResult | None = None
         self.done = self.cancelled = 0
         with gui.add_folder("Worst case of the bound (ftsmc worst)", expand_by_default=False):
@@ -280,23 +240,11 @@ class WorstPanel:
         except (ScenarioError, ValueError) as exc:
             self._say(f"Not started: {exc}", error=True)
             return
-        with self._lock:
-            if self._cancel is not None:
-                self._cancel.set()
-            self._job += 1
-            job = self._job
-            cancel = threading.Event()
-            self._cancel = cancel
+        job, cancel = self._begin()
         self.result = None
         self.load.disabled = True
-        self.stop.disabled = False
-        self.progress.value = 0.0
-        self.progress.visible = True
         self._say("Searching…")
-        t = threading.Thread(target=self._work, args=(job, sc, radius, budget, seed, cancel), daemon=True,
-                             name=f"ftsmc-tune-worst-{self._app.client.client_id}")
-        self._thread = t
-        t.start()
+        self._launch(self._work, (job, sc, radius, budget, seed, cancel), f"ftsmc-tune-worst-{self._app.client.client_id}")
 
     def _work(self, job, sc, radius, budget, seed, cancel: threading.Event) -> None:
         done = {"search": 0, "baseline": 0}
@@ -311,14 +259,14 @@ class WorstPanel:
         except Cancelled:
             with self._lock:
                 self.cancelled += 1
-            if job == self._job and not self._closed:
+            if self._is_current(job):
                 self._finish("Search cancelled.")
             return
         except ScenarioError as exc:
-            if job == self._job and not self._closed:
+            if self._is_current(job):
                 self._finish(f"Not searched: {exc}", error=True)
             return
-        if cancel.is_set() or job != self._job or self._closed:
+        if cancel.is_set() or not self._is_current(job):
             return
         self.result = res
         self.load.disabled = False
@@ -343,7 +291,7 @@ class WorstPanel:
                 + (f"; max |D'| < D1 = {t(res.d1)}" if res.disturbed else "")
                 + "<table><tr><th>method</th><th>cases</th><th>T_reach</th><th>T_settle</th><th>x0</th></tr>"
                 + rows + "</table>"
-                + (html.escape("Exceeds: " + "; ".join(why)) if why else "No case exceeded T_r or T."))
+                + (escape_text("Exceeds: " + "; ".join(why)) if why else "No case exceeded T_r or T."))
 
     def load_worst(self) -> None:
         res = self.result
@@ -353,27 +301,6 @@ class WorstPanel:
         sc = case_scenario(res, worst)
         self._app.apply_uploaded(sc, f"{sc.name}.json")
 
-    def _finish(self, message: str, error: bool = False) -> None:
-        self.progress.visible = False
-        self.stop.disabled = True
-        self._say(message, error)
-
-    def cancel(self) -> None:
-        with self._lock:
-            if self._cancel is not None:
-                self._cancel.set()
-
-    @property
-    def running(self) -> bool:
-        t = self._thread
-        return t is not None and t.is_alive()
-
-    def close(self) -> None:
-        self._closed = True
-        self.cancel()
-
     def scenario_replaced(self) -> None:
         self.cancel()
 
-    def _say(self, message: str, error: bool = False) -> None:
-        self.status.content = f"<span style='color:#cf222e'>{html.escape(message)}</span>" if error else message

@@ -1,0 +1,78 @@
+"""The background job of a panel (a map, a tuning, a worst-case search): one at a time per panel.
+
+A panel that mixes in :class:`JobPanel` has a Cancel button ``stop``, a progress bar ``progress``
+and a status line ``status``. A new start cancels the running job; closing the tab stops it; only
+the newest job may write its result (``_is_current``), so a slow, cancelled job never overwrites a
+newer one.
+"""
+
+from __future__ import annotations
+
+import threading
+from typing import Any, Callable
+
+from ftsmc.app.text import escape_text
+
+__all__ = ["JobPanel"]
+
+
+class JobPanel:
+    """Mixin: the job's thread, its cancel event and the status line, shared by the Explore panels."""
+
+    stop: Any
+    progress: Any
+    status: Any
+
+    def _init_job(self) -> None:
+        self._lock = threading.Lock()
+        self._job = 0
+        self._cancel: threading.Event | None = None
+        self._thread: threading.Thread | None = None
+        self._closed = False
+
+    def _begin(self) -> tuple[int, threading.Event]:
+        """Cancel the running job and number a new one; show the progress bar and Cancel."""
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+            self._job += 1
+            job = self._job
+            cancel = threading.Event()
+            self._cancel = cancel
+        self.stop.disabled = False
+        self.progress.value = 0.0
+        self.progress.visible = True
+        return job, cancel
+
+    def _launch(self, target: Callable[..., None], args: tuple, name: str) -> None:
+        t = threading.Thread(target=target, args=args, daemon=True, name=name)
+        self._thread = t
+        t.start()
+
+    def _is_current(self, job: int) -> bool:
+        """Whether job ``job`` is still the one whose result the panel shows."""
+        return job == self._job and not self._closed
+
+    def _finish(self, message: str, error: bool = False) -> None:
+        self.progress.visible = False
+        self.stop.disabled = True
+        self._say(message, error)
+
+    def cancel(self) -> None:
+        with self._lock:
+            if self._cancel is not None:
+                self._cancel.set()
+
+    @property
+    def running(self) -> bool:
+        t = self._thread
+        return t is not None and t.is_alive()
+
+    def close(self) -> None:
+        """The tab closed: stop the running job."""
+        self._closed = True
+        self.cancel()
+
+    def _say(self, message: str, error: bool = False) -> None:
+        """``message`` is markdown the panel built (its untrusted parts escaped); an error is shown as text."""
+        self.status.content = f"<span style='color:#cf222e'>{escape_text(message)}</span>" if error else message
