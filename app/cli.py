@@ -364,10 +364,6 @@ def cmd_sweep(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     return 0
 
 
-def _safe_stem(name: str) -> str:
-    return re.sub(r"[^A-Za-z0-9_.-]+", "_", name).strip("._") or "scenario"
-
-
 def _ts_range(text: str) -> tuple[float, float, int]:
     parts = text.split(":")
     try:
@@ -441,13 +437,13 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         res = run_map(sc, x, y, run=run, scheduler=args.scheduler,
                       progress=lambda done, total: bar.update(done - bar.n))
     out_dir.mkdir(parents=True, exist_ok=True)
-    stem = f"map-{_safe_stem(sc.name)}"
-    files = [out_dir / f"{stem}.csv"]
-    write_text_atomic(files[0], map_csv(res))
+    stem = f"map-{safe_name(sc.name)}"
+    # The CSV and every heatmap, all or none (a full disk leaves no half-written map behind).
+    written = {out_dir / f"{stem}.csv": map_csv(res).encode()}
     for m in metrics:
-        path = out_dir / f"{stem}-{m}.html"
-        write_text_atomic(path, figure_html(map_figure(res, m), f"{sc.name}: map of {m}"))
-        files.append(path)
+        written[out_dir / f"{stem}-{m}.html"] = figure_html(map_figure(res, m), f"{sc.name}: map of {m}").encode()
+    write_files_atomic(written)
+    files = list(written)
     summary = map_summary(res, metrics)
     status = res.cell_status()
     report = {"preset": sc.name, "run": labels[run], "x": x.text(), "y": y.text(), "cells": x.n * y.n,
@@ -509,7 +505,7 @@ def cmd_pareto(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         err.write("ftsmc: infeasible: no candidate met every constraint (or settled); nothing written\n")
         return 1
     out_dir.mkdir(parents=True, exist_ok=True)
-    stem = f"front-{_safe_stem(sc.name)}"
+    stem = f"front-{safe_name(sc.name)}"
     write_text_atomic(out_dir / f"{stem}.csv", front_csv(res))
     write_text_atomic(out_dir / f"{stem}.html", figure_html(front_figure(res, sc.name), f"{sc.name}: front"))
     for i, p in enumerate(res.front):
@@ -596,7 +592,7 @@ def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if not 10 <= args.budget <= 1_000_000:
         raise UsageError(f"--budget: {args.budget}; expected 10 to 1000000 evaluations")
     sc = _scenario(args)
-    dest = _output_path(args.out or f"worst-{_safe_stem(sc.name)}.json", "--out")
+    dest = _output_path(args.out or f"worst-{safe_name(sc.name)}.json", "--out")
     with progress_bar(2 * args.budget, "worst") as bar:
         done = {"search": 0, "baseline": 0}
 
