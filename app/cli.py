@@ -11,7 +11,6 @@ import argparse
 import contextlib
 import json
 import math
-import re
 import sys
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
