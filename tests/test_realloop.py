@@ -13,14 +13,17 @@ from ftsmc.app.cli import main
 from ftsmc.core.live import LiveRun
 from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.presets import load_preset
-from ftsmc.core.scenario import ScenarioError, scenario_from_dict, scenario_to_dict
+from ftsmc.core.scenario import MAX_SAMPLES, ScenarioError, scenario_from_dict, scenario_to_dict
 from ftsmc.core.simulate import simulate, simulate_all
 
 
 def every_step(name: str, t_final: float, *sets: str):
-    """A preset shortened to ``t_final`` and recorded at every plant step."""
+    """A preset shortened to ``t_final`` and recorded at every plant step (the cap on samples,
+    MAX_SAMPLES, is 20 s at dt 1e-4; the test runs are at most 2 s)."""
     sc = load_preset(name)
-    return apply_overrides(sc, [f"t_final={t_final}", "options.max_samples=1000000", *sets])
+    sc = apply_overrides(sc, [f"t_final={t_final}", f"options.max_samples={MAX_SAMPLES}", *sets])
+    assert round(sc.t_final / sc.dt) + 1 <= MAX_SAMPLES
+    return sc
 
 
 def test_saturated_run_never_applies_more_than_u_max_and_says_how_long() -> None:
