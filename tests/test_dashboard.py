@@ -413,12 +413,12 @@ def test_learn_text_follows_the_scenario_and_gains(dash) -> None:
     with tab(dash) as (client, app):
         settled(app, scene=True)
         text = app.results.learn_md.content
-        assert "Fig. 11" in text and "T_r (42)** = 1.12 s" in text
+        assert "Fig. 11" in text and "(42)** = 1.12 s" in text and "<math" in text
         for name in ("alpha2", "beta2"):
             app.gains_panel.sliders[(name, 0)].value = 4.0
         settled(app, app.published + 1, scene=True)
         b = theorem2_bounds(1.5, 1.5, 3.0, 0.6, 4.0, 4.0, 2.0, 0.6)
-        assert f"T_r (42)** = {b.reaching:.3g} s" in app.results.learn_md.content
+        assert f"(42)** = {b.reaching:.3g} s" in app.results.learn_md.content
         assert f"{b.reaching:.3g} s" in app.results.bounds_html.content
 
 

@@ -277,3 +277,71 @@ def test_the_learn_text_is_mathml_with_a_notation_box_and_gain_effects() -> None
         h = hint(spec)
         assert (EFFECTS[n] in h) if n in EFFECTS else (spec.meaning in h), n
     assert "cost" in EFFECTS["alpha2"] and "peak |u|" in EFFECTS["alpha2"]
+
+
+#: A formula written as Unicode text: a Greek letter, a relation, a dot or hat accent, sig(, x1, T_r.
+UNICODE_FORMULA = re.compile(r"[α-ωΑ-Ωϖ≤≥≠−^\u0302\u0307\u0308]|\bsig\(|\b[xqe][12]\b|\bT_[rs]\b")
+
+
+def _learn_sections(sc) -> dict[str, str]:
+    """Each Learn section's own text (LaTeX before MathML), without the scenario's own words."""
+    from ftsmc.app.dashboard.tour import learn
+
+    fig = learn.figure_section(sc)
+    out = {"figures": fig.split("Paper figures reproduced here:", 1)[1] if sc.figures else "",
+           "real loop": learn.real_loop_section(sc).split("\n\n", 1)[0],  # then the scenario's note
+           "phases": learn.phases_section(), "surface": learn.surface_section(sc),
+           "bound": learn.bound_section(sc), "observer": learn.observer_section(sc),
+           "printed": learn.printed_section(),
+           # The gains table: its symbol column (the effects are the sliders' plain-text hints).
+           "gains": "\n".join(r.split("|")[1] for r in learn.gains_section().splitlines()[1:])}
+    return {k: v for k, v in out.items() if v}
+
+
+@pytest.mark.parametrize("name", ["vdp-test1", "arm-test2", "vdp-1khz-adc", "arm-torque-limit"])
+def test_every_learn_section_writes_its_formulas_as_mathml(name: str) -> None:
+    from ftsmc.app.dashboard.tour.learn import learn_markdown
+
+    sc = load_preset(name)
+    for key, text in _learn_sections(sc).items():
+        assert math_segments(text), key
+        left = UNICODE_FORMULA.findall(strip_math(text))
+        assert not left, (key, left)  # a formula outside $...$ would reach the page as plain text
+    md = learn_markdown(sc)
+    for part in md.split("#### ")[1:]:
+        if part.startswith("What this scenario shows") and not sc.figures:
+            continue  # only the scenario's own (escaped) words: nothing to typeset
+        assert "<math" in part, part[:60]  # every section, with its equation numbers, in MathML
+    for n in ("(42)", "(45)", "(47)", "(18)-(25)", "(22)-(23)", "(24)-(25)"):
+        assert n in md
+
+
+@pytest.mark.parametrize("overrides", [[], ["gains.alpha2=4", "gains.beta2=2.5", "options.bounds_as_printed=true"],
+                                       ["gains.alpha1=3", "gains.psi1=2.2", "gains.phi2=0.7"]])
+def test_learn_bounds_are_the_current_gains_theorem2_bounds(overrides: list[str]) -> None:
+    from ftsmc.app.dashboard.tour.learn import learn_markdown
+    from ftsmc.core.bounds import scenario_bounds
+
+    sc = apply_overrides(load_preset("vdp-test1"), overrides)
+    b = scenario_bounds(sc)[0]
+    md = learn_markdown(sc)
+    shown = {eq: re.search(rf"\({eq}\)\*\* = (?:<math.*?</math> = )?([0-9.e+-]+) s", md, re.S) for eq in (42, 45, 47)}
+    assert all(shown.values()), shown
+    for eq, want in ((42, b.reaching), (45, b.sliding), (47, b.total)):
+        text = shown[eq].group(1)
+        assert text == f"{want:.3g}" and float(text) == pytest.approx(want, rel=5e-3), (eq, text, want)
+
+
+def test_learn_builds_no_mathml_from_scenario_text() -> None:
+    from dataclasses import replace
+
+    from ftsmc.app.dashboard.tour.learn import learn_markdown
+
+    sc = load_preset("arm-torque-limit")
+    plain = learn_markdown(sc)
+    evil = replace(sc, title="$<b>x</b>$", description="a $\\alpha$ b <img src=x> $y$",
+                   notes={**sc.notes, "real_loop": "$\\beta$ <script>1</script>"})
+    md = learn_markdown(evil)
+    assert md.count("<math") == plain.count("<math")  # the scenario's $...$ stays text
+    assert "<b>x" not in md and "<img" not in md and "<script" not in md
+    assert "&#36;&#60;b&#62;x&#60;/b&#62;&#36;" in md and "&#36;&#92;beta&#36;" in md
