@@ -9,6 +9,11 @@ import pytest
 
 CHROMIUM = Path("/usr/bin/chromium")  # Debian's; Playwright cannot download its own browser here
 ARTIFACTS = Path(__file__).resolve().parent.parent / "artifacts"  # screenshots (gitignored)
+#: The first plotly figure's layout.datarevision (the server's result revision), or null before any plot.
+REVISION_JS = """() => {
+  const el = document.querySelector('.js-plotly-plot');
+  return el && el.layout && el.layout.datarevision !== undefined ? el.layout.datarevision : null;
+}"""
 
 
 def require_chromium() -> None:

@@ -18,16 +18,12 @@ import pytest
 from ftsmc.core.export import scenario_to_json
 from ftsmc.core.scenario import ScenarioError, parse_scenario_json
 
-from chromium import shot
+from chromium import REVISION_JS, shot
 from dash_tabs import served
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
 
 # The phase plot's layout.datarevision is the simulation revision it shows.
-REVISION_JS = """() => {
-  const el = document.querySelector('.js-plotly-plot');
-  return el && el.layout && el.layout.datarevision !== undefined ? el.layout.datarevision : null;
-}"""
 
 
 @pytest.fixture(scope="module")

@@ -12,15 +12,11 @@ import math
 import numpy as np
 import pytest
 
-from chromium import shot
+from chromium import REVISION_JS, shot
 from dash_tabs import served, wait_until
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
-REVISION_JS = """() => {
-  const el = document.querySelector('.js-plotly-plot');
-  return el && el.layout && el.layout.datarevision !== undefined ? el.layout.datarevision : null;
-}"""
 HEATMAP_JS = """() => [...document.querySelectorAll('.js-plotly-plot')].some(
   el => el.data && el.data.some(t => t.type === 'heatmap' && t.name === 'settling_time'))"""
 BIGGEST_CANVAS_JS = """() => {

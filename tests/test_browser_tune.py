@@ -5,17 +5,13 @@ from __future__ import annotations
 
 import pytest
 
-from chromium import shot
+from chromium import REVISION_JS, shot
 from dash_tabs import served, wait_until
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
 
 CONVERGENCE_JS = """() => [...document.querySelectorAll('.js-plotly-plot')].some(
   el => el.data && el.data.some(t => t.name === 'best feasible' && t.x && t.x.length >= 2))"""
-REVISION_JS = """() => {
-  const el = document.querySelector('.js-plotly-plot');
-  return el && el.layout && el.layout.datarevision !== undefined ? el.layout.datarevision : null;
-}"""
 
 
 def test_tune_in_chromium_and_apply_best_sets_the_sliders(browser) -> None:
