@@ -138,7 +138,8 @@ GAIN_SPECS: tuple[GainSpec, ...] = tuple(
     ]
 )
 GAIN_NAMES: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS)
-_GAIN_SPEC = {g.name: g for g in GAIN_SPECS}
+#: Each gain's spec by name (the slider ranges, the tuner's search intervals).
+GAIN_SPEC_BY_NAME: dict[str, GainSpec] = {g.name: g for g in GAIN_SPECS}
 #: Gains every preset file must give (the others have a default).
 REQUIRED_GAINS: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS if g.default is None)
 

@@ -38,7 +38,7 @@ from .batch import METRIC_NAMES, BatchResult, format_value, run_batch
 from .bounds import has_theorem2_bounds
 from .gainmap import current_value
 from .overrides import apply_overrides, parse_value
-from .scenario import GAIN_SPECS, Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
+from .scenario import GAIN_SPEC_BY_NAME, GAIN_SPECS, Scenario, ScenarioError, scenario_from_dict, scenario_to_dict
 
 __all__ = [
     "DEFAULT_GAINS", "MAX_BUDGET", "MIN_BUDGET", "Constraint", "FrontPoint", "GainRange", "ParetoResult", "TuneResult",
@@ -56,7 +56,6 @@ UNSCORED = 1e12
 #: Relative margin kept from a bounded gain's open interval ends.
 EDGE = 1e-3
 
-_SPEC = {g.name: g for g in GAIN_SPECS}
 _CONSTRAINT = re.compile(r"^\s*([a-z_]+)\s*(<=|>=)\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*$")
 _GAIN = re.compile(r"^\s*([a-z_]+[0-9]?)(?:\[(\d+)\])?\s*(?:=\s*([^:]+):([^:]+))?\s*$")
 
@@ -140,14 +139,14 @@ def parse_constraint(text: str, sc: Scenario, run: int = 0) -> Constraint:
 def parse_gain(text: str, sc: Scenario) -> GainRange:
     """Read ``NAME`` or ``NAME=LO:HI`` (NAME a gain, one joint as ``alpha4[1]``) into its search range."""
     m = _GAIN.match(text)
-    if m is None or m.group(1) not in _SPEC:
+    if m is None or m.group(1) not in GAIN_SPEC_BY_NAME:
         raise ScenarioError(f"--gains: {text.strip()!r}; expected a gain name ({GAIN_SPECS[0].name} ... "
                             f"{GAIN_SPECS[-1].name}, one joint as alpha4[1]), optionally NAME=LO:HI")
     gain, joint, lo_s, hi_s = m.groups()
     if joint is not None and int(joint) >= sc.channels:
         raise ScenarioError(f"--gains: {text.strip()!r}; no such joint, the plant has {sc.channels} channel(s) numbered from 0")
     name = gain if joint is None else f"{gain}[{joint}]"
-    spec = _SPEC[gain]
+    spec = GAIN_SPEC_BY_NAME[gain]
     v = current_value(sc, name)
     if lo_s is not None:
         try:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ftsmc.core.scenario import GAIN_SPECS, GainSpec
+from ftsmc.core.scenario import GAIN_SPEC_BY_NAME, GAIN_SPECS, GainSpec
 
 # Display step and, for gains without an upper bound, display maximum, by gain family.
 _STEP = {
@@ -96,7 +96,7 @@ def hint(spec: GainSpec, channel: int | None = None) -> str:
     return f"{spec.symbol}{joint}, eq. {spec.equation}: {spec.meaning}.{more} Valid: {spec.allowed()}."
 
 
-SPECS = {g.name: g for g in GAIN_SPECS}
+SPECS = GAIN_SPEC_BY_NAME
 RANGES = {g.name: slider_range(g) for g in GAIN_SPECS}
 assert sorted(n for _, _, names in GAIN_GROUPS for n in names) == sorted(SPECS), "every gain in one group"
 assert set(EFFECTS) <= set(SPECS) and all(n in EFFECTS or n.startswith("smc_") for n in SPECS), \
