@@ -130,9 +130,17 @@ def omega_prime(x: float, psi1: float, phi1: float, delta: float, theta: float, 
     return varpi * math.cos(x) + sigma * theta * abs(x) ** (theta - 1.0)
 
 
+@njit(cache=True)
+def fal_den(mu: float, delta0: float) -> float:
+    """delta0^(1 - mu): fal's slope in its linear zone is 1 / fal_den (jitted, so that it is the
+    same pow, to the bit, as the kernel's)."""
+    return delta0 ** (1.0 - mu)
+
+
 @njit(cache=True, inline="always")
-def fal(a: float, mu: float, delta0: float) -> float:
-    """fal(a, mu, delta0) of (25): a power law outside delta0, linear inside, continuous at delta0."""
+def fal(a: float, mu: float, delta0: float, den: float) -> float:
+    """fal(a, mu, delta0) of (25): a power law outside delta0, linear inside, continuous at delta0;
+    ``den`` is :func:`fal_den` (mu, delta0), computed once per run."""
     if abs(a) > delta0:
         return sig(a, mu)
-    return a / delta0 ** (1.0 - mu)
+    return a / den

@@ -4,24 +4,23 @@ At each plant step k (t = k h, h = dt) the loop, when k is a controller sample (
 measures the state (noise on positions and velocities, encoder quantization, velocities from
 finite differences: all optional), evaluates the control law, the observer (18) and the adaptive
 law (22)-(24) once and holds them; at every plant step it passes the command through the actuator
-(input delay, first-order lag, rate limit, saturation: all optional), records the signals,
-advances the observer one Euler step of Ts at a sample and the plant one RK4 step of h with the
-applied u held. With every option off (n = 1) it is the loop of the paper, sampled at h.
+(input delay, first-order lag, rate limit, saturation: all optional), folds the step into the
+metrics (:func:`ftsmc.core.metrics.fold_sample`), records the trace's samples, advances the
+observer one Euler step of Ts at a sample and the plant one RK4 step of h with the applied u held. With every option off (n = 1) it is the loop of the paper, sampled at h.
 Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`ftsmc.core.simulate`.
-
-numba's on-disk cache of this kernel is keyed on this file's time stamp only, not on the modules
-it inlines (controllers, functions, observer, plants): after editing one of those, touch this file
-or a stale kernel runs.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 
 import numpy as np
 from numba import njit
 
+from . import controllers, functions, layout, metrics, observer, plants
 from .controllers import reaching, surface
+from .jitcache import key_cache_on_sources
 from .layout import (
     A_LAG, A_QUANTUM, A_RATE_MAX, A_U_MAX, ARM, EXPLODED, F_ACTUATOR, F_CORIOLIS_PRINTED, F_DELAY,
     F_DIST_ACCEL, F_FEEDFORWARD_PRINTED, F_GRAVITY_PRINTED, F_LAMBDA_DIFF, F_NOISE, F_NS, F_OBS_COMMANDED,
@@ -31,6 +30,7 @@ from .layout import (
     X_D_HAT, X_D_PREV, X_DQ, X_E1, X_E2, X_E_PREV, X_EPS, X_LAM, X_N_RATE, X_N_SAT, X_PHI, X_Q, X_S,
     X_U_APP, X_U_CMD, X_U_TGT, X_V, X_V1, X_Y1_PREV,
 )
+from .metrics import fold_sample
 from .observer import adaptive_rates, e_loop, estimate_rate
 from .plants import arm_accel, arm_bias, arm_mass, solve2, vdp_drift
 
@@ -136,6 +136,9 @@ def run_kernel(
     noise: np.ndarray,
     out: np.ndarray,
     tout: np.ndarray,
+    row0: int,
+    acc: np.ndarray,
+    lim: np.ndarray,
 ) -> tuple[int, int, int]:
     """Evaluate the loop at plant steps k0 ... k0 + n_eval - 1, advancing the state ``X`` in place.
 
@@ -143,8 +146,12 @@ def run_kernel(
     resumable state, so a run can be continued chunk by chunk with new gains or flags in between
     (live mode). The state is advanced after every evaluation except the last one when
     ``advance_last`` is false (a whole run then ends with a recorded sample at t_final).
-    ``out[row, signal, channel]`` is filled every ``stride`` evaluations; ``noise[step, kind,
+    ``out[signal, row, channel]`` and ``tout[row]`` are filled from row ``row0`` on every ``stride``
+    evaluations (signal-major, so that each signal of a trace is a contiguous view); ``noise[step, kind,
     channel]`` holds the velocity (kind 0) and position (kind 1) noise of each step when it is on.
+    Every evaluation is folded into the metric accumulators ``acc`` (limits ``lim``, see
+    :func:`ftsmc.core.metrics.fold_sample`) whatever the stride, so the metrics come from every
+    step without a buffer of every step; an ``acc`` with no columns folds nothing (live windows).
 
     The controller, observer and adaptive law run at the plant steps that are multiples of
     ``flags[F_NS]`` (Ts = F_NS dt) and are held in between; the actuator (delay line, lag, rate
@@ -155,6 +162,7 @@ def run_kernel(
     (|state| > STATE_LIMIT).
     """
     nc = G.shape[1]
+    do_fold = acc.shape[1] > 0
     use_obs = flags[F_OBSERVER] != 0
     lam_diff = flags[F_LAMBDA_DIFF] != 0
     reach_pr = flags[F_REACHING_PRINTED] != 0
@@ -195,7 +203,7 @@ def run_kernel(
     y2 = np.zeros(2)
     a_cmd = np.zeros(2)
     rates = np.zeros((5, 2))  # phi', D_hat', v', v1', chi'
-    row = 0
+    row = row0
     status = OK
     k = 0
     m1 = m2 = 0.0
@@ -205,7 +213,7 @@ def run_kernel(
         first = kk == 0
         sample = ns == 1 or kk % ns == 0
         # every stride-th evaluation, and the last of a run, so a trace ends at t_final
-        record = row < out.shape[0] and (kk % stride == 0 or (k == n_eval - 1 and not advance_last))
+        record = row < tout.shape[0] and (kk % stride == 0 or (k == n_eval - 1 and not advance_last))
         h1 = h2 = m11 = m12 = m22 = 0.0
         if sample:
             for c in range(nc):
@@ -237,8 +245,8 @@ def run_kernel(
                 X[X_E2, c] = e2
                 X[X_S, c] = s
                 if record:
-                    out[row, S_XD1, c] = xd
-                    out[row, S_XD2, c] = dxd
+                    out[S_XD1, row, c] = xd
+                    out[S_XD2, row, c] = dxd
             if plant == ARM:
                 h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], p_nom, cor, grav)
                 m11, m12, m22 = arm_mass(y1[1], p_nom)
@@ -266,8 +274,8 @@ def run_kernel(
         elif record:
             for c in range(nc):
                 xd, dxd = signal(des, c, t)[:2]
-                out[row, S_XD1, c] = xd
-                out[row, S_XD2, c] = dxd
+                out[S_XD1, row, c] = xd
+                out[S_XD2, row, c] = dxd
 
         # The actuator, at every plant step: first-order lag, then rate limit, then saturation.
         # The output stays within u_max and moves at most rate_max dt per step.
@@ -281,12 +289,12 @@ def run_kernel(
                 elif u[c] - x > step:
                     x = u[c] - step
                     X[X_N_RATE, c] += 1.0
-                lim = A[A_U_MAX, c]
-                if x > lim:
-                    x = lim
+                u_max = A[A_U_MAX, c]
+                if x > u_max:
+                    x = u_max
                     X[X_N_SAT, c] += 1.0
-                elif x < -lim:
-                    x = -lim
+                elif x < -u_max:
+                    x = -u_max
                     X[X_N_SAT, c] += 1.0
                 u[c] = x
 
@@ -336,7 +344,7 @@ def run_kernel(
                         e_dot = dphi - true_acc[c]
                     e_prev[c] = e
                     lam = e_dot + loop
-                    dv, dv1, dchi, eps = adaptive_rates(lam, v[c], v1[c], chi[c], G, c)
+                    dv, dv1, dchi, eps = adaptive_rates(lam, v[c], v1[c], chi[c], G, K, c)
                     rates[0, c] = dphi
                     rates[1, c] = estimate_rate(lam, v[c], G, c)
                     rates[2, c] = dv
@@ -344,23 +352,26 @@ def run_kernel(
                     rates[4, c] = dchi
                 X[X_LAM, c] = lam
                 X[X_EPS, c] = eps
+            d_dot = 0.0 if first else (lumped[c] - d_prev[c]) / dt
             if record:
-                out[row, S_X1, c] = q[c]
-                out[row, S_X2, c] = dq[c]
-                out[row, S_E1, c] = X[X_E1, c]
-                out[row, S_E2, c] = X[X_E2, c]
-                out[row, S_S, c] = X[X_S, c]
-                out[row, S_U, c] = u[c]
-                out[row, S_U_CMD, c] = u_cmd[c]
-                out[row, S_D_EXT, c] = d_t[c]
-                out[row, S_D, c] = lumped[c]
-                out[row, S_D_DOT, c] = 0.0 if first else (lumped[c] - d_prev[c]) / dt
-                out[row, S_D_HAT, c] = d_hat[c]
-                out[row, S_LAMBDA, c] = X[X_LAM, c]
-                out[row, S_V, c] = v[c]
-                out[row, S_V1, c] = v1[c]
-                out[row, S_CHI, c] = chi[c]
-                out[row, S_EPS, c] = X[X_EPS, c]
+                out[S_X1, row, c] = q[c]
+                out[S_X2, row, c] = dq[c]
+                out[S_E1, row, c] = X[X_E1, c]
+                out[S_E2, row, c] = X[X_E2, c]
+                out[S_S, row, c] = X[X_S, c]
+                out[S_U, row, c] = u[c]
+                out[S_U_CMD, row, c] = u_cmd[c]
+                out[S_D_EXT, row, c] = d_t[c]
+                out[S_D, row, c] = lumped[c]
+                out[S_D_DOT, row, c] = d_dot
+                out[S_D_HAT, row, c] = d_hat[c]
+                out[S_LAMBDA, row, c] = X[X_LAM, c]
+                out[S_V, row, c] = v[c]
+                out[S_V1, row, c] = v1[c]
+                out[S_CHI, row, c] = chi[c]
+                out[S_EPS, row, c] = X[X_EPS, c]
+            if do_fold:
+                fold_sample(acc, lim, c, t, X[X_E1, c], X[X_E2, c], u[c], v[c], X[X_S, c], d_hat[c], lumped[c], d_dot)
             d_prev[c] = lumped[c]
         if record:
             tout[row] = t
@@ -415,5 +426,7 @@ def run_kernel(
             break
     else:
         k = n_eval
-    return status, k, row
+    return status, k, row - row0
 
+
+key_cache_on_sources(run_kernel, sys.modules[__name__], controllers, functions, layout, metrics, observer, plants)

@@ -19,9 +19,10 @@ N_GAINS = 29
 assert len(GAIN_NAMES) == N_GAINS and GAIN_NAMES.index("theta") == THETA and GAIN_NAMES.index("mu") == MU
 assert GAIN_NAMES.index("smc_eps") == SMC_EPS
 
-# Derived per-channel coefficients of the patched functions, computed once per run.
-VARPI, SIGMA, VARPI0, SIGMA0 = range(4)
-N_COEFFS = 4
+# Derived per-channel coefficients, computed once per run: the patched functions' (30)/(31) and
+# fal's linear-zone denominator delta0^(1 - mu) (25), a pow the observer would otherwise repeat.
+VARPI, SIGMA, VARPI0, SIGMA0, FAL_DEN = range(5)
+N_COEFFS = 5
 
 # Controllers and plants.
 NFNTSMC, FNTSMC, NTSMC, SMC, SMC_BL = 0, 1, 2, 3, 4

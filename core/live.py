@@ -96,7 +96,7 @@ class LiveRun:
         sc, pk = self._sc, self._pk
         nc = sc.channels
         noise = draw_noise(self._rng, sc, n)
-        out = np.zeros((n, N_SIGNALS, nc))
+        out = np.zeros((N_SIGNALS, n, nc))
         tout = np.zeros(n)
         status, done, rows = step_kernel(pk, CONTROLLER_IDS[self.run.controller], self._flags, self.X, self.k,
                                          sc.dt, n, True, 1, noise, out, tout)
@@ -104,5 +104,5 @@ class LiveRun:
         if status != OK:
             self.status = "diverged"
             self.message = divergence_message(self.run.label, status, (self.k + 1) * sc.dt)
-        return tout[:rows], {name: out[:rows, i, :] for i, name in enumerate(SIGNALS)}
+        return tout[:rows], {name: out[i, :rows] for i, name in enumerate(SIGNALS)}
 

@@ -1,7 +1,7 @@
 """Performance metrics of a run, one value per channel, from every integration step.
 
-:func:`~ftsmc.core.simulate.simulate` folds each chunk of full-resolution kernel output into the
-streaming accumulators of :func:`fold` before the trace is thinned, so the metrics of a
+The kernel folds every integration step into the streaming accumulators of :func:`fold_sample`
+while it records only the trace's samples, so the metrics of a
 :class:`~ftsmc.core.trace.Trace` do not depend on ``options.max_samples``. A trace without them (a
 live window, a synthetic test trace) or a call with other thresholds is folded from its samples:
 at the trace's resolution, which is every step only when the trace kept every step.
@@ -27,11 +27,14 @@ Rules, stated once:
 from __future__ import annotations
 
 import math
+import sys
 from dataclasses import dataclass, replace
 
 import numpy as np
 from numba import njit
 
+from . import layout
+from .jitcache import key_cache_on_sources
 from .layout import N_SIGNALS, S_D, S_D_DOT, S_D_HAT, S_E1, S_E2, S_S, S_U, S_V, SIGNALS
 from .trace import Trace
 
@@ -99,74 +102,86 @@ def limits(settings: MetricSettings, gains: dict, channels: int, t_final: float)
     return lim
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, inline="always")
 def _entry(acc: np.ndarray, row: int, c: int, inside: bool, t: float) -> None:
-    if not inside:
-        acc[row, c] = np.nan
-    elif math.isnan(acc[row, c]):
-        acc[row, c] = t
+    # One unconditional store of a selected value: the compiler makes it branch-free, which
+    # matters where the condition flips from step to step (|s| <= tol while chattering).
+    e = acc[row, c]
+    acc[row, c] = (t if math.isnan(e) else e) if inside else math.nan
+
+
+@njit(cache=True, nogil=True, inline="always")
+def fold_sample(
+    acc: np.ndarray, lim: np.ndarray, c: int, ti: float, e1: float, e2: float, u: float, v: float, s: float,
+    d_hat: float, d: float, d_dot_raw: float,
+) -> None:
+    """Fold one sample of channel ``c`` at time ``ti`` into ``acc``: the one definition of every
+    metric's update, inlined into the kernel (every step) and used by :func:`fold` (a trace).
+
+    Integrals use the trapezoid rule between consecutive samples; the high-pass runs sample by
+    sample with the exact discretization of a first-order section for the sample spacing.
+    """
+    ae1 = abs(e1)
+    q1 = e1 * e1
+    uu = u * u
+    n = acc[A_N, c]
+    hf = 0.0
+    if n == 0:
+        acc[A_T0, c] = ti
+        acc[A_LP1, c] = u  # the filter starts in steady state on u(0)
+        acc[A_LP2, c] = 0.0
+        acc[A_V0, c] = v
+    else:
+        h = ti - acc[A_T_PREV, c]
+        acc[A_IAE, c] += 0.5 * h * (ae1 + acc[A_AE1, c])
+        acc[A_ISE, c] += 0.5 * h * (q1 + acc[A_Q1, c])
+        acc[A_ENERGY, c] += 0.5 * h * (uu + acc[A_UU, c])
+        if h != acc[A_H, c]:
+            acc[A_H, c] = h
+            acc[A_ALPHA, c] = -math.expm1(-h / lim[L_TAU, c])
+        a = acc[A_ALPHA, c]
+        acc[A_LP1, c] += a * (u - acc[A_LP1, c])
+        h1 = u - acc[A_LP1, c]
+        acc[A_LP2, c] += a * (h1 - acc[A_LP2, c])
+        hf = h1 - acc[A_LP2, c]
+    if ti >= lim[L_CHATTER_FROM, c]:
+        acc[A_HF_SUM, c] += hf * hf
+        acc[A_HF_N, c] += 1.0
+    if abs(u) > acc[A_UMAX, c] or math.isnan(u):
+        acc[A_UMAX, c] = abs(u)
+    _entry(acc, A_REACH, c, abs(s) <= lim[L_S_TOL, c], ti)
+    _entry(acc, A_SETTLE, c, ae1 <= lim[L_R1, c] and abs(e2) <= lim[L_R2, c], ti)
+    err = d_hat - d
+    acc[A_OBS_SUM, c] += err * err
+    acc[A_OBS_N, c] += 1.0
+    # No backward difference D_dot exists at the first sample: it takes the second's.
+    d_dot = abs(d_dot_raw) + lim[L_GAIN, c]
+    if n == 1:
+        _entry(acc, A_GAIN, c, acc[A_V0, c] > d_dot, acc[A_T0, c])
+    if n >= 1:
+        _entry(acc, A_GAIN, c, v > d_dot, ti)
+    acc[A_N, c] = n + 1.0
+    acc[A_T_PREV, c] = ti
+    acc[A_AE1, c] = ae1
+    acc[A_Q1, c] = q1
+    acc[A_UU, c] = uu
 
 
 @njit(cache=True, nogil=True)
 def fold(acc: np.ndarray, lim: np.ndarray, t: np.ndarray, sig: np.ndarray, rows: int) -> None:
     """Fold ``rows`` consecutive samples ``sig[row, signal, channel]`` at times ``t`` into ``acc``.
 
-    Chunks folded one after another give the same numbers as one fold of the whole run. Integrals
-    use the trapezoid rule between consecutive samples; the high-pass runs sample by sample with
-    the exact discretization of a first-order section for the sample spacing.
+    Chunks folded one after another give the same numbers as one fold of the whole run, and a
+    trace that kept every step gives the same numbers as the kernel's own fold (:func:`fold_sample`).
     """
     nc = acc.shape[1]
     for i in range(rows):
-        ti = t[i]
         for c in range(nc):
-            e1 = sig[i, S_E1, c]
-            e2 = sig[i, S_E2, c]
-            u = sig[i, S_U, c]
-            v = sig[i, S_V, c]
-            ae1 = abs(e1)
-            q1 = e1 * e1
-            uu = u * u
-            n = acc[A_N, c]
-            hf = 0.0
-            if n == 0:
-                acc[A_T0, c] = ti
-                acc[A_LP1, c] = u  # the filter starts in steady state on u(0)
-                acc[A_LP2, c] = 0.0
-                acc[A_V0, c] = v
-            else:
-                h = ti - acc[A_T_PREV, c]
-                acc[A_IAE, c] += 0.5 * h * (ae1 + acc[A_AE1, c])
-                acc[A_ISE, c] += 0.5 * h * (q1 + acc[A_Q1, c])
-                acc[A_ENERGY, c] += 0.5 * h * (uu + acc[A_UU, c])
-                if h != acc[A_H, c]:
-                    acc[A_H, c] = h
-                    acc[A_ALPHA, c] = -math.expm1(-h / lim[L_TAU, c])
-                a = acc[A_ALPHA, c]
-                acc[A_LP1, c] += a * (u - acc[A_LP1, c])
-                h1 = u - acc[A_LP1, c]
-                acc[A_LP2, c] += a * (h1 - acc[A_LP2, c])
-                hf = h1 - acc[A_LP2, c]
-            if ti >= lim[L_CHATTER_FROM, c]:
-                acc[A_HF_SUM, c] += hf * hf
-                acc[A_HF_N, c] += 1.0
-            if abs(u) > acc[A_UMAX, c] or math.isnan(u):
-                acc[A_UMAX, c] = abs(u)
-            _entry(acc, A_REACH, c, abs(sig[i, S_S, c]) <= lim[L_S_TOL, c], ti)
-            _entry(acc, A_SETTLE, c, ae1 <= lim[L_R1, c] and abs(e2) <= lim[L_R2, c], ti)
-            err = sig[i, S_D_HAT, c] - sig[i, S_D, c]
-            acc[A_OBS_SUM, c] += err * err
-            acc[A_OBS_N, c] += 1.0
-            # No backward difference D_dot exists at the first sample: it takes the second's.
-            d_dot = abs(sig[i, S_D_DOT, c]) + lim[L_GAIN, c]
-            if n == 1:
-                _entry(acc, A_GAIN, c, acc[A_V0, c] > d_dot, acc[A_T0, c])
-            if n >= 1:
-                _entry(acc, A_GAIN, c, v > d_dot, ti)
-            acc[A_N, c] = n + 1.0
-            acc[A_T_PREV, c] = ti
-            acc[A_AE1, c] = ae1
-            acc[A_Q1, c] = q1
-            acc[A_UU, c] = uu
+            fold_sample(acc, lim, c, t[i], sig[i, S_E1, c], sig[i, S_E2, c], sig[i, S_U, c], sig[i, S_V, c],
+                        sig[i, S_S, c], sig[i, S_D_HAT, c], sig[i, S_D, c], sig[i, S_D_DOT, c])
+
+
+key_cache_on_sources(fold, sys.modules[__name__], layout)
 
 
 @dataclass(frozen=True, eq=False)

@@ -6,7 +6,7 @@ import numpy as np
 from numba import njit
 
 from .functions import fal, sig, sign
-from .layout import ALPHA3, ALPHA4, BETA3, BETA4, DELTA0, EPS0, ETA0, ETA1, LAM, MU, PHI3, PHI4, PSI3, PSI4, V0, VD
+from .layout import FAL_DEN, ALPHA3, ALPHA4, BETA3, BETA4, DELTA0, EPS0, ETA0, ETA1, LAM, MU, PHI3, PHI4, PSI3, PSI4, V0, VD
 
 
 @njit(cache=True, inline="always")
@@ -23,11 +23,11 @@ def estimate_rate(lam: float, v: float, G: np.ndarray, c: int) -> float:
 
 @njit(cache=True, inline="always")
 def adaptive_rates(
-    lam: float, v: float, v1: float, chi: float, G: np.ndarray, c: int
+    lam: float, v: float, v1: float, chi: float, G: np.ndarray, K: np.ndarray, c: int
 ) -> tuple[float, float, float, float]:
     """(v', v1', chi', epsilon) of the adaptive law (22)-(24)."""
     eps = v - abs(chi) / G[ETA0, c] - G[ETA1, c]
     dv = -(G[V0, c] + v1) * sign(eps)
     dv1 = G[VD, c] * abs(eps) if abs(eps) > G[EPS0, c] else 0.0
-    dchi = G[LAM, c] * fal(-v * sign(lam) - chi, G[MU, c], G[DELTA0, c])
+    dchi = G[LAM, c] * fal(-v * sign(lam) - chi, G[MU, c], G[DELTA0, c], K[FAL_DEN, c])
     return dv, dv1, dchi, eps

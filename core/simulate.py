@@ -14,13 +14,13 @@ from typing import Callable
 
 import numpy as np
 
-from .functions import omega0_coeffs, omega_coeffs
+from .functions import fal_den, omega0_coeffs, omega_coeffs
 from .kernel import run_kernel
-from .metrics import MetricSettings, StepMetrics, fold, limits, new_accumulator
+from .metrics import MetricSettings, StepMetrics, limits, new_accumulator
 from .layout import (
     A_LAG, A_QUANTUM, A_RATE_MAX, A_U_MAX, F_ACTUATOR, F_DELAY, F_NS, F_OBS_COMMANDED, F_POS_NOISE,
     F_SENSOR, F_VEL_DIFF, N_ACT, X_N_RATE, X_N_SAT,
-    CONTROLLER_IDS, DELTA, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED,
+    CONTROLLER_IDS, DELTA, DELTA0, FAL_DEN, MU, F_CORIOLIS_PRINTED, F_DIST_ACCEL, F_FEEDFORWARD_PRINTED,
     F_GRAVITY_PRINTED, F_LAMBDA_DIFF, F_NOISE, F_OBSERVER, F_OMEGA_DOT_PRINTED, F_REACHING_PRINTED,
     N_COEFFS, N_FLAGS, N_GAINS, N_SIGNALS, N_STATE, NONFINITE, OK, PHI1, PLANT_IDS, S_D_DOT, SIGMA,
     SIGMA0, SIGNALS, STATE_LIMIT, TERM_IDS, THETA, VARPI, VARPI0, ETA1, X_CHI, X_D_HAT, X_DQ, X_PHI,
@@ -39,6 +39,7 @@ def pack_gains(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     for c in range(nc):
         K[VARPI, c], K[SIGMA, c] = omega_coeffs(G[PHI1, c], G[DELTA, c], G[THETA, c])
         K[VARPI0, c], K[SIGMA0, c] = omega0_coeffs(G[PHI1, c], G[DELTA, c])
+        K[FAL_DEN, c] = fal_den(G[MU, c], G[DELTA0, c])
     return G, K
 
 
@@ -191,9 +192,6 @@ class Cancelled(Exception):
     """Raised by :func:`simulate` when its ``cancel`` callback asks it to stop."""
 
 
-#: Steps per kernel call otherwise: the chunk buffer (every signal of every step) stays in cache.
-METRIC_CHUNK = 2_048
-
 #: Steps per kernel call when a run can be cancelled: about 3 ms of arm simulation, so a newer
 #: request waits at most that long for the stale run to stop (the calls cost under 1 % more).
 CANCEL_CHUNK = 5_000
@@ -201,13 +199,22 @@ CANCEL_CHUNK = 5_000
 
 def step_kernel(
     pk: Packed, ctrl: int, flags: np.ndarray, X: np.ndarray, k0: int, dt: float, n: int, advance_last: bool,
-    stride: int, noise: np.ndarray, out: np.ndarray, tout: np.ndarray,
+    stride: int, noise: np.ndarray, out: np.ndarray, tout: np.ndarray, row0: int = 0, acc: np.ndarray | None = None,
+    lim: np.ndarray | None = None,
 ) -> tuple[int, int, int]:
-    """:func:`~ftsmc.core.kernel.run_kernel` on a packed scenario: the one place that spells out its call."""
+    """:func:`~ftsmc.core.kernel.run_kernel` on a packed scenario: the one place that spells out its call.
+
+    Without ``acc`` (and ``lim``) no metrics are folded.
+    """
+    if acc is None or lim is None:
+        acc = lim = _NO_METRICS
     return run_kernel(
         pk.plant, ctrl, flags, pk.G, pk.K, pk.p_true, pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, pk.A,
-        X, k0, dt, n, advance_last, stride, noise, out, tout,
+        X, k0, dt, n, advance_last, stride, noise, out, tout, row0, acc, lim,
     )
+
+
+_NO_METRICS = np.zeros((0, 0))
 
 
 def make_trace(
@@ -235,15 +242,13 @@ def simulate(
     nc = sc.channels
     n_eval = sc.n_steps + 1
     n_rows = sc.n_steps // pk.stride + 1 + (sc.n_steps % pk.stride != 0)  # the final sample always
-    out = np.zeros((n_rows, N_SIGNALS, nc))
+    out = np.zeros((N_SIGNALS, n_rows, nc))
     tout = np.zeros(n_rows)
     X = initial_state(run, pk)
     flags = pack_flags(sc, run)
-    # The kernel records every step into a chunk buffer; each chunk is folded into the metrics
-    # (from every step, whatever max_samples is) and then thinned into the trace.
-    chunk = min(n_eval, METRIC_CHUNK if cancel is None else CANCEL_CHUNK)
-    buf = np.zeros((chunk, N_SIGNALS, nc))
-    tbuf = np.zeros(chunk)
+    # The kernel folds every step into the metrics (whatever max_samples is) and records every
+    # stride-th step, and the final one, into the trace.
+    chunk = n_eval if cancel is None else CANCEL_CHUNK
     settings = MetricSettings()
     acc = new_accumulator(nc)
     lim = limits(settings, sc.gains, nc, sc.t_final)
@@ -254,29 +259,22 @@ def simulate(
         last = done + n == n_eval
         noise = pk.noise[done:] if pk.noise.shape[0] > 1 else pk.noise
         status, evals, r = step_kernel(pk, CONTROLLER_IDS[run.controller], flags, X, done, sc.dt, n, not last,
-                                       1, noise, buf, tbuf)
-        fold(acc, lim, tbuf, buf, r)
-        # The rows the kernel would have kept at this stride: every stride-th step and the final one.
-        keep = np.flatnonzero((np.arange(done, done + r) % pk.stride) == 0)
-        if last and status == OK and (keep.size == 0 or keep[-1] != r - 1):
-            keep = np.append(keep, r - 1)
-        out[rows:rows + keep.size] = buf[keep]
-        tout[rows:rows + keep.size] = tbuf[keep]
+                                       pk.stride, noise, out, tout, rows, acc, lim)
         done += evals
-        rows += keep.size
+        rows += r
         if status != OK:
             break
         if not last and cancel is not None and cancel():
             # The exception's traceback keeps this frame alive for as long as anyone holds the
             # exception (a Future does); drop the run's buffers first, so that a cancelled run
             # pins no memory until the garbage collector happens to run.
-            del out, tout, X, noise, buf, tbuf
+            del out, tout, X, noise
             raise Cancelled(run.label)
     k_end = done
-    out = out[:rows]
+    out = out[:, :rows]
     if rows > 1:
-        out[0, S_D_DOT] = out[1, S_D_DOT]  # no backward difference exists at t = 0
-    signals = {name: np.ascontiguousarray(out[:, i, :]) for i, name in enumerate(SIGNALS)}
+        out[S_D_DOT, 0] = out[S_D_DOT, 1]  # no backward difference exists at t = 0
+    signals = {name: out[i] for i, name in enumerate(SIGNALS)}
     t_fail = None if status == OK else (k_end + 1) * sc.dt  # the first bad state
     return make_trace(
         sc, run, tout[:rows], signals, status="ok" if status == OK else "diverged",

@@ -9,7 +9,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ftsmc.core.functions import (
-    fal, gamma, kappa, omega, omega0, omega0_coeffs, omega0_prime, omega1, omega1_prime,
+    fal, fal_den, gamma, kappa, omega, omega0, omega0_coeffs, omega0_prime, omega1, omega1_prime,
     omega_coeffs, omega_prime, sig,
 )
 
@@ -96,6 +96,8 @@ def test_fig1_omega1_is_steeper_than_omega0_near_zero() -> None:
 @settings(max_examples=40, deadline=None)
 @given(mu=st.floats(0.05, 0.95), delta0=st.floats(1e-3, 0.9))
 def test_fal_is_continuous_at_delta0(mu: float, delta0: float) -> None:
+    den = fal_den(mu, delta0)
+    assert den == delta0 ** (1.0 - mu)  # the kernel's pow and Python's agree to the bit
     for d in (delta0, -delta0):
-        assert math.isclose(fal(d * (1 - 1e-12), mu, delta0), fal(d * (1 + 1e-12), mu, delta0), rel_tol=1e-9)
-    assert fal(0.0, mu, delta0) == 0.0
+        assert math.isclose(fal(d * (1 - 1e-12), mu, delta0, den), fal(d * (1 + 1e-12), mu, delta0, den), rel_tol=1e-9)
+    assert fal(0.0, mu, delta0, den) == 0.0
