@@ -462,3 +462,19 @@ def test_real_loop_folder_edits_refuses_and_studies(dash) -> None:
         sp._ts_study(sp.study_button)  # what the button's click does
         wait_until(lambda: sp.study_plot.visible, 60.0, "Ts study figure")
         assert "O(Ts^2)" in sp.study_plot._plotly_json_str and "log-log slope" in sp.study_text.content
+
+
+def test_a_result_made_stale_while_drawn_stops_after_the_phase_plane(dash) -> None:
+    """A newer request arriving while a result is drawn: the rest of that result is not drawn, so
+    the newer simulation starts at once."""
+    with tab(dash) as (client, app):
+        res = app.last
+        series_before = {k: h.data for k, h in app.results.series.handles.items()}
+        phase_before = app.results.phase_plot.figure
+        sc2 = replace(res.scenario, gains={**res.scenario.gains, "alpha2": (4.5, 2.0)})
+        traces2 = simulate_all(sc2)
+        done = app.results.draw(sc2, traces2, 0, res.rev + 100, app.client.atomic, app.client.flush,
+                                stale=lambda: True)
+        assert done is False
+        assert app.results.phase_plot.figure is not phase_before  # the plot in view is drawn first
+        assert all(app.results.series.handles[k].data is v for k, v in series_before.items())

@@ -356,7 +356,9 @@ class ClientApp:
             sc, traces = res.scenario, res.traces
             c = min(self.channel, sc.channels - 1)
             t0 = time.perf_counter()
-            self.results.draw(sc, traces, c, res.rev, self.client.atomic, self.client.flush)
+            stale = (lambda: self.worker.is_stale(res.rev)) if rev_check else (lambda: False)
+            if not self.results.draw(sc, traces, c, res.rev, self.client.atomic, self.client.flush, stale):
+                return  # a newer result follows: its simulation starts now, not after these plots
             text = learn.learn_markdown(sc, c)
             # The 3D scene and the long Learn text follow a moment later: rebuilding the scene is
             # the browser's most expensive step (software WebGL above all), and the plots should

@@ -69,14 +69,22 @@ class ResultsPanel:
         self.series.show(build_plots(sc, traces, channel, log=self.series.log), atomic)
 
     def draw(self, sc: Scenario, traces: list[Trace], channel: int, rev: int, atomic: Callable[[], ContextManager],
-             flush: Callable[[], None]) -> None:
-        """Every result tab for one result, each group in a frame of its own."""
-        # The uPlot series first (small binary arrays, drawn in a few ms), then the phase plane
-        # (the default tab; plotly redraws slower).
-        self.draw_series(sc, traces, channel, atomic)
-        flush()
+             flush: Callable[[], None], stale: Callable[[], bool] = lambda: False) -> bool:
+        """Every result tab for one result, each group in a frame of its own.
+
+        Stops between groups once ``stale()`` says a newer result is on its way (False: not
+        all drawn), so that the newer simulation need not wait for plots nobody will look at.
+        """
+        # The phase plane first: it is the tab a tab opens on, and the browser handles updates in
+        # the order they arrive (the series' uPlot draws would come before it otherwise).
         self.phase_plot.figure = phase_figure(sc, traces, channel, rev)
         flush()
+        if stale():
+            return False
+        self.draw_series(sc, traces, channel, atomic)
+        flush()
+        if stale():
+            return False
         self.zoom_plot.figure = zoom_figure(sc, traces, channel, rev)
         fig1_key = tuple(sc.gain(k, channel) for k in FIG1_GAINS)
         if fig1_key != self._fig1_key:
@@ -86,6 +94,7 @@ class ResultsPanel:
         self.show_bounds(sc)
         self.phase_caption.content = learn.phase_caption(sc, channel)
         flush()
+        return True
 
     def show_learn(self, text: str) -> None:
         if self.learn_md.content != text:
