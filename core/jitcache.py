@@ -23,6 +23,9 @@ def key_cache_on_sources(dispatcher: object, *modules: ModuleType) -> None:
     if cache_file is None or not hasattr(cache_file, "_source_stamp"):
         return
     digest = hashlib.sha256()
-    for module in modules:
-        digest.update(Path(module.__file__).read_bytes())
+    try:
+        for module in modules:
+            digest.update(Path(module.__file__).read_bytes())
+    except (AttributeError, TypeError, OSError):  # a module without a readable source file
+        return
     cache_file._source_stamp = ("sources", digest.hexdigest())
