@@ -16,6 +16,17 @@ REVISION_JS = """() => {
 }"""
 
 
+def open_dashboard(browser, url: str, *, width: int = 1600, height: int = 900, timeout: float = 60_000,
+                   **context_args):
+    """A new browser context and page on the dashboard at ``url``, returned once the first
+    result is plotted; the caller closes the context."""
+    context = browser.new_context(viewport={"width": width, "height": height}, **context_args)
+    page = context.new_page()
+    page.goto(url)
+    page.wait_for_function(f"() => ({REVISION_JS})() !== null", timeout=timeout)
+    return context, page
+
+
 def require_chromium() -> None:
     """Skip without Debian's Chromium, or fail when FTSMC_REQUIRE_BROWSER is set (CI)."""
     if CHROMIUM.exists():

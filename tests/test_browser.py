@@ -18,7 +18,7 @@ import pytest
 from ftsmc.core.export import scenario_to_json
 from ftsmc.core.scenario import ScenarioError, parse_scenario_json
 
-from chromium import REVISION_JS, shot
+from chromium import REVISION_JS, open_dashboard, shot
 from dash_tabs import served
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
@@ -34,10 +34,7 @@ def dash():
 
 @pytest.fixture()
 def page(dash, browser):
-    context = browser.new_context(viewport={"width": 1600, "height": 900}, accept_downloads=True)
-    pg = context.new_page()
-    pg.goto(dash.url)
-    pg.wait_for_function(f"() => ({REVISION_JS})() !== null", timeout=30_000)
+    context, pg = open_dashboard(browser, dash.url, timeout=30_000, accept_downloads=True)
     yield pg
     context.close()
 

@@ -12,7 +12,7 @@ import math
 import numpy as np
 import pytest
 
-from chromium import REVISION_JS, shot
+from chromium import open_dashboard, shot
 from dash_tabs import served, wait_until
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
@@ -53,10 +53,7 @@ def test_explore_map_in_chromium_and_a_height_field_click_loads_the_gains(browse
     from ftsmc.app.dashboard.scene.heightfield import ORIGIN
 
     with served("vdp-test1") as dash:
-        context = browser.new_context(viewport={"width": 1600, "height": 900})
-        page = context.new_page()
-        page.goto(dash.url)
-        page.wait_for_function(f"() => ({REVISION_JS})() !== null", timeout=60_000)
+        context, page = open_dashboard(browser, dash.url)
         app = dash.apps[max(dash.apps)]
         ex = app.explore
         page.get_by_role("tab", name="Explore").click()

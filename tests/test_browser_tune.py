@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 
-from chromium import REVISION_JS, shot
+from chromium import open_dashboard, shot
 from dash_tabs import served, wait_until
 
 pytestmark = [pytest.mark.browser, pytest.mark.timeout(300)]
@@ -16,10 +16,7 @@ CONVERGENCE_JS = """() => [...document.querySelectorAll('.js-plotly-plot')].some
 
 def test_tune_in_chromium_and_apply_best_sets_the_sliders(browser) -> None:
     with served("vdp-test1") as dash:
-        context = browser.new_context(viewport={"width": 1600, "height": 900})
-        page = context.new_page()
-        page.goto(dash.url)
-        page.wait_for_function(f"() => ({REVISION_JS})() !== null", timeout=60_000)
+        context, page = open_dashboard(browser, dash.url)
         app = dash.apps[max(dash.apps)]
         tp = app.tune
         app.model.set_timing(t_final=2.0)
