@@ -72,6 +72,16 @@ def _scenario(args: argparse.Namespace) -> Scenario:
     return add_runs(sc, getattr(args, "add", None))
 
 
+def _run_index(args: argparse.Namespace, sc: Scenario) -> int:
+    """The run ``--run LABEL`` names (default the first); exit 2 on a label the scenario lacks."""
+    labels = [r.label for r in sc.runs]
+    if args.run is None:
+        return 0
+    if args.run not in labels:
+        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
+    return labels.index(args.run)
+
+
 def add_runs(sc: Scenario, spec: str | None) -> Scenario:
     """``--add smc,smc_bl``: one more run per controller from each initial state of the scenario."""
     if not spec:
@@ -381,15 +391,13 @@ def cmd_dt_study(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
     lo, hi, n = _ts_range(args.ts)
     sc = _scenario(args)
-    labels = [r.label for r in sc.runs]
-    if args.run is not None and args.run not in labels:
-        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
+    run = _run_index(args, sc)
     grid = ts_grid(sc, lo, hi, n)
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
         raise UsageError(f"--out: {args.out} is a file; expected a directory")
     with progress_bar(grid.size, "dt-study") as bar:
-        st = ts_study(sc, grid, run_index=labels.index(args.run) if args.run else 0, on_done=lambda: bar.update(1))
+        st = ts_study(sc, grid, run_index=run, on_done=lambda: bar.update(1))
     out_dir.mkdir(parents=True, exist_ok=True)
     stem = f"dt-study-{safe_name(sc.name)}"
     write_text_atomic(out_dir / f"{stem}.csv", st.csv_text())
@@ -415,19 +423,16 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
         if m not in METRIC_NAMES:
             raise UsageError(f"--metric: {m!r} is not a metric; expected one of {', '.join(METRIC_NAMES)}")
     sc = _scenario(args)
-    labels = [r.label for r in sc.runs]
-    if args.run is not None and args.run not in labels:
-        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
-    run = labels.index(args.run) if args.run is not None else 0
+    run = _run_index(args, sc)
     observer = sc.runs[run].observer
     bounded = has_theorem2_bounds(sc.runs[run].controller)
     metrics = list(dict.fromkeys(args.metric)) or [m for m in DEFAULT_METRICS if (observer or m != "observer_rmse")
                                                    and (bounded or not m.startswith("bound_"))]
     if not bounded and any(m.startswith("bound_") for m in metrics):
-        raise UsageError(f"--metric: Theorem 2 gives no bound for run {labels[run]!r} ({sc.runs[run].controller}); "
+        raise UsageError(f"--metric: Theorem 2 gives no bound for run {sc.runs[run].label!r} ({sc.runs[run].controller}); "
                          "choose a run of nfntsmc, fntsmc or ntsmc (--run)")
     if not observer and any(m in ("observer_rmse", "gain_condition_time") for m in metrics):
-        raise UsageError(f"--metric: run {labels[run]!r} has no observer, so observer_rmse and gain_condition_time "
+        raise UsageError(f"--metric: run {sc.runs[run].label!r} has no observer, so observer_rmse and gain_condition_time "
                          "do not exist; choose a run with the observer (--run)")
     out_dir = Path(args.out)
     if out_dir.exists() and not out_dir.is_dir():
@@ -445,14 +450,14 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     files = list(written)
     summary = map_summary(res, metrics)
     status = res.cell_status()
-    report = {"preset": sc.name, "run": labels[run], "x": x.text(), "y": y.text(), "cells": x.n * y.n,
+    report = {"preset": sc.name, "run": sc.runs[run].label, "x": x.text(), "y": y.text(), "cells": x.n * y.n,
               "diverged": int((status == "diverged").sum()), "refused": int((status == "refused").sum()),
               "steps": res.batch.steps, "elapsed_s": round(res.batch.elapsed, 3), "scheduler": res.batch.scheduler,
               "metrics": summary, "files": [str(f) for f in files]}
     if args.json:
         _dump(to_jsonable(report), out)
     else:
-        out.write(f"{sc.name}, run {labels[run]}: {x.n} x {y.n} map of {x.name} and {y.name}, "
+        out.write(f"{sc.name}, run {sc.runs[run].label}: {x.n} x {y.n} map of {x.name} and {y.name}, "
                   f"{res.batch.steps:,} steps in {res.batch.elapsed:.1f} s ({res.batch.scheduler})\n")
         rows = [[m, str(v["scored"]), str(v["never"]), str(v["diverged"]), _fmt(v["min"]), _fmt(v["max"])]
                 for m, v in summary.items()]
@@ -468,10 +473,7 @@ def _tune_inputs(args: argparse.Namespace) -> tuple[Scenario, int, list, list, l
     if not MIN_BUDGET <= args.budget <= MAX_BUDGET:
         raise UsageError(f"--budget: {args.budget}; expected {MIN_BUDGET} to {MAX_BUDGET} evaluations")
     sc = _scenario(args)
-    labels = [r.label for r in sc.runs]
-    if args.run is not None and args.run not in labels:
-        raise UsageError(f"--run: {args.run!r} is not a run of {sc.name}; expected one of {', '.join(labels)}")
-    run = labels.index(args.run) if args.run is not None else 0
+    run = _run_index(args, sc)
     if (args.minimize is None) == (args.pareto is None):
         raise UsageError("tune: give exactly one of --minimize METRIC and --pareto METRIC,METRIC")
     for m in ([args.minimize] if args.minimize else args.pareto.split(",")):
