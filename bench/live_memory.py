@@ -13,22 +13,19 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import sys
 import threading
 import time
 from dataclasses import replace
+from pathlib import Path
 
-from ftsmc.app.dashboard.model.state import EditableScenario
-from ftsmc.app.dashboard.runtime import live_engine
-from ftsmc.core.presets import load_preset
-from ftsmc.core.simulate import simulate_all
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-
-def rss_mb() -> float:
-    with open("/proc/self/status") as f:
-        for line in f:
-            if line.startswith("VmRSS:"):
-                return int(line.split()[1]) / 1024
-    return float("nan")
+from bench.proc import rss_mb  # noqa: E402
+from ftsmc.app.dashboard.model.state import EditableScenario  # noqa: E402
+from ftsmc.app.dashboard.runtime import live_engine  # noqa: E402
+from ftsmc.core.presets import load_preset  # noqa: E402
+from ftsmc.core.simulate import simulate_all  # noqa: E402
 
 
 def main() -> None:
