@@ -23,7 +23,6 @@ from ftsmc.core.batch import METRIC_NAMES, dask_client
 from ftsmc.core.bounds import has_theorem2_bounds
 from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map
 from ftsmc.core.scenario import GAIN_NAMES, ScenarioError
-from ftsmc.core.simulate import Cancelled
 
 from ftsmc.app.dashboard.panels.jobs import JobPanel
 from ftsmc.app.dashboard.model.ranges import RANGES
@@ -168,7 +167,8 @@ class ExplorePanel(JobPanel):
         except ScenarioError as exc:
             self._say(f"Not started: {exc}", error=True)
             return
-        run = [r.label for r in sc.runs].index(self.run.value) if self.run.value in [r.label for r in sc.runs] else 0
+        labels = [r.label for r in sc.runs]
+        run = labels.index(self.run.value) if self.run.value in labels else 0
         job, cancel = self._begin()
         self.maps_started += 1
         self._say(f"Mapping {x.n} × {y.n} cells of {escape_text(sc.runs[run].label)}…")
@@ -184,22 +184,13 @@ class ExplorePanel(JobPanel):
                 if not cancel.is_set():
                     self.progress.value = 100.0 * done / max(total, 1)
 
-        try:
-            # Locally each kernel chunk holds a slot of the tabs' fair share of the cores, so that
-            # a map does not take them from the other tabs' slider edits.
-            res = run_map(sc, x, y, run=run, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
-                          scheduler=shared_scheduler(), share=FAIR_SHARE, owner=self)
-        except Cancelled:
-            with self._lock:
-                self.maps_cancelled += 1
-            if self._is_current(job):
-                self._finish("Map cancelled.")
-            return
-        except ScenarioError as exc:
-            if self._is_current(job):
-                self._finish(f"Not drawn: {exc}", error=True)
-            return
-        if cancel.is_set() or not self._is_current(job):
+        # Locally each kernel chunk holds a slot of the tabs' fair share of the cores, so that a
+        # map does not take them from the other tabs' slider edits.
+        res = self._outcome(job, cancel, lambda: run_map(
+            sc, x, y, run=run, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
+            scheduler=shared_scheduler(), share=FAIR_SHARE, owner=self,
+        ), cancelled="Map cancelled.", refused="Not drawn", counter="maps_cancelled")
+        if res is None:
             return
         self.result = res
         self._redraw()

@@ -9,9 +9,14 @@ newer one.
 from __future__ import annotations
 
 import threading
-from typing import Any, Callable
+from typing import Any, Callable, TypeVar
+
+from ftsmc.core.scenario import ScenarioError
+from ftsmc.core.simulate import Cancelled
 
 from ftsmc.app.text import escape_text
+
+T = TypeVar("T")
 
 __all__ = ["JobPanel"]
 
@@ -52,6 +57,27 @@ class JobPanel:
     def _is_current(self, job: int) -> bool:
         """Whether job ``job`` is still the one whose result the panel shows."""
         return job == self._job and not self._closed
+
+    def _outcome(self, job: int, cancel: threading.Event, work: Callable[[], T], *, cancelled: str, refused: str,
+                 counter: str) -> T | None:
+        """``work()``'s result, or None when there is nothing to show: the job was cancelled (counted
+        in the attribute ``counter``, ``cancelled`` said), refused (``refused: why`` said) or
+        superseded by a newer job meanwhile (nothing said: the newer job speaks)."""
+        try:
+            res = work()
+        except Cancelled:
+            with self._lock:
+                setattr(self, counter, getattr(self, counter) + 1)
+            if self._is_current(job):
+                self._finish(cancelled)
+            return None
+        except ScenarioError as exc:
+            if self._is_current(job):
+                self._finish(f"{refused}: {exc}", error=True)
+            return None
+        if cancel.is_set() or not self._is_current(job):
+            return None
+        return res
 
     def _finish(self, message: str, error: bool = False) -> None:
         self.progress.visible = False

@@ -20,7 +20,6 @@ import viser
 
 from ftsmc.core.batch import METRIC_NAMES
 from ftsmc.core.scenario import ScenarioError
-from ftsmc.core.simulate import Cancelled
 from ftsmc.core.tune import (
     DEFAULT_GAINS, MAX_BUDGET, MIN_BUDGET, ParetoResult, TuneResult, parse_constraint, parse_gain, pareto, tune,
 )
@@ -123,29 +122,21 @@ class TunePanel(JobPanel):
             self.progress.value = 100.0 * done / max(total, 1)
             self.plot.figure = convergence_figure(history, objective, total)
 
-        try:
+        def work():
             if second is not None:
-                front = pareto(sc, [objective, second], constraints=cons, gains=gains, run=run, budget=budget,
-                               seed=seed, cancel=cancel.is_set,
-                               progress=lambda done, total: None if cancel.is_set() else
-                               setattr(self.progress, "value", 100.0 * done / max(total, 1)))
-            else:
-                res = tune(sc, objective, constraints=cons, gains=gains, run=run, budget=budget, seed=seed,
-                           progress=progress, cancel=cancel.is_set)
-        except Cancelled:
-            with self._lock:
-                self.tunes_cancelled += 1
-            if self._is_current(job):
-                self._finish("Tuning cancelled.")
-            return
-        except ScenarioError as exc:
-            if self._is_current(job):
-                self._finish(f"Not tuned: {exc}", error=True)
-            return
-        if cancel.is_set() or not self._is_current(job):
+                return pareto(sc, [objective, second], constraints=cons, gains=gains, run=run, budget=budget,
+                              seed=seed, cancel=cancel.is_set,
+                              progress=lambda done, total: None if cancel.is_set() else
+                              setattr(self.progress, "value", 100.0 * done / max(total, 1)))
+            return tune(sc, objective, constraints=cons, gains=gains, run=run, budget=budget, seed=seed,
+                        progress=progress, cancel=cancel.is_set)
+
+        res = self._outcome(job, cancel, work, cancelled="Tuning cancelled.", refused="Not tuned",
+                            counter="tunes_cancelled")
+        if res is None:
             return
         if second is not None:
-            self._show_front(front, sc.name)
+            self._show_front(res, sc.name)
             return
         self.result = res
         self.plot.figure = convergence_figure(res.history, objective, budget)
@@ -254,19 +245,10 @@ class WorstPanel(JobPanel):
             if not cancel.is_set():
                 self.progress.value = 100.0 * (done["search"] + done["baseline"]) / (2 * budget)
 
-        try:
-            res = run_worst(sc, radius=radius, budget=budget, seed=seed, progress=progress, cancel=cancel.is_set)
-        except Cancelled:
-            with self._lock:
-                self.cancelled += 1
-            if self._is_current(job):
-                self._finish("Search cancelled.")
-            return
-        except ScenarioError as exc:
-            if self._is_current(job):
-                self._finish(f"Not searched: {exc}", error=True)
-            return
-        if cancel.is_set() or not self._is_current(job):
+        res = self._outcome(job, cancel, lambda: run_worst(sc, radius=radius, budget=budget, seed=seed,
+                                                           progress=progress, cancel=cancel.is_set),
+                            cancelled="Search cancelled.", refused="Not searched", counter="cancelled")
+        if res is None:
             return
         self.result = res
         self.load.disabled = False
