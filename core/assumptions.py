@@ -108,22 +108,20 @@ def assumption_checks(sc: Scenario, tr: Trace, *, s_tol: float = S_TOL) -> list[
     fails. ``s_tol`` is the reaching metric's tolerance on |s|.
     """
     lp, nc, out = sc.loop, sc.channels, []
-    if lp.u_max is not None:
-        t_sat = tuple(tr.meta.get("t_saturated", (0.0,) * nc))
-        limit = "/".join(f"{u:g}" for u in lp.u_max)
-        if max(t_sat) > 0:
-            out.append(Assumption("saturation", False, f"u saturated for {_joints(t_sat, ' s', nc)} "
-                                  f"(|u| <= {limit}): Theorem 2 assumes any u is delivered"))
+    # The actuator's two limits: (name, limits, time cut per joint, the bound, what it did, what Theorem 2 assumes).
+    for name, limits, meta, bound, did, assumes in (
+        ("saturation", lp.u_max, "t_saturated", "|u| <= {}", "saturated", "any u is delivered"),
+        ("rate limit", lp.rate_max, "t_rate_limited", "|du/dt| <= {} /s", "rate-limited", "u changes at once"),
+    ):
+        if limits is None:
+            continue
+        t_cut = tuple(tr.meta.get(meta, (0.0,) * nc))
+        bound = bound.format("/".join(f"{x:g}" for x in limits))
+        if max(t_cut) > 0:
+            out.append(Assumption(name, False, f"u {did} for {_joints(t_cut, ' s', nc)} ({bound}): "
+                                  f"Theorem 2 assumes {assumes}"))
         else:
-            out.append(Assumption("saturation", True, f"|u| <= {limit} never reached"))
-    if lp.rate_max is not None:
-        t_rate = tuple(tr.meta.get("t_rate_limited", (0.0,) * nc))
-        limit = "/".join(f"{r:g}" for r in lp.rate_max)
-        if max(t_rate) > 0:
-            out.append(Assumption("rate limit", False, f"u rate-limited for {_joints(t_rate, ' s', nc)} "
-                                  f"(|du/dt| <= {limit} /s): Theorem 2 assumes u changes at once"))
-        else:
-            out.append(Assumption("rate limit", True, f"|du/dt| <= {limit} /s never reached"))
+            out.append(Assumption(name, True, f"{bound} never reached"))
     if lp.tau_a > 0:
         out.append(Assumption("actuator lag", False,
                               f"actuator lag tau_a = {_ms(lp.tau_a)}: Theorem 2 assumes u acts at once"))
