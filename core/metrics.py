@@ -104,10 +104,10 @@ def limits(settings: MetricSettings, gains: dict, channels: int, t_final: float)
 
 @njit(cache=True, nogil=True, inline="always")
 def _entry(acc: np.ndarray, row: int, c: int, inside: bool, t: float) -> None:
-    # One unconditional store of a selected value: the compiler makes it branch-free, which
-    # matters where the condition flips from step to step (|s| <= tol while chattering).
-    e = acc[row, c]
-    acc[row, c] = (t if math.isnan(e) else e) if inside else math.nan
+    if not inside:
+        acc[row, c] = np.nan
+    elif math.isnan(acc[row, c]):
+        acc[row, c] = t
 
 
 @njit(cache=True, nogil=True, inline="always")
