@@ -75,7 +75,6 @@ class ClientApp:
         self.published = 0
         self.shown_rev = 0  # revision whose 3D scene and Learn text are shown
         self._scene: SceneView | None = None
-        self._scene_kind = ""
         self._camera_set = False
         self._camera_lanes = 0
         self._lanes = 1
@@ -310,7 +309,7 @@ class ClientApp:
 
     def _ensure_scene(self, sc: Scenario) -> None:
         kind = sc.plant.kind
-        if kind == self._scene_kind and self._scene is not None:
+        if self._scene is not None and self._scene.kind == kind:
             return
         if self._scene is not None:
             self._scene.remove()
@@ -322,7 +321,6 @@ class ClientApp:
         else:
             self._scene = VdpScene(self.client.scene, on_pick=self.start_from)
         self._scene.prepare(sc)
-        self._scene_kind = kind
         self._camera_set = False
 
     def current_scenario(self) -> Scenario:
@@ -380,14 +378,17 @@ class ClientApp:
         self.shown_rev = rev
 
     def _show_scene(self, sc: Scenario, traces: list[Trace]) -> None:
-        scene = self._scene
-        if scene is None or not traces or sc.plant.kind != self._scene_kind or self._closed:
-            return  # a newer scenario of another plant replaced the scene meanwhile
-        if self.live.active:
-            return  # live mode owns the 3D view
-        scene.set_traces(sc, traces)
-        self._lanes = len(traces)
-        self._try_camera()
+        # Under the lock a preset or tour step replaces the scene with, so that the traces of one
+        # plant never reach another plant's scene, nor a removed scene's nodes come back.
+        with self._lock:
+            scene = self._scene
+            if scene is None or not traces or sc.plant.kind != scene.kind or self._closed:
+                return  # a newer scenario of another plant replaced the scene meanwhile
+            if self.live.active:
+                return  # live mode owns the 3D view
+            scene.set_traces(sc, traces)
+            self._lanes = len(traces)
+            self._try_camera()
         self.playback_panel.set_duration(float(max(tr.t[-1] for tr in traces)))
 
     def _try_camera(self) -> None:
@@ -459,7 +460,7 @@ class ClientApp:
     def live_scene(self, kind: str) -> Iterator[SceneView | None]:
         """The 3D scene if it shows plant ``kind``, held so that a preset cannot replace it mid-frame."""
         with self._lock:
-            yield self._scene if (self._scene_kind == kind and not self._closed) else None
+            yield self._scene if (self._scene is not None and self._scene.kind == kind and not self._closed) else None
 
     def live_changed(self, on: bool) -> None:
         """Live mode took over the 3D view (on) or gave it back: then show the last result again."""

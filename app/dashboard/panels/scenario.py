@@ -279,8 +279,8 @@ class ScenarioPanel:
                 fig = study_figure(st)
                 fig.update_layout(height=360, title=None, legend=dict(orientation="h", font=dict(size=9)))
                 self.study_plot.figure = fig
-                self.study_plot.visible = True
                 self.study_text.content = "<small>" + escape_text(" ".join(summary_lines(st)[1:])) + "</small>"
+                self.study_plot.visible = True  # last: what shows is complete
             except Exception as exc:  # shown, never lost in a thread
                 self.study_text.content = f"<small style='color:#cf222e'>Ts study failed: {escape_text(exc)}</small>"
             finally:

@@ -54,6 +54,8 @@ def _dense(points: np.ndarray, n: int = 1500) -> np.ndarray:
 
 
 class SceneView(Protocol):
+    kind: str  # the plant it draws ("arm" or "vdp")
+
     def prepare(self, sc: Scenario) -> None: ...
     def set_traces(self, sc: Scenario, traces: list[Trace]) -> None: ...
     def show(self, t: float) -> None: ...
@@ -84,6 +86,7 @@ class _Links:
 class ArmScene:
     """One lane per run, side by side, each with the desired motion as a grey ghost."""
 
+    kind = "arm"
     LANE = 3.9  # m between shoulders: two arms of reach l1 + l2 never overlap
     BASE_Z = 2.0  # the shoulder height, so a hanging arm stays above the floor
 
@@ -271,6 +274,7 @@ class VdpScene:
     sliding is moving along its floor s = 0 to the origin. Clicking the valley starts the runs from
     the state clicked."""
 
+    kind = "vdp"
     HALF = 2.0  # half-size of the display box; each axis is scaled into it
     TOP = 1.6  # display height of the highest V drawn
 
