@@ -207,13 +207,20 @@ def run_kernel(
     status = OK
     k = 0
     m1 = m2 = 0.0
+    # The next multiple of the stride: counted, as a 64-bit kk % stride costs tens of cycles a step.
+    next_record = -(-k0 // stride) * stride
+    t_next = -1.0  # the time of d_next, the disturbance already evaluated (none yet: t >= 0)
+    d_next = (0.0, 0.0)
     for k in range(n_eval):
         kk = k0 + k
         t = kk * dt
         first = kk == 0
         sample = ns == 1 or kk % ns == 0
         # every stride-th evaluation, and the last of a run, so a trace ends at t_final
-        record = row < tout.shape[0] and (kk % stride == 0 or (k == n_eval - 1 and not advance_last))
+        on_stride = kk == next_record
+        if on_stride:
+            next_record += stride
+        record = row < tout.shape[0] and (on_stride or (k == n_eval - 1 and not advance_last))
         h1 = h2 = m11 = m12 = m22 = 0.0
         if sample:
             for c in range(nc):
@@ -308,7 +315,9 @@ def run_kernel(
                 m1 = vdp_drift(y1[0], y2[0], p_nom) + w0
 
         # True acceleration (also RK4's first stage) and the lumped disturbance D it implies.
-        d_t = (signal_value(dist, 0, t), signal_value(dist, 1, t) if nc > 1 else 0.0)
+        if t != t_next:
+            d_next = (signal_value(dist, 0, t), signal_value(dist, 1, t) if nc > 1 else 0.0)
+        d_t = d_next
         # The measurement is the state and u the command: the nominal model's terms are reusable.
         ideal = sample and not has_noise and not has_sens and not shaped_input
         if ideal and exact_model and t < t_load:
@@ -393,7 +402,11 @@ def run_kernel(
         # Stages two and three share d(t + h).
         h = 0.5 * dt
         d_h = (signal_value(dist, 0, t + h), signal_value(dist, 1, t + h) if nc > 1 else 0.0)
-        d_dt = (signal_value(dist, 0, t + dt), signal_value(dist, 1, t + dt) if nc > 1 else 0.0)
+        # RK4's last stage is at t + dt, most often exactly the next step's k dt: then the next
+        # step reuses it (the same argument, so the same number).
+        t_next = t + dt
+        d_next = (signal_value(dist, 0, t_next), signal_value(dist, 1, t_next) if nc > 1 else 0.0)
+        d_dt = d_next
         k1q0, k1q1, k1v0, k1v1 = dq[0], dq[1], a1, a2
         k2q0, k2q1 = dq[0] + h * k1v0, dq[1] + h * k1v1
         k2v0, k2v1 = true_accel(plant, q[0] + h * k1q0, q[1] + h * k1q1, k2q0, k2q1, u[0], u[1], t + h,
@@ -402,7 +415,7 @@ def run_kernel(
         k3v0, k3v1 = true_accel(plant, q[0] + h * k2q0, q[1] + h * k2q1, k3q0, k3q1, u[0], u[1], t + h,
                                 d_h[0], d_h[1], p_true, p_load, t_load, flags)
         k4q0, k4q1 = dq[0] + dt * k3v0, dq[1] + dt * k3v1
-        k4v0, k4v1 = true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1], t + dt,
+        k4v0, k4v1 = true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1], t_next,
                                 d_dt[0], d_dt[1], p_true, p_load, t_load, flags)
         w = dt / 6.0
         q[0] += w * (k1q0 + 2.0 * k2q0 + 2.0 * k3q0 + k4q0)
