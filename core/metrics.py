@@ -75,8 +75,8 @@ class MetricSettings:
 
 # Rows of the accumulator acc[row, channel].
 (A_N, A_T0, A_T_PREV, A_AE1, A_Q1, A_UU, A_IAE, A_ISE, A_ENERGY, A_UMAX, A_LP1, A_LP2, A_H, A_ALPHA,
- A_HF_SUM, A_HF_N, A_REACH, A_SETTLE, A_GAIN, A_V0, A_OBS_SUM, A_OBS_N) = range(22)
-N_ACC = 22
+ A_HF_SUM, A_HF_N, A_REACH, A_SETTLE, A_GAIN, A_V0, A_OBS_SUM) = range(21)
+N_ACC = 21
 # Rows of the limits lim[row, channel].
 L_S_TOL, L_R1, L_R2, L_GAIN, L_CHATTER_FROM, L_TAU = range(6)
 N_LIM = 6
@@ -152,8 +152,7 @@ def fold_sample(
     _entry(acc, A_REACH, c, abs(s) <= lim[L_S_TOL, c], ti)
     _entry(acc, A_SETTLE, c, ae1 <= lim[L_R1, c] and abs(e2) <= lim[L_R2, c], ti)
     err = d_hat - d
-    acc[A_OBS_SUM, c] += err * err
-    acc[A_OBS_N, c] += 1.0
+    acc[A_OBS_SUM, c] += err * err  # over every sample: A_N of them
     # No backward difference D_dot exists at the first sample: it takes the second's.
     d_dot = abs(d_dot_raw) + lim[L_GAIN, c]
     if n == 1:
@@ -214,7 +213,7 @@ class StepMetrics:
             gain = np.where(acc[A_V0] > lim[L_GAIN], acc[A_T0], np.nan)
         with np.errstate(invalid="ignore", divide="ignore"):
             chatter = np.where(acc[A_HF_N] > 0, np.sqrt(acc[A_HF_SUM] / np.maximum(acc[A_HF_N], 1.0)), np.nan)
-            obs = np.where(acc[A_OBS_N] > 0, np.sqrt(acc[A_OBS_SUM] / np.maximum(acc[A_OBS_N], 1.0)), np.nan)
+            obs = np.where(acc[A_N] > 0, np.sqrt(acc[A_OBS_SUM] / np.maximum(acc[A_N], 1.0)), np.nan)
         return cls(
             settings=settings, samples=n, t_end=float(acc[A_T_PREV, 0]),
             iae=acc[A_IAE].copy(), ise=acc[A_ISE].copy(), control_energy=acc[A_ENERGY].copy(),
