@@ -112,6 +112,21 @@ def test_the_last_live_switch_message_wins(dash, monkeypatch) -> None:
         wait_until(lambda: not live.active, timeout=WAIT, what="live mode off")
 
 
+def test_applying_a_switch_message_never_writes_over_a_newer_one(dash) -> None:
+    # The interleaving CI hit: "on" is being applied when "off" arrives; viser puts "off" on the
+    # switch and then runs its coroutine, which posts what the switch holds. Had the "on" thread
+    # written its own value back in between, the coroutine would post "on" and live mode stay on.
+    with tab(dash) as (_, app):
+        live = app.live
+        live.switch.value = False  # the newer message's value, already on the switch
+        live._switches._apply(True)  # the older message, applied as the drain thread does
+        try:
+            assert live.active and live.switch.value is False
+        finally:
+            live._switches._apply(False)
+        assert not live.active and live.switch.value is False
+
+
 def test_a_live_switch_message_applied_after_the_tab_closed_starts_nothing(dash) -> None:
     from ftsmc.app.dashboard.runtime.live_engine import LIVE_BUDGET
 

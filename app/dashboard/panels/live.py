@@ -127,7 +127,11 @@ class LivePanel:
         self.series = TimeSeriesPanel(gui, plots, aspect=3.0)
 
         # The last message wins (runtime/latest.py): a coroutine posts its own message's value.
-        self._switches: LatestWins[bool] = LatestWins(self.set_live, f"ftsmc-live-switch-{client.client_id}")
+        # A message's value is already on the switch: writing it back from this thread could
+        # overwrite a newer message's value before that message's coroutine reads it (seen in CI:
+        # on, then off at once, stayed on).
+        self._switches: LatestWins[bool] = LatestWins(lambda on: self.set_live(on, echo=False),
+                                                      f"ftsmc-live-switch-{client.client_id}")
 
         @self.switch.on_update
         async def _(event: viser.GuiEvent) -> None:
@@ -166,7 +170,8 @@ class LivePanel:
         if not arm:
             self._plot_channel = 0
 
-    def set_live(self, on: bool) -> None:
+    def set_live(self, on: bool, *, echo: bool = True) -> None:
+        """Switch live mode; ``echo`` shows the new state on the switch (a call not from a message)."""
         with self._lock:
             if on == self.active or (on and self._closed):  # a message applied after the tab closed
                 return
@@ -196,7 +201,7 @@ class LivePanel:
             for w in (self.pause, self.reset, self.kick, self.load, self.unload, self.csv, self.npz):
                 w.disabled = not on
             self.pause.label, self.pause.icon = "Pause", viser.Icon.PLAYER_PAUSE
-            if self.switch.value != on:
+            if echo and self.switch.value != on:
                 self.switch.value = on
         self._host.live_changed(on)
 
