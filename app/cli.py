@@ -393,9 +393,7 @@ def cmd_dt_study(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     sc = _scenario(args)
     run = _run_index(args, sc)
     grid = ts_grid(sc, lo, hi, n)
-    out_dir = Path(args.out)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"--out: {args.out} is a file; expected a directory")
+    out_dir = _output_dir(args.out, "--out")
     with progress_bar(grid.size, "dt-study") as bar:
         st = ts_study(sc, grid, run_index=run, on_done=lambda: bar.update(1))
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -434,9 +432,7 @@ def cmd_map(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     if not observer and any(m in ("observer_rmse", "gain_condition_time") for m in metrics):
         raise UsageError(f"--metric: run {sc.runs[run].label!r} has no observer, so observer_rmse and gain_condition_time "
                          "do not exist; choose a run with the observer (--run)")
-    out_dir = Path(args.out)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"--out: {args.out} is a file; expected a directory")
+    out_dir = _output_dir(args.out, "--out")
     with progress_bar(x.n * y.n, "map") as bar:
         res = run_map(sc, x, y, run=run, scheduler=args.scheduler,
                       progress=lambda done, total: bar.update(done - bar.n))
@@ -492,9 +488,7 @@ def cmd_pareto(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from .figures import figure_html
     from .tune import front_csv, front_figure
 
-    out_dir = Path(args.out)
-    if out_dir.exists() and not out_dir.is_dir():
-        raise UsageError(f"--out: {args.out} is a file; with --pareto expected a directory")
+    out_dir = _output_dir(args.out, "--out (with --pareto)")
     sc, run, constraints, gains, x0s = _tune_inputs(args)
     metrics = [m.strip() for m in args.pareto.split(",")]
     if len(metrics) != 2 or metrics[0] == metrics[1]:
@@ -603,7 +597,7 @@ def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
 
         res = run_worst(sc, radius=args.radius, budget=args.budget, seed=args.seed, scheduler=args.scheduler,
                         progress=tick)
-    worst = max((res.search, res.baseline), key=lambda c: c.score)
+    worst = res.worst_case
     why = explain(res, worst)
     write_text_atomic(dest, scenario_to_json(case_scenario(res, worst)))
     report = {"preset": sc.name, "run": res.run, "radius": args.radius, "budget": args.budget, "seed": args.seed,

@@ -109,6 +109,11 @@ class WorstResult:
     history: list[tuple[int, float]] = field(default_factory=list)
     disturbed: bool = False
 
+    @property
+    def worst_case(self) -> WorstCase:
+        """The worse of the search's and the baseline's worst cases (the higher score)."""
+        return max((self.search, self.baseline), key=lambda c: c.score)
+
 
 def _decode(z: np.ndarray, dim: int, radius: float, disturbed: bool) -> tuple[np.ndarray, float, float]:
     xi = np.asarray(z[:dim], dtype=float)
