@@ -109,10 +109,7 @@ class ExplorePanel(JobPanel):
         self.metric = gui.add_dropdown("Metric", list(METRIC_NAMES), initial_value="settling_time",
                                        hint="; ".join(f"{k}: {v}" for k, v in METRIC_LABELS.items()))
         self.cells = gui.add_slider("cells per axis", min=MIN_CELLS, max=MAX_CELLS, step=1, initial_value=DEFAULT_CELLS)
-        self.draw = gui.add_button("Draw map", icon=viser.Icon.MAP)
-        self.stop = gui.add_button("Cancel", icon=viser.Icon.PLAYER_STOP, disabled=True)
-        self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
-        self.status = gui.add_markdown("")
+        self.draw = self._add_job_controls(gui, "Draw map", viser.Icon.MAP, "Cancel")
         self.plot = gui.add_plotly(go.Figure(), aspect=0.9)
         self.show3d = gui.add_checkbox("Height field in 3D", True)
         self.look = gui.add_button("Look at the 3D map", icon=viser.Icon.EYE)
@@ -121,8 +118,6 @@ class ExplorePanel(JobPanel):
         self.x_name.on_update(lambda _: self._reset_ranges("x"))
         self.y_name.on_update(lambda _: self._reset_ranges("y"))
         self.metric.on_update(lambda _: self._redraw())
-        self.draw.on_click(lambda _: self.start())
-        self.stop.on_click(lambda _: self.cancel())
         self.show3d.on_update(lambda _: self.field.set_visible(bool(self.show3d.value)))
         self.look.on_click(lambda _: self.look_at_field())
 

@@ -1,7 +1,7 @@
 """The background job of a panel (a map, a tuning, a worst-case search): one at a time per panel.
 
-A panel that mixes in :class:`JobPanel` has a Cancel button ``stop``, a progress bar ``progress``
-and a status line ``status``. A new start cancels the running job; closing the tab stops it; only
+A panel that mixes in :class:`JobPanel` builds its start button, Cancel button ``stop``, progress
+bar ``progress`` and status line ``status`` with :meth:`JobPanel._add_job_controls`. A new start cancels the running job; closing the tab stops it; only
 the newest job may write its result (``_is_current``), so a slow, cancelled job never overwrites a
 newer one.
 """
@@ -10,6 +10,8 @@ from __future__ import annotations
 
 import threading
 from typing import Any, Callable, TypeVar
+
+import viser
 
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import Cancelled
@@ -27,6 +29,17 @@ class JobPanel:
     stop: Any
     progress: Any
     status: Any
+    start: Callable[[], None]  # each panel's own: reads its inputs and launches the job
+
+    def _add_job_controls(self, gui: viser.GuiApi, label: str, icon: Any, cancel_label: str) -> viser.GuiButtonHandle:
+        """The start button (returned; it calls ``start``), then ``stop`` (calls ``cancel``), ``progress`` and ``status``."""
+        start = gui.add_button(label, icon=icon)
+        self.stop = gui.add_button(cancel_label, icon=viser.Icon.PLAYER_STOP, disabled=True)
+        self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
+        self.status = gui.add_markdown("")
+        start.on_click(lambda _: self.start())
+        self.stop.on_click(lambda _: self.cancel())
+        return start
 
     def _init_job(self) -> None:
         self._lock = threading.Lock()

@@ -69,15 +69,10 @@ class TunePanel(JobPanel):
             self.gains = gui.add_text("Gains", ",".join(DEFAULT_GAINS), hint="comma separated; NAME=LO:HI sets a range")
             self.budget = gui.add_number("Budget", 200, min=MIN_BUDGET, max=MAX_BUDGET, step=1)
             self.seed = gui.add_number("Seed", 0, step=1)
-            self.start_button = gui.add_button("Tune", icon=viser.Icon.ADJUSTMENTS)
-            self.stop = gui.add_button("Cancel tuning", icon=viser.Icon.PLAYER_STOP, disabled=True)
-            self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
-            self.status = gui.add_markdown("")
+            self.start_button = self._add_job_controls(gui, "Tune", viser.Icon.ADJUSTMENTS, "Cancel tuning")
             self.plot = gui.add_plotly(go.Figure(), aspect=0.6)
             self.point = gui.add_dropdown("Front point", ["-"], disabled=True)
             self.apply = gui.add_button("Apply best", icon=viser.Icon.CHECK, disabled=True)
-        self.start_button.on_click(lambda _: self.start())
-        self.stop.on_click(lambda _: self.cancel())
         self.apply.on_click(lambda _: self.apply_best())
 
     def start(self) -> None:
@@ -195,7 +190,6 @@ class TunePanel(JobPanel):
         self._say("")
 
 
-
 class WorstPanel(JobPanel):
     """``ftsmc worst`` on the tab's scenario: radius, budget, seed; the search against the random
     baseline; *Load worst case* opens the worst case as a scenario (it appears among the presets)."""
@@ -213,13 +207,8 @@ class WorstPanel(JobPanel):
             self.radius = gui.add_number("Radius R", 10.0, min=1e-6, step=0.1)
             self.budget = gui.add_number("Cases", 100, min=10, max=100_000, step=1)
             self.seed = gui.add_number("Search seed", 0, step=1)
-            self.start_button = gui.add_button("Search worst case", icon=viser.Icon.SEARCH)
-            self.stop = gui.add_button("Cancel search", icon=viser.Icon.PLAYER_STOP, disabled=True)
-            self.progress = gui.add_progress_bar(0.0, visible=False, animated=False)
-            self.status = gui.add_markdown("")
+            self.start_button = self._add_job_controls(gui, "Search worst case", viser.Icon.SEARCH, "Cancel search")
             self.load = gui.add_button("Load worst case", icon=viser.Icon.FILE_IMPORT, disabled=True)
-        self.start_button.on_click(lambda _: self.start())
-        self.stop.on_click(lambda _: self.cancel())
         self.load.on_click(lambda _: self.load_worst())
 
     def start(self) -> None:
@@ -267,8 +256,7 @@ class WorstPanel(JobPanel):
             f"<td>{' / '.join(f'{v:.4g}' for v in c.x0)}</td></tr>"
             for name, c, cases in (("search (DE)", res.search, res.search_cases),
                                    ("uniform random", res.baseline, res.baseline_cases)))
-        worst = max((res.search, res.baseline), key=lambda c: c.score)
-        why = explain(res, worst)
+        why = explain(res, res.worst_case)
         return (f"T_r (42) = {t(res.bound_reaching)} s, T (47) = {t(res.bound_total)} s"
                 + (f"; max |D'| < D1 = {t(res.d1)}" if res.disturbed else "")
                 + "<table><tr><th>method</th><th>cases</th><th>T_reach</th><th>T_settle</th><th>x0</th></tr>"
@@ -279,8 +267,7 @@ class WorstPanel(JobPanel):
         res = self.result
         if res is None or self._closed:
             return
-        worst = max((res.search, res.baseline), key=lambda c: c.score)
-        sc = case_scenario(res, worst)
+        sc = case_scenario(res, res.worst_case)
         self._app.apply_uploaded(sc, f"{sc.name}.json")
 
     def scenario_replaced(self) -> None:
