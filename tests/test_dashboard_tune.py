@@ -24,6 +24,21 @@ def _tune_threads() -> int:
     return sum(t.name.startswith(("ftsmc-tune", "ftsmc-batch")) for t in threading.enumerate())
 
 
+def _tuned(client, app, *, constraints: str, budget: int, second: str | None = None):
+    """A 2 s NFNTSMC tuning of alpha2 and beta2 in 2:6 started from the panel and waited for."""
+    tp = app.tune
+    app.model.set_timing(t_final=2.0)
+    tp.run.value = "NFNTSMC"
+    tp.constraints.value = constraints
+    if second is not None:
+        tp.second.value = second
+    tp.gains.value = "alpha2=2:6,beta2=2:6"
+    tp.budget.value = budget
+    _click(client, tp.start_button)
+    wait_until(lambda: tp.tunes_done == 1, 120, "the tuning")
+    return tp
+
+
 def test_convergence_figure_leaves_gaps_before_the_first_feasible():
     fig = convergence_figure([(1, float("nan")), (15, 0.9), (30, 0.85)], "settling_time", 40)
     assert list(fig.data[0].y) == [None, 0.9, 0.85] and list(fig.data[0].x) == [1, 15, 30]
@@ -37,14 +52,7 @@ def dash():
 
 def test_tune_then_apply_best_sets_the_sliders(dash) -> None:
     with tab(dash) as (client, app):
-        tp = app.tune
-        app.model.set_timing(t_final=2.0)
-        tp.run.value = "NFNTSMC"
-        tp.constraints.value = "max_abs_u<=2000"
-        tp.gains.value = "alpha2=2:6,beta2=2:6"
-        tp.budget.value = 20
-        _click(client, tp.start_button)
-        wait_until(lambda: tp.tunes_done == 1, 120, "the tuning")
+        tp = _tuned(client, app, constraints="max_abs_u<=2000", budget=20)
         res = tp.result
         assert res.feasible and res.worst["max_abs_u<=2000.0"] <= 2000
         assert len(tp.plot.figure.data[0].x) >= 2 and "candidates" in tp.status.content
@@ -99,21 +107,13 @@ def test_worst_case_search_and_load(dash) -> None:
         assert not wp.load.disabled
         _click(client, wp.load)
         wait_until(lambda: app.model.base.name == "vdp-test1-worst", 20, "the worst case loaded")
-        worst = max((res.search, res.baseline), key=lambda c: c.score)
+        worst = max((res.search, res.baseline), key=lambda c: c.score)  # as the panel loads it
         assert tuple(app.model.base.runs[0].x0) == worst.x0
 
 
 def test_front_and_apply_a_point(dash) -> None:
     with tab(dash) as (client, app):
-        tp = app.tune
-        app.model.set_timing(t_final=2.0)
-        tp.run.value = "NFNTSMC"
-        tp.constraints.value = ""
-        tp.second.value = "max_abs_u"
-        tp.gains.value = "alpha2=2:6,beta2=2:6"
-        tp.budget.value = 16
-        _click(client, tp.start_button)
-        wait_until(lambda: tp.tunes_done == 1, 120, "the front")
+        tp = _tuned(client, app, constraints="", budget=16, second="max_abs_u")
         front = tp.front
         assert front is not None and len(front.front) >= 2 and len(tp.point.options) == len(front.front)
         assert any("own gains" in (t.name or "") for t in tp.plot.figure.data)
