@@ -6,7 +6,8 @@ finite differences: all optional), evaluates the control law, the observer (18) 
 law (22)-(24) once and holds them; at every plant step it passes the command through the actuator
 (input delay, first-order lag, rate limit, saturation: all optional), folds the step into the
 metrics (:func:`ftsmc.core.metrics.fold_sample`), records the trace's samples, advances the
-observer one Euler step of Ts at a sample and the plant one RK4 step of h with the applied u held. With every option off (n = 1) it is the loop of the paper, sampled at h.
+observer one Euler step of Ts at a sample and the plant one RK4 step of h with the applied u held.
+With every option off (n = 1) it is the loop of the paper, sampled at h.
 Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`ftsmc.core.simulate`.
 """
 

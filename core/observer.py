@@ -6,7 +6,9 @@ import numpy as np
 from numba import njit
 
 from .functions import fal, sig, sign
-from .layout import FAL_DEN, ALPHA3, ALPHA4, BETA3, BETA4, DELTA0, EPS0, ETA0, ETA1, LAM, MU, PHI3, PHI4, PSI3, PSI4, V0, VD
+from .layout import (
+    ALPHA3, ALPHA4, BETA3, BETA4, DELTA0, EPS0, ETA0, ETA1, FAL_DEN, LAM, MU, PHI3, PHI4, PSI3, PSI4, V0, VD,
+)
 
 
 @njit(cache=True, inline="always")

@@ -37,7 +37,7 @@ import json
 import math
 import os
 import stat
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Annotated, Any, Literal, Mapping, Optional, Sequence, Union
 
@@ -562,8 +562,7 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
     _check_bounds_computable(gains, nc)
     runs = [_run(f"runs[{i}]", r, nc) for i, r in enumerate(f.runs)]
     labels = unique_labels([r.label for r in runs])
-    runs = [r if r.label == lab else Run(label=lab, controller=r.controller, observer=r.observer, x0=r.x0)
-            for r, lab in zip(runs, labels)]
+    runs = [r if r.label == lab else replace(r, label=lab) for r, lab in zip(runs, labels)]
     options = to_dataclass(f.options)
     samples = min(options.max_samples, int(round(steps)) + 1) * len(runs)
     if samples > MAX_TOTAL_SAMPLES:
