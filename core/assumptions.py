@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .controllers import reaching
-from .layout import CONTROLLER_IDS
+from .layout import CONTROLLER_IDS, gains_of
 from .metrics import S_TOL
 from .scenario import Scenario
 from .simulate import pack_gains
@@ -50,7 +50,8 @@ def _ratio(sc: Scenario, controller: str, c: int):
     """s -> r(s) / s of the controller's reaching law on channel c."""
     G, _ = pack_gains(sc)
     ctrl, printed = CONTROLLER_IDS[controller], sc.options.reaching_as_printed
-    return lambda s: float(reaching(ctrl, s, G, c, printed)) / s
+    g = gains_of(G, c)
+    return lambda s: float(reaching(ctrl, s, g, printed)) / s
 
 
 def _last_safe(overshoots, *, safe: float, unsafe: float) -> float:

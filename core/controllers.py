@@ -14,13 +14,15 @@ SMC and SMC-BL are the textbook baseline, not the paper's: with the same equival
 part of u that keeps s' = 0 for the nominal model) they show chattering, the boundary layer and
 invariance to a matched disturbance once K exceeds it. Theorem 2 does not cover them.
 
+``g`` and ``k`` are one channel's gains and patch coefficients as tuples
+(:func:`ftsmc.core.layout.gains_of`, :func:`~ftsmc.core.layout.coeffs_of`), read as ``g[ALPHA1]``.
+
 NFNTSMC-ADO is NFNTSMC with the observer's estimate fed forward (38). The Van der Pol laws
 (53)/(55) print ``beta2 sig(s)^phi2`` for NFNTSMC too; ``reaching_printed`` selects that form.
 """
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from .functions import apow, gamma, kappa, omega, omega0, omega0_prime, omega_prime, sat, sig, sign
@@ -31,35 +33,35 @@ from .layout import (
 
 
 @njit(cache=True, inline="always")
-def surface(ctrl: int, e1: float, e2: float, G: np.ndarray, K: np.ndarray, c: int) -> tuple[float, float, float]:
+def surface(ctrl: int, e1: float, e2: float, g: tuple, k: tuple) -> tuple[float, float, float]:
     """Sliding variable s and the two parts of its slope ds/de1, so that s' = e2' + (n_a + n_b) e2 (35).
 
     n_a is the alpha1 term's slope, n_b the beta1 term's (beta1 times omega'): (35)/(36) as printed
     put an extra x2 on the beta1 term only, so the kernel needs them apart.
     """
     if ctrl == SMC or ctrl == SMC_BL:
-        return e2 + G[SMC_C, c] * e1, G[SMC_C, c], 0.0
-    a1, b1, psi1, phi1, delta = G[ALPHA1, c], G[BETA1, c], G[PSI1, c], G[PHI1, c], G[DELTA, c]
+        return e2 + g[SMC_C] * e1, g[SMC_C], 0.0
+    a1, b1, psi1, phi1, delta = g[ALPHA1], g[BETA1], g[PSI1], g[PHI1], g[DELTA]
     if ctrl == NFNTSMC:
         k1 = kappa(e1, psi1)
-        w = omega(e1, psi1, phi1, delta, G[THETA, c], K[VARPI, c], K[SIGMA, c])
-        dw = omega_prime(e1, psi1, phi1, delta, G[THETA, c], K[VARPI, c], K[SIGMA, c])
+        w = omega(e1, psi1, phi1, delta, g[THETA], k[VARPI], k[SIGMA])
+        dw = omega_prime(e1, psi1, phi1, delta, g[THETA], k[VARPI], k[SIGMA])
     else:
         k1 = kappa(e1, psi1) if ctrl == FNTSMC else psi1
-        w = omega0(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
-        dw = omega0_prime(e1, phi1, delta, K[VARPI0, c], K[SIGMA0, c])
+        w = omega0(e1, phi1, delta, k[VARPI0], k[SIGMA0])
+        dw = omega0_prime(e1, phi1, delta, k[VARPI0], k[SIGMA0])
     s = e2 + a1 * sig(e1, k1) + b1 * w
     return s, a1 * k1 * apow(abs(e1), k1 - 1.0), b1 * dw
 
 
 @njit(cache=True, inline="always")
-def reaching(ctrl: int, s: float, G: np.ndarray, c: int, reaching_printed: bool) -> float:
+def reaching(ctrl: int, s: float, g: tuple, reaching_printed: bool) -> float:
     """The reaching law's right-hand side with the sign flipped: s' = -reaching(s)."""
     if ctrl == SMC:
-        return G[SMC_K, c] * sign(s)
+        return g[SMC_K] * sign(s)
     if ctrl == SMC_BL:
-        return G[SMC_K, c] * sat(s / G[SMC_EPS, c])
-    a2, b2, psi2, phi2 = G[ALPHA2, c], G[BETA2, c], G[PSI2, c], G[PHI2, c]
+        return g[SMC_K] * sat(s / g[SMC_EPS])
+    a2, b2, psi2, phi2 = g[ALPHA2], g[BETA2], g[PSI2], g[PHI2]
     if ctrl == NFNTSMC:
         low = phi2 if reaching_printed else gamma(s, psi2, phi2)
         return a2 * sig(s, kappa(s, psi2)) + b2 * sig(s, low)

@@ -29,11 +29,11 @@ from .layout import (
     NONFINITE, OK, S_CHI, S_D, S_D_DOT, S_D_EXT, S_D_HAT, S_E1, S_E2, S_EPS, S_LAMBDA, S_S, S_U, S_U_CMD,
     S_V, S_V1, S_X1, S_X2, S_XD1, S_XD2, STATE_LIMIT, TERM_CONST, TERM_COS, TERM_EXP, TERM_SIN, X_CHI,
     X_D_HAT, X_D_PREV, X_DQ, X_E1, X_E2, X_E_PREV, X_EPS, X_LAM, X_N_RATE, X_N_SAT, X_PHI, X_Q, X_S,
-    X_U_APP, X_U_CMD, X_U_TGT, X_V, X_V1, X_Y1_PREV,
+    X_U_APP, X_U_CMD, X_U_TGT, X_V, X_V1, X_Y1_PREV, coeffs_of, gains_of,
 )
-from .metrics import fold_sample
+from .metrics import fold_sample, limits_of
 from .observer import adaptive_rates, e_loop, estimate_rate
-from .plants import arm_accel, arm_bias, arm_mass, solve2, vdp_drift
+from .plants import arm_accel, arm_bias, arm_mass, param_tuple, solve2, vdp_drift
 
 
 @njit(cache=True, inline="always")
@@ -89,32 +89,34 @@ def signal_value(terms: np.ndarray, c: int, t: float) -> float:
 
 @njit(cache=True, inline="always")
 def true_accel(
-    plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float, t: float,
-    d1: float, d2: float, p: np.ndarray, p_load: np.ndarray, t_load: float, flags: np.ndarray,
+    plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float,
+    d1: float, d2: float, p: tuple, cor: bool, grav: bool, dist_accel: bool,
 ) -> tuple[float, float]:
-    """Acceleration of the simulated (true) plant under held input u and disturbance d(t) = (d1, d2)."""
+    """Acceleration of the simulated (true) plant under held input u and disturbance d(t) = (d1, d2);
+    ``p`` is the plant's parameter tuple (:func:`~ftsmc.core.plants.param_tuple`) in effect then."""
     if plant == ARM:
-        pp = p_load if t >= t_load else p
-        cor, grav = flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0
-        if flags[F_DIST_ACCEL] != 0:
-            a1, a2 = arm_accel(q1, q2, dq1, dq2, u1, u2, pp, cor, grav)
+        if dist_accel:
+            a1, a2 = arm_accel(q1, q2, dq1, dq2, u1, u2, p, cor, grav)
             return a1 + d1, a2 + d2
-        return arm_accel(q1, q2, dq1, dq2, u1 + d1, u2 + d2, pp, cor, grav)
+        return arm_accel(q1, q2, dq1, dq2, u1 + d1, u2 + d2, p, cor, grav)
     return vdp_drift(q1, dq1, p) + u1 + d1, 0.0
 
 
 @njit(cache=True, inline="always")
 def nominal_accel(
     plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float,
-    p_nom: np.ndarray, flags: np.ndarray,
+    p_nom: tuple, cor: bool, grav: bool,
 ) -> tuple[float, float]:
     """f(x) + b(x) u of the nominal model (the observer's and controller's view)."""
     if plant == ARM:
-        return arm_accel(q1, q2, dq1, dq2, u1, u2, p_nom, flags[F_CORIOLIS_PRINTED] != 0, flags[F_GRAVITY_PRINTED] != 0)
+        return arm_accel(q1, q2, dq1, dq2, u1, u2, p_nom, cor, grav)
     return vdp_drift(q1, dq1, p_nom) + u1, 0.0
 
 
-@njit(cache=True, nogil=True)
+# error_model="numpy": a division by zero gives inf or NaN (which the loop reports as NONFINITE)
+# instead of raising; without the raising branches numba can prune the metric accumulator's
+# reference counting inside the step loop.
+@njit(cache=True, nogil=True, error_model="numpy")
 def run_kernel(
     plant: int,
     ctrl: int,
@@ -185,6 +187,10 @@ def run_kernel(
     exact_model = p_true.shape == p_nom.shape  # the simulated plant is the controller's model
     for i in range(p_true.shape[0]):
         exact_model = exact_model and p_true[i] == p_nom[i]
+    # The loop reads the parameters as tuples of floats: an array handed to an inlined helper
+    # costs an atomic reference-count increment and decrement per call (a quarter of an arm
+    # step's time when the four RK4 stages each took three arrays).
+    pt, pl, pn = param_tuple(p_true), param_tuple(p_load), param_tuple(p_nom)
 
     # Views into the resumable state; channel 2 stays zero for the circuit.
     q = X[X_Q]
@@ -245,8 +251,9 @@ def run_kernel(
                 xd, dxd, ddxd = signal(des, c, t)
                 e1 = y1[c] - xd
                 e2 = y2[c] - dxd
-                s, n_a, n_b = surface(ctrl, e1, e2, G, K, c)
-                r = reaching(ctrl, s, G, c, reach_pr)
+                g, kc = gains_of(G, c), coeffs_of(K, c)
+                s, n_a, n_b = surface(ctrl, e1, e2, g, kc)
+                r = reaching(ctrl, s, g, reach_pr)
                 shaped = (n_a + n_b * (e2 if omdot_pr else 1.0)) * e2
                 a_cmd[c] = (dxd if ff_pr else ddxd) - d_hat[c] - shaped - r
                 X[X_E1, c] = e1
@@ -256,14 +263,14 @@ def run_kernel(
                     out[S_XD1, row, c] = xd
                     out[S_XD2, row, c] = dxd
             if plant == ARM:
-                h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], p_nom, cor, grav)
-                m11, m12, m22 = arm_mass(y1[1], p_nom)
+                h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], pn, cor, grav)
+                m11, m12, m22 = arm_mass(y1[1], pn)
                 u_cmd[0] = h1 + m11 * a_cmd[0] + m12 * a_cmd[1]
                 u_cmd[1] = h2 + m12 * a_cmd[0] + m22 * a_cmd[1]
                 # The nominal model at the measurement, from the terms just computed (as nominal_accel would).
                 m1, m2 = solve2(m11, m12, m22, u_cmd[0] - h1, u_cmd[1] - h2)
             else:
-                f0 = vdp_drift(y1[0], y2[0], p_nom)
+                f0 = vdp_drift(y1[0], y2[0], pn)
                 u_cmd[0] = a_cmd[0] - f0
                 m1, m2 = f0 + u_cmd[0], 0.0
             # The input delay line: the actuator receives the command of `delay` samples ago
@@ -313,7 +320,7 @@ def run_kernel(
             if plant == ARM:
                 m1, m2 = solve2(m11, m12, m22, w0 - h1, w1 - h2)
             else:
-                m1 = vdp_drift(y1[0], y2[0], p_nom) + w0
+                m1 = vdp_drift(y1[0], y2[0], pn) + w0
 
         # True acceleration (also RK4's first stage) and the lumped disturbance D it implies.
         if t != t_next:
@@ -330,12 +337,12 @@ def run_kernel(
             else:
                 a1, a2 = solve2(m11, m12, m22, (u[0] + d_t[0]) - h1, (u[1] + d_t[1]) - h2)
         else:
-            a1, a2 = true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], t, d_t[0], d_t[1], p_true, p_load,
-                                t_load, flags)
+            a1, a2 = true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], d_t[0], d_t[1],
+                                pl if t >= t_load else pt, cor, grav, dist_accel)
         if ideal:
             n1, n2 = m1, m2  # the measurement is the state
         else:
-            n1, n2 = nominal_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], p_nom, flags)
+            n1, n2 = nominal_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], pn, cor, grav)
         lumped = (a1 - n1, a2 - n2)
         measured_model = (m1, m2)
         true_acc = (a1, a2)
@@ -345,8 +352,9 @@ def run_kernel(
                 lam = 0.0
                 eps = 0.0
                 if use_obs:
+                    g, kc = gains_of(G, c), coeffs_of(K, c)
                     e = phi[c] - y2[c]
-                    loop = e_loop(e, G, c)
+                    loop = e_loop(e, g)
                     dphi = measured_model[c] + d_hat[c] - loop
                     if lam_diff:
                         e_dot = 0.0 if first else (e - e_prev[c]) / dtc
@@ -354,9 +362,9 @@ def run_kernel(
                         e_dot = dphi - true_acc[c]
                     e_prev[c] = e
                     lam = e_dot + loop
-                    dv, dv1, dchi, eps = adaptive_rates(lam, v[c], v1[c], chi[c], G, K, c)
+                    dv, dv1, dchi, eps = adaptive_rates(lam, v[c], v1[c], chi[c], g, kc)
                     rates[0, c] = dphi
-                    rates[1, c] = estimate_rate(lam, v[c], G, c)
+                    rates[1, c] = estimate_rate(lam, v[c], g)
                     rates[2, c] = dv
                     rates[3, c] = dv1
                     rates[4, c] = dchi
@@ -381,7 +389,8 @@ def run_kernel(
                 out[S_CHI, row, c] = chi[c]
                 out[S_EPS, row, c] = X[X_EPS, c]
             if do_fold:
-                fold_sample(acc, lim, c, t, X[X_E1, c], X[X_E2, c], u[c], v[c], X[X_S, c], d_hat[c], lumped[c], d_dot)
+                fold_sample(acc, limits_of(lim, c), c, t, X[X_E1, c], X[X_E2, c], u[c], v[c], X[X_S, c], d_hat[c],
+                            lumped[c], d_dot)
             d_prev[c] = lumped[c]
         if record:
             tout[row] = t
@@ -402,6 +411,7 @@ def run_kernel(
         # Plant: one RK4 step with u held; stage one is the acceleration computed above.
         # Stages two and three share d(t + h).
         h = 0.5 * dt
+        p_h = pl if t + h >= t_load else pt  # each stage sees the load of its own time
         d_h = (signal_value(dist, 0, t + h), signal_value(dist, 1, t + h) if nc > 1 else 0.0)
         # RK4's last stage is at t + dt, most often exactly the next step's k dt: then the next
         # step reuses it (the same argument, so the same number).
@@ -410,14 +420,14 @@ def run_kernel(
         d_dt = d_next
         k1q0, k1q1, k1v0, k1v1 = dq[0], dq[1], a1, a2
         k2q0, k2q1 = dq[0] + h * k1v0, dq[1] + h * k1v1
-        k2v0, k2v1 = true_accel(plant, q[0] + h * k1q0, q[1] + h * k1q1, k2q0, k2q1, u[0], u[1], t + h,
-                                d_h[0], d_h[1], p_true, p_load, t_load, flags)
+        k2v0, k2v1 = true_accel(plant, q[0] + h * k1q0, q[1] + h * k1q1, k2q0, k2q1, u[0], u[1],
+                                d_h[0], d_h[1], p_h, cor, grav, dist_accel)
         k3q0, k3q1 = dq[0] + h * k2v0, dq[1] + h * k2v1
-        k3v0, k3v1 = true_accel(plant, q[0] + h * k2q0, q[1] + h * k2q1, k3q0, k3q1, u[0], u[1], t + h,
-                                d_h[0], d_h[1], p_true, p_load, t_load, flags)
+        k3v0, k3v1 = true_accel(plant, q[0] + h * k2q0, q[1] + h * k2q1, k3q0, k3q1, u[0], u[1],
+                                d_h[0], d_h[1], p_h, cor, grav, dist_accel)
         k4q0, k4q1 = dq[0] + dt * k3v0, dq[1] + dt * k3v1
-        k4v0, k4v1 = true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1], t_next,
-                                d_dt[0], d_dt[1], p_true, p_load, t_load, flags)
+        k4v0, k4v1 = true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1],
+                                d_dt[0], d_dt[1], pl if t_next >= t_load else pt, cor, grav, dist_accel)
         w = dt / 6.0
         q[0] += w * (k1q0 + 2.0 * k2q0 + 2.0 * k3q0 + k4q0)
         dq[0] += w * (k1v0 + 2.0 * k2v0 + 2.0 * k3v0 + k4v0)

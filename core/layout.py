@@ -7,6 +7,9 @@ checked at import so the two can never drift apart.
 
 from __future__ import annotations
 
+import numpy as np
+from numba import njit
+
 from .scenario import GAIN_NAMES
 
 (ALPHA1, ALPHA2, ALPHA3, ALPHA4,
@@ -23,6 +26,27 @@ assert GAIN_NAMES.index("smc_eps") == SMC_EPS
 # fal's linear-zone denominator delta0^(1 - mu) (25), a pow the observer would otherwise repeat.
 VARPI, SIGMA, VARPI0, SIGMA0, FAL_DEN = range(5)
 N_COEFFS = 5
+
+
+# The step loop hands one channel's gains to the controller and observer as tuples of floats, read
+# as g[ALPHA1]: an array passed to an inlined helper costs an atomic reference-count increment and
+# decrement per call, which numba cannot prune across the helpers' branches. The entries are
+# spelled out: numba's to_fixed_tuple of a column view loops, and took twice the step's time.
+# tests/test_layout.py checks that each tuple has every row.
+@njit(cache=True, inline="always")
+def gains_of(G: np.ndarray, c: int) -> tuple:
+    """Channel ``c`` of the gain matrix G[gain, channel] as a tuple indexed by ALPHA1 ... SMC_EPS."""
+    return (G[0, c], G[1, c], G[2, c], G[3, c], G[4, c], G[5, c], G[6, c], G[7, c], G[8, c], G[9, c],
+            G[10, c], G[11, c], G[12, c], G[13, c], G[14, c], G[15, c], G[16, c], G[17, c], G[18, c],
+            G[19, c], G[20, c], G[21, c], G[22, c], G[23, c], G[24, c], G[25, c], G[26, c], G[27, c],
+            G[28, c])
+
+
+@njit(cache=True, inline="always")
+def coeffs_of(K: np.ndarray, c: int) -> tuple:
+    """Channel ``c`` of the coefficients K[coeff, channel] as a tuple indexed by VARPI ... FAL_DEN."""
+    return (K[0, c], K[1, c], K[2, c], K[3, c], K[4, c])
+
 
 # Controllers and plants.
 NFNTSMC, FNTSMC, NTSMC, SMC, SMC_BL = 0, 1, 2, 3, 4

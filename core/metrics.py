@@ -103,20 +103,30 @@ def limits(settings: MetricSettings, gains: dict, channels: int, t_final: float)
 
 
 @njit(cache=True, nogil=True, inline="always")
-def _entry(acc: np.ndarray, row: int, c: int, inside: bool, t: float) -> None:
+def limits_of(lim: np.ndarray, c: int) -> tuple:
+    """Channel ``c`` of lim[row, channel] as a tuple indexed by L_S_TOL ... L_TAU (N_LIM entries;
+    see :func:`ftsmc.core.layout.gains_of` for why tuples)."""
+    return (lim[0, c], lim[1, c], lim[2, c], lim[3, c], lim[4, c], lim[5, c])
+
+
+@njit(cache=True, nogil=True, inline="always")
+def _entry(last: float, inside: bool, t: float) -> float:
+    """The last entry time after a sample at ``t``: NaN outside, kept while inside."""
     if not inside:
-        acc[row, c] = np.nan
-    elif math.isnan(acc[row, c]):
-        acc[row, c] = t
+        return np.nan
+    if math.isnan(last):
+        return t
+    return last
 
 
 @njit(cache=True, nogil=True, inline="always")
 def fold_sample(
-    acc: np.ndarray, lim: np.ndarray, c: int, ti: float, e1: float, e2: float, u: float, v: float, s: float,
+    acc: np.ndarray, lim: tuple, c: int, ti: float, e1: float, e2: float, u: float, v: float, s: float,
     d_hat: float, d: float, d_dot_raw: float,
 ) -> None:
     """Fold one sample of channel ``c`` at time ``ti`` into ``acc``: the one definition of every
     metric's update, inlined into the kernel (every step) and used by :func:`fold` (a trace).
+    ``lim`` is the channel's limits, :func:`limits_of`.
 
     Integrals use the trapezoid rule between consecutive samples; the high-pass runs sample by
     sample with the exact discretization of a first-order section for the sample spacing.
@@ -138,27 +148,27 @@ def fold_sample(
         acc[A_ENERGY, c] += 0.5 * h * (uu + acc[A_UU, c])
         if h != acc[A_H, c]:
             acc[A_H, c] = h
-            acc[A_ALPHA, c] = -math.expm1(-h / lim[L_TAU, c])
+            acc[A_ALPHA, c] = -math.expm1(-h / lim[L_TAU])
         a = acc[A_ALPHA, c]
         acc[A_LP1, c] += a * (u - acc[A_LP1, c])
         h1 = u - acc[A_LP1, c]
         acc[A_LP2, c] += a * (h1 - acc[A_LP2, c])
         hf = h1 - acc[A_LP2, c]
-    if ti >= lim[L_CHATTER_FROM, c]:
+    if ti >= lim[L_CHATTER_FROM]:
         acc[A_HF_SUM, c] += hf * hf
         acc[A_HF_N, c] += 1.0
     if abs(u) > acc[A_UMAX, c] or math.isnan(u):
         acc[A_UMAX, c] = abs(u)
-    _entry(acc, A_REACH, c, abs(s) <= lim[L_S_TOL, c], ti)
-    _entry(acc, A_SETTLE, c, ae1 <= lim[L_R1, c] and abs(e2) <= lim[L_R2, c], ti)
+    acc[A_REACH, c] = _entry(acc[A_REACH, c], abs(s) <= lim[L_S_TOL], ti)
+    acc[A_SETTLE, c] = _entry(acc[A_SETTLE, c], ae1 <= lim[L_R1] and abs(e2) <= lim[L_R2], ti)
     err = d_hat - d
     acc[A_OBS_SUM, c] += err * err  # over every sample: A_N of them
     # No backward difference D_dot exists at the first sample: it takes the second's.
-    d_dot = abs(d_dot_raw) + lim[L_GAIN, c]
+    d_dot = abs(d_dot_raw) + lim[L_GAIN]
     if n == 1:
-        _entry(acc, A_GAIN, c, acc[A_V0, c] > d_dot, acc[A_T0, c])
+        acc[A_GAIN, c] = _entry(acc[A_GAIN, c], acc[A_V0, c] > d_dot, acc[A_T0, c])
     if n >= 1:
-        _entry(acc, A_GAIN, c, v > d_dot, ti)
+        acc[A_GAIN, c] = _entry(acc[A_GAIN, c], v > d_dot, ti)
     acc[A_N, c] = n + 1.0
     acc[A_T_PREV, c] = ti
     acc[A_AE1, c] = ae1
@@ -176,8 +186,8 @@ def fold(acc: np.ndarray, lim: np.ndarray, t: np.ndarray, sig: np.ndarray, rows:
     nc = acc.shape[1]
     for i in range(rows):
         for c in range(nc):
-            fold_sample(acc, lim, c, t[i], sig[i, S_E1, c], sig[i, S_E2, c], sig[i, S_U, c], sig[i, S_V, c],
-                        sig[i, S_S, c], sig[i, S_D_HAT, c], sig[i, S_D, c], sig[i, S_D_DOT, c])
+            fold_sample(acc, limits_of(lim, c), c, t[i], sig[i, S_E1, c], sig[i, S_E2, c], sig[i, S_U, c],
+                        sig[i, S_V, c], sig[i, S_S, c], sig[i, S_D_HAT, c], sig[i, S_D, c], sig[i, S_D_DOT, c])
 
 
 key_cache_on_sources(fold, sys.modules[__name__], layout)

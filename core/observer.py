@@ -1,8 +1,10 @@
-"""The adaptive disturbance observer (18) with the two-layer adaptive gain (22)-(25), per channel."""
+"""The adaptive disturbance observer (18) with the two-layer adaptive gain (22)-(25), per channel.
+
+``g`` and ``k`` are one channel's gains and coefficients as tuples (see :mod:`ftsmc.core.controllers`).
+"""
 
 from __future__ import annotations
 
-import numpy as np
 from numba import njit
 
 from .functions import fal, sig, sign
@@ -12,24 +14,24 @@ from .layout import (
 
 
 @njit(cache=True, inline="always")
-def e_loop(e: float, G: np.ndarray, c: int) -> float:
+def e_loop(e: float, g: tuple) -> float:
     """alpha3 sig(e)^psi3 + beta3 sig(e)^phi3, shared by phi' and Lambda in (18)."""
-    return G[ALPHA3, c] * sig(e, G[PSI3, c]) + G[BETA3, c] * sig(e, G[PHI3, c])
+    return g[ALPHA3] * sig(e, g[PSI3]) + g[BETA3] * sig(e, g[PHI3])
 
 
 @njit(cache=True, inline="always")
-def estimate_rate(lam: float, v: float, G: np.ndarray, c: int) -> float:
+def estimate_rate(lam: float, v: float, g: tuple) -> float:
     """D_hat' of (18)."""
-    return -G[ALPHA4, c] * sig(lam, G[PSI4, c]) - G[BETA4, c] * sig(lam, G[PHI4, c]) - v * sign(lam)
+    return -g[ALPHA4] * sig(lam, g[PSI4]) - g[BETA4] * sig(lam, g[PHI4]) - v * sign(lam)
 
 
 @njit(cache=True, inline="always")
 def adaptive_rates(
-    lam: float, v: float, v1: float, chi: float, G: np.ndarray, K: np.ndarray, c: int
+    lam: float, v: float, v1: float, chi: float, g: tuple, k: tuple
 ) -> tuple[float, float, float, float]:
     """(v', v1', chi', epsilon) of the adaptive law (22)-(24)."""
-    eps = v - abs(chi) / G[ETA0, c] - G[ETA1, c]
-    dv = -(G[V0, c] + v1) * sign(eps)
-    dv1 = G[VD, c] * abs(eps) if abs(eps) > G[EPS0, c] else 0.0
-    dchi = G[LAM, c] * fal(-v * sign(lam) - chi, G[MU, c], G[DELTA0, c], K[FAL_DEN, c])
+    eps = v - abs(chi) / g[ETA0] - g[ETA1]
+    dv = -(g[V0] + v1) * sign(eps)
+    dv1 = g[VD] * abs(eps) if abs(eps) > g[EPS0] else 0.0
+    dchi = g[LAM] * fal(-v * sign(lam) - chi, g[MU], g[DELTA0], k[FAL_DEN])
     return dv, dv1, dchi, eps

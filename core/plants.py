@@ -39,6 +39,14 @@ def pack_params(p: VdpParams | ArmParams, m2: float | None = None) -> np.ndarray
 
 
 @njit(cache=True, inline="always")
+def param_tuple(p: np.ndarray) -> tuple:
+    """A packed vector (N_PLANT_PARAMS entries) as a tuple of floats, which the functions below
+    read as they read the array (the kernel's step loop passes tuples: see
+    :func:`ftsmc.core.layout.gains_of`)."""
+    return p[0], p[1], p[2], p[3], p[4], p[5], p[6]
+
+
+@njit(cache=True, inline="always")
 def vdp_drift(x1: float, x2: float, p: np.ndarray) -> float:
     """F(x) of (50); B(x) = 1."""
     return -p[VDP_A] * x1 + p[VDP_B] * x2 * (1.0 - x1 * x1)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 
 from ftsmc.core.controllers import surface
-from ftsmc.core.layout import CONTROLLER_IDS
+from ftsmc.core.layout import CONTROLLER_IDS, coeffs_of, gains_of
 from ftsmc.core.scenario import Scenario
 from ftsmc.core.simulate import pack_gains
 from ftsmc.core.trace import Trace
@@ -51,4 +51,5 @@ def surface_x2(sc: Scenario, controller: str, x1: np.ndarray, channel: int = 0) 
     """
     G, K = pack_gains(sc)
     ctrl = CONTROLLER_IDS[controller]
-    return np.array([-surface(ctrl, float(x), 0.0, G, K, channel)[0] for x in x1])
+    g, k = gains_of(G, channel), coeffs_of(K, channel)
+    return np.array([-surface(ctrl, float(x), 0.0, g, k)[0] for x in x1])
