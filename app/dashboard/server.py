@@ -18,7 +18,8 @@ from ftsmc.core.simulate import simulate_all
 from ftsmc.app.dashboard.client import ClientApp
 from ftsmc.app.origin import OriginPolicy, guarded
 from ftsmc.app.dashboard.views.metrics import metrics_html
-from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure, zoom_figure
+from ftsmc.app.dashboard.views.phase import fig1_figure, phase_spec, zoom_spec
+from ftsmc.app.dashboard.views.plotly_json import FigureJSON
 from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
 from ftsmc.app.dashboard.panels.timeseries import build_plots
 
@@ -58,8 +59,8 @@ def warm_up() -> float:
         sc = load_preset(name)
         sc = replace(sc, t_final=0.2, options=replace(sc.options, max_samples=400))
         traces = simulate_all(sc)
-        phase_figure(sc, traces).to_json()
-        zoom_figure(sc, traces).to_json()
+        FigureJSON(phase_spec(sc, traces)).to_json()
+        FigureJSON(zoom_spec(sc, traces)).to_json()
         fig1_figure(sc).to_json()
         build_plots(sc, traces)
         metrics_html(sc, traces)

@@ -18,7 +18,8 @@ from ftsmc.core.trace import Trace
 from ftsmc.app.dashboard.panels.timeseries import TimeSeriesPanel, build_plots
 from ftsmc.app.dashboard.tour import learn
 from ftsmc.app.dashboard.views.metrics import bounds_html, metrics_html
-from ftsmc.app.dashboard.views.phase import fig1_figure, phase_figure, zoom_figure
+from ftsmc.app.dashboard.views.phase import fig1_figure, phase_spec, zoom_spec
+from ftsmc.app.dashboard.views.plotly_json import FigureJSON
 
 PLOTLY_CONFIG = {"displaylogo": False, "modeBarButtonsToRemove": ["select2d", "lasso2d"]}
 #: The gains Fig. 1 depends on: it is redrawn only when one of them changes.
@@ -76,8 +77,9 @@ class ResultsPanel:
         all drawn), so that the newer simulation need not wait for plots nobody will look at.
         """
         # The phase plane first: it is the tab a tab opens on, and the browser handles updates in
-        # the order they arrive (the series' uPlot draws would come before it otherwise).
-        self.phase_plot.figure = phase_figure(sc, traces, channel, rev)
+        # the order they arrive (the series' uPlot draws would come before it otherwise). The two
+        # figures redrawn on every result skip plotly's object tree (views.plotly_json).
+        self.phase_plot.figure = FigureJSON(phase_spec(sc, traces, channel, rev))
         flush()
         if stale():
             return False
@@ -85,7 +87,7 @@ class ResultsPanel:
         flush()
         if stale():
             return False
-        self.zoom_plot.figure = zoom_figure(sc, traces, channel, rev)
+        self.zoom_plot.figure = FigureJSON(zoom_spec(sc, traces, channel, rev))
         fig1_key = tuple(sc.gain(k, channel) for k in FIG1_GAINS)
         if fig1_key != self._fig1_key:
             self.fig1_plot.figure = fig1_figure(sc, channel)

@@ -143,6 +143,11 @@ def _trajectories(traces: list[Trace], channel: int, max_points: int) -> list[di
 
 def phase_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 0) -> go.Figure:
     """x2 against x1 with the surface s = 0 region by region, the regions shaded and each run's path."""
+    return go.Figure(phase_spec(sc, traces, channel, rev))
+
+
+def phase_spec(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 0) -> dict:
+    """:func:`phase_figure` as a plain dict (the dashboard writes its JSON directly: views.plotly_json)."""
     delta = sc.gain("delta", channel)
     e1 = np.concatenate([tr["e1"][:, channel] for tr in traces] + [np.zeros(1)])
     e2 = np.concatenate([tr["e2"][:, channel] for tr in traces] + [np.zeros(1)])
@@ -167,7 +172,7 @@ def phase_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int =
     layout = layout_spec(f"Phase plane{joint}: reach s = 0, then slide along it (Fig. 2)",
                      xaxis=axis_spec(ax1, (x_lo, x_hi)), yaxis=axis_spec(ax2, (y_lo, y_hi)), shapes=shapes,
                      annotations=annotations, datarevision=rev)
-    return go.Figure({"data": data, "layout": layout})
+    return {"data": data, "layout": layout}
 
 
 def region_r(sc: Scenario, channel: int) -> float:
@@ -190,6 +195,11 @@ def _inside_window(e1: np.ndarray, e2: np.ndarray, x_lim: float, y_lim: float, m
 
 def zoom_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 0) -> go.Figure:
     """The patched region |x1| <= delta with Theorem 2's region R and the runs' final approach."""
+    return go.Figure(zoom_spec(sc, traces, channel, rev))
+
+
+def zoom_spec(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 0) -> dict:
+    """:func:`zoom_figure` as a plain dict."""
     delta = sc.gain("delta", channel)
     r = region_r(sc, channel)
     x_lim, y_lim = 2.0 * delta, 1.6 * r
@@ -206,7 +216,7 @@ def zoom_figure(sc: Scenario, traces: list[Trace], channel: int = 0, rev: int = 
     layout = layout_spec(f"Zoom on |x1| ≤ δ = {delta:g}: the sine patch (16) and region R",
                      xaxis=axis_spec(ax1, (-x_lim, x_lim)), yaxis=axis_spec(ax2, (-y_lim, y_lim)), shapes=shapes,
                      annotations=annotations, showlegend=False, datarevision=rev)
-    return go.Figure({"data": data, "layout": layout})
+    return {"data": data, "layout": layout}
 
 
 def fig1_data(phi1: float, delta: float, theta: float, alpha1: float, beta1: float, n: int = 300):
