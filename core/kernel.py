@@ -88,6 +88,12 @@ def signal_value(terms: np.ndarray, c: int, t: float) -> float:
 
 
 @njit(cache=True, inline="always")
+def params_at(t: float, t_load: float, p: tuple, p_load: tuple) -> tuple:
+    """The simulated plant's parameters at time t: the load change acts from t_load on."""
+    return p_load if t >= t_load else p
+
+
+@njit(cache=True, inline="always")
 def true_accel(
     plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float,
     d1: float, d2: float, p: tuple, cor: bool, grav: bool, dist_accel: bool,
@@ -338,7 +344,7 @@ def run_kernel(
                 a1, a2 = solve2(m11, m12, m22, (u[0] + d_t[0]) - h1, (u[1] + d_t[1]) - h2)
         else:
             a1, a2 = true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], d_t[0], d_t[1],
-                                pl if t >= t_load else pt, cor, grav, dist_accel)
+                                params_at(t, t_load, pt, pl), cor, grav, dist_accel)
         if ideal:
             n1, n2 = m1, m2  # the measurement is the state
         else:
@@ -411,7 +417,7 @@ def run_kernel(
         # Plant: one RK4 step with u held; stage one is the acceleration computed above.
         # Stages two and three share d(t + h).
         h = 0.5 * dt
-        p_h = pl if t + h >= t_load else pt  # each stage sees the load of its own time
+        p_h = params_at(t + h, t_load, pt, pl)  # each stage sees the load of its own time
         d_h = (signal_value(dist, 0, t + h), signal_value(dist, 1, t + h) if nc > 1 else 0.0)
         # RK4's last stage is at t + dt, most often exactly the next step's k dt: then the next
         # step reuses it (the same argument, so the same number).
@@ -427,7 +433,8 @@ def run_kernel(
                                 d_h[0], d_h[1], p_h, cor, grav, dist_accel)
         k4q0, k4q1 = dq[0] + dt * k3v0, dq[1] + dt * k3v1
         k4v0, k4v1 = true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1],
-                                d_dt[0], d_dt[1], pl if t_next >= t_load else pt, cor, grav, dist_accel)
+                                d_dt[0], d_dt[1], params_at(t_next, t_load, pt, pl), cor, grav,
+                                dist_accel)
         w = dt / 6.0
         q[0] += w * (k1q0 + 2.0 * k2q0 + 2.0 * k3q0 + k4q0)
         dq[0] += w * (k1v0 + 2.0 * k2v0 + 2.0 * k3v0 + k4v0)
