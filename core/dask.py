@@ -24,6 +24,7 @@ import time
 import uuid
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 from .batch import POLL_S, BatchError, _chunks, _evaluate, _Outcome
@@ -279,6 +280,41 @@ def kernel_warmup() -> Any:
     return _kernel_warmup_class()()
 
 
+@functools.cache
+def _plugin_files_class() -> type:
+    from distributed.diagnostics.plugin import WorkerPlugin  # noqa: PLC0415
+
+    class PluginFiles(WorkerPlugin):
+        """The client's plug-in files (core/plugins.py), sent as text: each worker loads them when it
+        joins (and at once, when the client registers this), before a task names a plug-in plant."""
+
+        name = "ftsmc-plugin-files"
+
+        def __init__(self, files: tuple[tuple[str, str], ...]) -> None:
+            self.files = files
+
+        def setup(self, worker: Any) -> None:
+            load_plugin_files(self.files, Path(worker.local_directory) / "ftsmc-plugins")
+
+        def __reduce__(self) -> tuple[Callable[..., Any], tuple[Any, ...]]:
+            return plugin_files, (self.files,)
+
+    return PluginFiles
+
+
+def plugin_files(files: tuple[tuple[str, str], ...]) -> Any:
+    """The worker plugin that loads ``files`` ((path, text) pairs) on each worker."""
+    return _plugin_files_class()(files)
+
+
+def load_plugin_files(files: tuple[tuple[str, str], ...], folder: Path) -> None:
+    """Load each (path, text) plug-in here, in order (a worker's side of :func:`plugin_files`)."""
+    from .plugins import load_plugin_text  # noqa: PLC0415
+
+    for path, text in files:
+        load_plugin_text(path, text, folder)
+
+
 def run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, list[_Outcome]]:
     """Evaluate ``jobs`` ((variant index, scenario) pairs) in Dask tasks of ``chunk`` variants each;
     ``progress`` and ``cancel`` as for :func:`~ftsmc.core.batch.run_batch`, from the calling thread."""
@@ -286,6 +322,13 @@ def run_dask(jobs, runs, client, chunk, progress, cancel, total) -> dict[int, li
 
     batch_id = uuid.uuid4().hex
     event_name = f"ftsmc-cancel-{batch_id}"
+    from .plugins import loaded_plugins  # noqa: PLC0415
+
+    shipped = tuple((p.path, p.source) for p in loaded_plugins())
+    if shipped:
+        # before the warm-up and the tasks: a task's scenario names a plug-in plant only once it is loaded
+        files = plugin_files(shipped)
+        client.register_plugin(files, name=files.name)
     plugin = kernel_warmup()
     client.register_plugin(plugin, name=plugin.name)
     chunks = _chunks(jobs, chunk)

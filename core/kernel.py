@@ -14,14 +14,20 @@ Configuration (gains, flags, signals) arrives as packed arrays built by :mod:`ft
 
 from __future__ import annotations
 
+import hashlib
 import math
+import os
 import sys
+import types
+from pathlib import Path
+from types import ModuleType
 from typing import Any
 
 import numpy as np
 from numba import njit
+from numba.np.unsafe.ndarray import to_fixed_tuple
 
-from . import controllers, functions, laws, layout, metrics, observer, plants
+from . import controllers, functions, laws, layout, metrics, observer, plant_types, plants, plugin_dynamics
 from .controllers import law_state_rate, reaching, surface
 from .jitcache import key_cache_on_sources
 from .layout import (
@@ -100,6 +106,7 @@ from .layout import (
 )
 from .metrics import fold_sample, limits_of
 from .observer import adaptive_rates, e_loop, estimate_rate
+from .plant_types import PlantType
 from .plants import arm_accel, arm_bias, arm_mass, param_tuple, solve2, vdp_drift
 
 
@@ -160,6 +167,17 @@ def params_at(t: float, t_load: float, p: tuple, p_load: tuple) -> tuple:
     return p_load if t >= t_load else p
 
 
+#: True only in a plug-in plant's copy of the kernel (:func:`kernel_for`), whose globals also bind
+#: ``_plug_accel`` and ``_plug_control`` to the plant's adapters (core/plugin_dynamics.py). numba
+#: reads a global as a constant and prunes the branch it decides before typing: the built-in
+#: kernel never types the plug-in's calls, a plug-in's copy never types the built-ins' formulas
+#: (whose parameter tuples are not its own).
+PLUGIN_KERNEL = False
+# Declared for the type checker only: no such global exists in this module (see above).
+_plug_accel: Any
+_plug_control: Any
+
+
 @njit(cache=True, inline="always")
 def true_accel(
     plant: int, q1: float, q2: float, dq1: float, dq2: float, u1: float, u2: float,
@@ -167,6 +185,11 @@ def true_accel(
 ) -> tuple[float, float]:
     """Acceleration of the simulated (true) plant under held input u and disturbance d(t) = (d1, d2);
     ``p`` is the plant's parameter tuple (:func:`~ftsmc.core.plants.param_tuple`) in effect then."""
+    if PLUGIN_KERNEL:
+        if dist_accel:
+            a1, a2 = _plug_accel(q1, q2, dq1, dq2, u1, u2, p)  # noqa: F821 - kernel_for binds it
+            return a1 + d1, a2 + d2
+        return _plug_accel(q1, q2, dq1, dq2, u1 + d1, u2 + d2, p)  # noqa: F821 - kernel_for binds it
     if plant == ARM:
         if dist_accel:
             a1, a2 = arm_accel(q1, q2, dq1, dq2, u1, u2, p, cor, grav)
@@ -181,6 +204,8 @@ def nominal_accel(
     p_nom: tuple, cor: bool, grav: bool,
 ) -> tuple[float, float]:
     """f(x) + b(x) u of the nominal model (the observer's and controller's view)."""
+    if PLUGIN_KERNEL:
+        return _plug_accel(q1, q2, dq1, dq2, u1, u2, p_nom)  # noqa: F821 - kernel_for binds it
     if plant == ARM:
         return arm_accel(q1, q2, dq1, dq2, u1, u2, p_nom, cor, grav)
     return vdp_drift(q1, dq1, p_nom) + u1, 0.0
@@ -385,7 +410,10 @@ def run_kernel(
                 if record:
                     out[SIG_XD1, row, c] = xd
                     out[SIG_XD2, row, c] = dxd
-            if plant == ARM:
+            if PLUGIN_KERNEL:
+                u_cmd[0], u_cmd[1] = _plug_control(y1[0], y1[1], y2[0], y2[1], a_cmd[0], a_cmd[1], pn)  # noqa: F821 - kernel_for binds it
+                m1, m2 = _plug_accel(y1[0], y1[1], y2[0], y2[1], u_cmd[0], u_cmd[1], pn)  # noqa: F821 - kernel_for binds it
+            elif plant == ARM:
                 h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], pn, cor, grav)
                 m11, m12, m22 = arm_mass(y1[1], pn)
                 u_cmd[0] = h1 + m11 * a_cmd[0] + m12 * a_cmd[1]
@@ -440,7 +468,9 @@ def run_kernel(
             # The observer sees the applied input (default), or the command (to show windup).
             w0 = u_cmd[0] if obs_cmd else u[0]
             w1 = u_cmd[1] if obs_cmd else u[1]
-            if plant == ARM:
+            if PLUGIN_KERNEL:
+                m1, m2 = _plug_accel(y1[0], y1[1], y2[0], y2[1], w0, w1, pn)  # noqa: F821 - kernel_for binds it
+            elif plant == ARM:
                 m1, m2 = solve2(m11, m12, m22, w0 - h1, w1 - h2)
             else:
                 m1 = vdp_drift(y1[0], y2[0], pn) + w0
@@ -451,7 +481,10 @@ def run_kernel(
         d_t = d_next
         # The measurement is the state and u the command: the nominal model's terms are reusable.
         ideal = sample and not has_noise and not has_sens and not shaped_input
-        if ideal and exact_model and t < t_load:
+        if PLUGIN_KERNEL:
+            a1, a2 = _true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], d_t[0], d_t[1],
+                                params_at(t, t_load, pt, pl), cor, grav, dist_accel)
+        elif ideal and exact_model and t < t_load:
             # The plant is the nominal model at the measured state: reuse its terms (same numbers).
             if plant != ARM:
                 a1, a2 = m1 + d_t[0], 0.0
@@ -559,7 +592,7 @@ def run_kernel(
         w = dt / 6.0
         q[0] += w * (k1q0 + 2.0 * k2q0 + 2.0 * k3q0 + k4q0)
         dq[0] += w * (k1v0 + 2.0 * k2v0 + 2.0 * k3v0 + k4v0)
-        if plant == ARM:
+        if nc > 1:
             q[1] += w * (k1q1 + 2.0 * k2q1 + 2.0 * k3q1 + k4q1)
             dq[1] += w * (k1v1 + 2.0 * k2v1 + 2.0 * k3v1 + k4v1)
 
@@ -584,3 +617,81 @@ def run_kernel(
 # laws: the kernel freezes layout.STATEFUL_LAWS, which the registry's Law.state decides.
 key_cache_on_sources(run_kernel, sys.modules[__name__], controllers, functions, laws, layout, metrics, observer,
                      plants)
+
+
+# --- a plug-in plant's kernel ---------------------------------------------------------------------
+
+_PLUGIN_KERNELS: dict[tuple[str, str], Any] = {}
+
+
+def _rebound(fn: Any, namespace: dict[str, Any], qualname: str | None = None) -> Any:
+    """A copy of the plain function ``fn`` whose globals are ``namespace`` (same code, same source lines)."""
+    copy = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = qualname or fn.__qualname__
+    copy.__doc__ = fn.__doc__
+    return copy
+
+
+def _fixed_tuple(n: int) -> Any:
+    """``p -> (p[0], ..., p[n - 1])`` for the plug-in's n parameters (read once per kernel call)."""
+    size = n
+
+    def param_tuple_n(p: np.ndarray) -> tuple:
+        return to_fixed_tuple(p, size)  # type: ignore[call-arg]
+
+    return njit(inline="always")(param_tuple_n)
+
+
+_OWN_MODULES = {m.__name__ for m in (controllers, functions, laws, layout, metrics, observer, plants, plant_types,
+                                     plugin_dynamics)} | {__name__}
+
+
+def _source_modules(t: PlantType) -> list[ModuleType] | None:
+    """The modules whose text the plug-in kernel is built from, or None when one has no readable file
+    (a notebook's cell): then the kernel is compiled for this process only, never cached."""
+    own = [controllers, functions, laws, layout, metrics, observer, plants, plant_types, plugin_dynamics,
+           sys.modules[__name__]]
+    assert t.dynamics is not None
+    for _, fn in t.dynamics.functions:
+        mod = sys.modules.get(getattr(fn, "__module__", "") or "")
+        path = getattr(mod, "__file__", None)
+        if mod is None or not path or not os.path.isfile(path):
+            return None
+        if mod not in own:
+            own.append(mod)
+    return own
+
+
+def kernel_for(t: PlantType) -> Any:
+    """The kernel that simulates plant ``t``: :func:`run_kernel` for the two built-ins; for a plug-in,
+    a copy of it (same code) whose globals bind the plant's adapters, compiled on first use and
+    cached on disk, keyed on every source it inlines (the plug-in's file included)."""
+    if t.builtin:
+        return run_kernel
+    key = (t.kind, t.source)
+    got = _PLUGIN_KERNELS.get(key)
+    if got is not None:
+        return got
+    assert t.dynamics is not None
+    namespace = dict(globals())
+    namespace.update(PLUGIN_KERNEL=True, _plug_accel=t.dynamics.accel, _plug_control=t.dynamics.control,
+                     param_tuple=_fixed_tuple(t.dynamics.n_params))
+    for name, helper in (("_true_accel", true_accel), ("_nominal_accel", nominal_accel)):
+        namespace[name] = njit(error_model="numpy", forceinline=True)(_rebound(helper.py_func, namespace))
+    # numba names a cache entry by the function's file and qualname: the kind and a digest of the
+    # plug-in's text keep two plug-ins (or two versions of one) apart, while the same text loaded
+    # from another place (a Dask worker's copy) finds the entry compiled here.
+    modules = _source_modules(t)
+    digest = hashlib.sha256(t.kind.encode())
+    for mod in modules or ():
+        if mod.__name__ not in _OWN_MODULES:
+            # the module's name too: the cached code imports it by name when it loads
+            digest.update(mod.__name__.encode() + b"\0" + Path(str(mod.__file__)).read_bytes())
+    if modules is None:
+        digest.update(str(id(t)).encode())
+    py = _rebound(run_kernel.py_func, namespace, qualname=f"run_kernel__{t.kind}_{digest.hexdigest()[:12]}")
+    kernel = njit(cache=modules is not None, nogil=True, error_model="numpy")(py)
+    if modules is not None:
+        key_cache_on_sources(kernel, *modules)
+    _PLUGIN_KERNELS[key] = kernel
+    return kernel

@@ -20,6 +20,7 @@ from numba import njit
 
 from .laws import LAWS
 from .model import GAIN_NAMES
+from .plant_types import KERNEL_ARM, KERNEL_VDP
 
 
 class LayoutError(RuntimeError):
@@ -86,8 +87,8 @@ assert all(globals()[x.label.replace("-", "_")] == x.id for x in LAWS), "core/la
 #: integrates the law-state rate only for these (the memoryless laws' steps stay as they were).
 STATEFUL_LAWS = sum(1 << x.id for x in LAWS if x.state)
 assert all(len(x.state) <= 1 for x in LAWS), "the kernel keeps one law-state row (X_W); a law with more needs more"
-VDP, ARM = 0, 1
-PLANT_IDS = {"vdp": VDP, "arm": ARM}
+# The kernel's plant branches are the plant registry's (core/plant_types.py: PlantType.kernel_id).
+VDP, ARM = KERNEL_VDP, KERNEL_ARM
 
 # Signal terms, packed as (kind, amp, rate_or_angular_frequency, phase).
 TERM_NONE, TERM_SIN, TERM_COS, TERM_EXP, TERM_CONST = range(5)
@@ -107,7 +108,7 @@ N_FLAGS = 16
 ACT_U_MAX, ACT_RATE_MAX, ACT_LAG, ACT_QUANTUM = range(4)
 N_ACT = 4
 
-# Plant parameters p[row] (ftsmc.core.plants.pack_params): the arm's (60), or the circuit's a, b (50).
+# Plant parameters p[row] (ftsmc.core.plant_types.pack_params): the arm's (60), or the circuit's a, b (50).
 P_M1, P_M2, P_L1, P_L2, P_J1, P_J2, P_G = range(7)
 P_VDP_A, P_VDP_B = 0, 1
 N_PLANT_PARAMS = 7

@@ -14,7 +14,8 @@ import numpy as np
 
 from .layout import CONTROLLER_IDS, N_SIGNALS, N_STATE, OK, SIGNALS, X_DQ, X_Q, X_U_TGT
 from .model import Run, Scenario
-from .plants import arm_mass, pack_params, solve2
+from .plant_types import pack_params, plant_type
+from .plants import arm_mass, solve2
 from .simulate import divergence_message, draw_noise, initial_state, loop_counts, pack, pack_flags, step_kernel
 
 
@@ -67,7 +68,7 @@ class LiveRun:
 
     def set_true_m2(self, m2: float) -> None:
         """Change the simulated arm's second mass now (the controller's nominal model keeps its own)."""
-        if self._sc.plant.kind != "arm":
+        if plant_type(self._sc.plant.kind).load_param != "m2":
             raise ValueError("the load change applies to the arm only")
         self._true_m2 = m2
         self._repack()
@@ -77,8 +78,18 @@ class LiveRun:
         nc = self._sc.channels
         if not 0 <= joint < nc:
             raise ValueError(f"joint must be 0..{nc - 1}, got {joint}")
-        if self._sc.plant.kind == "vdp":
+        t = plant_type(self._sc.plant.kind)
+        if t.kind == "vdp":
             self.X[X_DQ, 0] += impulse
+            return
+        if t.dynamics is not None:
+            # (1) is affine in u: the jump is B(q) times the impulse, the difference of two accelerations
+            q, dq, p = self.X[X_Q], self.X[X_DQ], tuple(self._pk.p_true[: t.dynamics.n_params])
+            imp = (impulse if joint == 0 else 0.0, impulse if joint == 1 else 0.0)
+            a0 = t.dynamics.accel(q[0], q[1], dq[0], dq[1], 0.0, 0.0, p)
+            a1 = t.dynamics.accel(q[0], q[1], dq[0], dq[1], imp[0], imp[1], p)
+            for c in range(nc):
+                self.X[X_DQ, c] += a1[c] - a0[c]
             return
         m11, m12, m22 = arm_mass(self.X[X_Q, 1], self._pk.p_true)
         dv1, dv2 = solve2(m11, m12, m22, impulse if joint == 0 else 0.0, impulse if joint == 1 else 0.0)

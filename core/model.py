@@ -180,7 +180,9 @@ class Plant:
 
     @property
     def channels(self) -> int:
-        return 1 if self.kind == "vdp" else 2
+        from .plant_types import plant_type  # noqa: PLC0415 - the registry is built on this model
+
+        return plant_type(self.kind).channels
 
 
 @dataclass(frozen=True)

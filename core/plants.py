@@ -23,22 +23,9 @@ from numba import njit
 
 from . import layout
 from .jitcache import key_cache_on_sources
-from .layout import N_PLANT_PARAMS, P_G, P_J1, P_J2, P_L1, P_L2, P_M1, P_M2, P_VDP_A, P_VDP_B
-from .model import ArmParams, VdpParams
-
-
-def pack_params(p: VdpParams | ArmParams, m2: float | None = None) -> np.ndarray:
-    """Parameter vector p[row] for the kernel, shape (N_PLANT_PARAMS,), rows P_* of
-    :mod:`ftsmc.core.layout`; ``m2`` overrides the arm's second mass (load change)."""
-    out = np.zeros(N_PLANT_PARAMS)
-    if isinstance(p, VdpParams):
-        out[P_VDP_A], out[P_VDP_B] = p.a, p.b
-    else:
-        out[P_M1], out[P_M2] = p.m1, p.m2 if m2 is None else m2
-        out[P_L1], out[P_L2] = p.l1, p.l2
-        out[P_J1], out[P_J2] = p.J1, p.J2
-        out[P_G] = p.g
-    return out
+from .layout import P_G, P_J1, P_J2, P_L1, P_L2, P_M1, P_M2, P_VDP_A, P_VDP_B
+from .model import ArmParams
+from .plant_types import pack_params
 
 
 @njit(cache=True, inline="always")

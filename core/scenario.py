@@ -39,7 +39,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import asdict, replace
 from pathlib import Path
-from typing import Annotated, Any, Literal
+from typing import Annotated, Any, Literal, Union
 
 import msgspec
 from msgspec import Meta
@@ -54,7 +54,6 @@ from .model import (
     MAX_STEPS,
     MAX_TOTAL_SAMPLES,
     OBSERVER_INPUTS,
-    ArmParams,
     GainSpec,
     LoadChange,
     ObserverInit,
@@ -66,10 +65,10 @@ from .model import (
     Scenario,
     Signal,
     Term,
-    VdpParams,
     derived_label,
     unique_labels,
 )
+from .plant_types import PLANTS, PlantType
 from .schema import (
     SchemaError,
     convert,
@@ -129,28 +128,38 @@ class ScenarioError(ValueError):
 # The preset file: the leaf dataclasses of the model are read as they are (their annotations carry
 # the constraints); plant, gains and runs have a file shape of their own, declared here.
 
-_VdpParamsFile = struct_of(VdpParams)
-_ArmParamsFile = struct_of(ArmParams)
 _TermFile = struct_of(Term)
 _OptionsFile = struct_of(Options)
 _InitFile = struct_of(ObserverInit)
+_LoadChangeFile = struct_of(LoadChange)
+_PLANT_FILES: dict[tuple[str, int], type] = {}
 
 
-class VdpPlantFile(msgspec.Struct, tag="vdp", tag_field="kind", forbid_unknown_fields=True, frozen=True, kw_only=True):
-    """Van der Pol circuit (50); ``nominal`` (the controller's model) defaults to ``params``."""
-
-    # The parameter structs are made at import time (struct_of), which a static checker cannot see.
-    params: _VdpParamsFile = msgspec.field(default_factory=_VdpParamsFile)  # type: ignore[valid-type]
-    nominal: _VdpParamsFile | None = None  # type: ignore[valid-type]
-    load_change: Annotated[None, Meta(extra={"expected": "null: the load change applies to the arm only"})] = None
-
-
-class ArmPlantFile(msgspec.Struct, tag="arm", tag_field="kind", forbid_unknown_fields=True, frozen=True, kw_only=True):
-    """Two-link arm (60); ``nominal`` (the controller's model) defaults to ``params``."""
-
-    params: _ArmParamsFile = msgspec.field(default_factory=_ArmParamsFile)  # type: ignore[valid-type]
-    nominal: _ArmParamsFile | None = None  # type: ignore[valid-type]
-    load_change: struct_of(LoadChange) | None = None  # type: ignore[valid-type]
+def plant_file(t: PlantType) -> type:
+    """The file shape of one registered plant (core/plant_types.py): ``{"kind": ..., "params": ...,
+    "nominal": ..., "load_change": ...}``, tagged by its kind; ``nominal`` (the controller's model)
+    defaults to ``params``."""
+    key = (t.kind, id(t))
+    got = _PLANT_FILES.get(key)
+    if got is not None:
+        return got
+    params = struct_of(t.params_class)
+    if t.load_param is not None:
+        load: Any = (_LoadChangeFile | None, None)
+    else:
+        load = (Annotated[None, Meta(extra={"expected": f"null: the load change applies to the arm only, not the {t.kind}"
+                                            if t.kind != "vdp" else "null: the load change applies to the arm only"})],
+                None)
+    name = "".join(part.capitalize() for part in t.kind.split("_")) + "PlantFile"
+    st = msgspec.defstruct(
+        name,
+        [("params", params, msgspec.field(default_factory=params)), ("nominal", params | None, None),
+         ("load_change", *load)],  # type: ignore[list-item]
+        tag=t.kind, tag_field="kind", forbid_unknown_fields=True, frozen=True, kw_only=True, module=__name__,
+    )
+    st.__doc__ = f"{t.label} {t.equation}; ``nominal`` (the controller's model) defaults to ``params``."
+    _PLANT_FILES[key] = st
+    return st
 
 
 def _gain_type(g: GainSpec) -> Any:
@@ -217,7 +226,7 @@ class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_o
         Meta(max_length=32, description="the paper's figures this preset reproduces"),
     ] = []
     description: Annotated[str, Meta(max_length=10_000)] = ""
-    plant: VdpPlantFile | ArmPlantFile
+    plant: plant_file(PLANTS["vdp"]) | plant_file(PLANTS["arm"])  # type: ignore[valid-type]
     gains: _GainsFile  # type: ignore[valid-type]
     disturbance: _SignalFile = None
     desired: _SignalFile = None
@@ -234,9 +243,30 @@ class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_o
 TOP_KEYS: tuple[str, ...] = ScenarioFile.__struct_encode_fields__[1:]  # not "$schema": nothing to override
 
 
+_SCENARIO_FILES: dict[tuple[int, ...], type] = {}
+
+
+def scenario_file() -> type:
+    """:class:`ScenarioFile` with ``plant`` one of every plant registered now (the built-ins and the
+    plug-ins: core/plugins.py), so an unregistered kind is refused with the registered ones named."""
+    key = tuple(id(t) for t in PLANTS.values())
+    got = _SCENARIO_FILES.get(key)
+    if got is None:
+        if tuple(PLANTS) == ("vdp", "arm"):
+            got = ScenarioFile
+        else:
+            union = Union[tuple(plant_file(t) for t in PLANTS.values())]  # type: ignore[valid-type]  # noqa: UP007 - built at run time
+            got = msgspec.defstruct("ScenarioFile", [("plant", union)], bases=(ScenarioFile,),
+                                    forbid_unknown_fields=True, frozen=True, kw_only=True, module=__name__)
+            got.__doc__ = ScenarioFile.__doc__
+        _SCENARIO_FILES[key] = got
+    return got
+
+
 def scenario_json_schema() -> dict[str, Any]:
-    """The JSON Schema of a preset file (what ``ftsmc schema`` prints), from the same declaration."""
-    return json_schema(ScenarioFile, title="ftsmc preset")
+    """The JSON Schema of a preset file (what ``ftsmc schema`` prints), from the same declaration,
+    with every plant registered now."""
+    return json_schema(scenario_file(), title="ftsmc preset")
 
 
 def _fail(key: str, value: Any, allowed: str) -> ScenarioError:
@@ -248,6 +278,7 @@ def _plant(f: Any) -> Plant:
     nominal = params if f.nominal is None else to_dataclass(f.nominal)
     load = None if f.load_change is None else to_dataclass(f.load_change)
     return Plant(kind=type(f).__struct_config__.tag, params=params, nominal=nominal, load_change=load)
+
 
 
 def _gains(f: Any, nc: int, given: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
@@ -375,7 +406,7 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
         bad_text = invalid_text_error(d)
         if bad_text is not None:
             raise bad_text
-        f = convert(d, ScenarioFile)
+        f = convert(d, scenario_file())
         bad = first_non_finite(d)  # msgspec takes NaN and infinity as floats
         if bad is not None:
             raise fail(bad[0], bad[1], "a finite number")

@@ -15,7 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .functions import fal_den, omega0_coeffs, omega_coeffs
-from .kernel import run_kernel
+from .kernel import kernel_for
 from .layout import (
     ACT_LAG,
     ACT_QUANTUM,
@@ -52,7 +52,6 @@ from .layout import (
     NONFINITE,
     OK,
     PHI1,
-    PLANT_IDS,
     SIG_D_DOT,
     SIGMA,
     SIGMA0,
@@ -74,7 +73,7 @@ from .layout import (
 )
 from .metrics import MetricSettings, StepMetrics, limits, new_accumulator
 from .model import GAIN_NAMES, Run, Scenario, Signal
-from .plants import pack_params
+from .plant_types import pack_params, plant_type
 from .trace import Trace
 
 
@@ -175,6 +174,8 @@ class Packed:
     """Everything the kernel needs that does not depend on the run."""
 
     plant: int
+    #: The plant's kind (core/plant_types.py), which picks the kernel (:func:`~ftsmc.core.kernel.kernel_for`).
+    kind: str
     G: np.ndarray
     K: np.ndarray
     p_true: np.ndarray
@@ -206,15 +207,17 @@ def pack(sc: Scenario) -> Packed:
     G, K = pack_gains(sc)
     nc = sc.channels
     load = sc.plant.load_change
+    pt = plant_type(sc.plant.kind)
     p_true = pack_params(sc.plant.params)
     v_init = G[ETA1] if sc.init.v is None else np.full(nc, sc.init.v)
     init = np.vstack([np.full(nc, sc.init.D_hat), v_init, np.full(nc, sc.init.v1), np.full(nc, sc.init.chi)])
     return Packed(
-        plant=PLANT_IDS[sc.plant.kind],
+        plant=pt.kernel_id,
+        kind=pt.kind,
         G=G,
         K=K,
         p_true=p_true,
-        p_load=pack_params(sc.plant.params, m2=load.m2) if load else p_true,
+        p_load=pack_params(sc.plant.params, **{pt.load_param or "": load.m2}) if load else p_true,
         t_load=load.t if load else math.inf,
         p_nom=pack_params(sc.plant.nominal),
         dist=pack_signal(sc.disturbance, nc),
@@ -267,7 +270,7 @@ def step_kernel(
     """
     if acc is None or lim is None:
         acc = lim = _NO_METRICS
-    return run_kernel(
+    return kernel_for(plant_type(pk.kind))(
         pk.plant, ctrl, flags, pk.G, pk.K, pk.p_true, pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, pk.A,
         X, k0, dt, n, advance_last, stride, noise, out, tout, row0, acc, lim,
     )

@@ -43,6 +43,7 @@ from .laws import one_of
 from .model import GAIN_SPEC_BY_NAME, GAIN_SPECS, Scenario
 from .names import split_constraint, split_range
 from .overrides import apply_overrides, parse_value
+from .plant_types import plant_type
 from .scenario import ScenarioError, scenario_from_dict, scenario_to_dict
 
 __all__ = [
@@ -72,10 +73,21 @@ _METRIC_QUANTITY = {"max_abs_u": "u", "chattering": "u", "control_energy": "u2",
                     "observer_rmse": "D"}
 
 
+def _plant_units(plant: str) -> dict[str, str]:
+    """:data:`_UNITS` of a built-in plant; a plug-in's from its declared units (core/plant_types.py)."""
+    if plant in _UNITS:
+        return _UNITS[plant]
+    t = plant_type(plant)
+    u, x, v = t.input_unit, t.position_unit, t.velocity_unit
+    return {"u": u or "units of u", "u2": f"({u})^2 s" if u else "units of u^2 s",
+            "x1": f"{x} s" if x else "units of x1 s", "x1^2": f"{x}^2 s" if x else "units of x1^2 s",
+            "D": f"{v}/s" if v else "units of x2/s"}
+
+
 def metric_unit(metric: str, plant: str) -> str:
-    """The unit of ``metric`` on ``plant`` ("vdp" or "arm"): s for every time and bound, else from u, xi1 or D."""
+    """The unit of ``metric`` on ``plant`` (a registered kind): s for every time and bound, else from u, x1 or D."""
     q = _METRIC_QUANTITY.get(metric)
-    return "s" if q is None else _UNITS[plant][q]
+    return "s" if q is None else _plant_units(plant)[q]
 
 
 def metric_header(metric: str, plant: str) -> str:

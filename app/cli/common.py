@@ -33,6 +33,7 @@ from ftsmc.core.files import (
 from ftsmc.core.laws import label as law_label
 from ftsmc.core.model import CONTROLLERS, Scenario
 from ftsmc.core.overrides import apply_overrides
+from ftsmc.core.plugins import PluginError, load_entry_points, load_plugin
 from ftsmc.core.presets import preset_names, resolve_scenario
 from ftsmc.core.scenario import ScenarioError, scenario_from_dict
 from ftsmc.core.schema import is_valid_text, shown
@@ -65,6 +66,20 @@ def _add_scenario_args(p: argparse.ArgumentParser, *, timing: bool = True) -> No
         p.add_argument("--t-final", type=float, help="simulated time in s (same as --set t_final=...)")
     p.add_argument("--set", action="append", default=[], metavar="NAME=VALUE",
                    help="override a gain or scenario field; repeatable (see below)")
+    add_plugin_arg(p)
+
+
+def add_plugin_arg(p: argparse.ArgumentParser) -> None:
+    """``--plugin PATH``: a Python file that registers plants (docs/plugins.md), loaded before the command."""
+    p.add_argument("--plugin", action="append", default=[], metavar="PATH",
+                   help="load a plug-in file that registers plants (docs/plugins.md); repeatable")
+
+
+def load_plugins(args: argparse.Namespace) -> None:
+    """The installed plug-ins (entry points) and every ``--plugin`` file, before the command reads a preset."""
+    load_entry_points()
+    for path in getattr(args, "plugin", None) or []:
+        load_plugin(path)
 
 
 def _scenario(args: argparse.Namespace) -> Scenario:
@@ -270,7 +285,7 @@ def _main(parser: argparse.ArgumentParser, argv: Sequence[str] | None, out: Text
             return _command(args, out, err)
     except SystemExit as exc:  # --help
         return exc.code if isinstance(exc.code, int) else 0
-    except (ScenarioError, UsageError, ExportError) as exc:
+    except (ScenarioError, UsageError, ExportError, PluginError) as exc:
         err.write(f"ftsmc: error: {_one_line(str(exc))}\n")
         return 2
     except BrokenPipeError:
@@ -323,13 +338,15 @@ def _input_files(args: argparse.Namespace) -> list[Path]:
 
     root = resources.files("ftsmc.presets")
     spec = getattr(args, "scenario", None)
+    plugins = [Path(p) for p in getattr(args, "plugin", None) or []]
     if args.command == "figures":
-        return [Path(str(root.joinpath(f"{n}.json"))) for n in preset_names()]
+        return plugins + [Path(str(root.joinpath(f"{n}.json"))) for n in preset_names()]
     if spec is None:
-        return []
-    return [Path(str(root.joinpath(f"{spec}.json"))) if spec in preset_names() else Path(spec)]
+        return plugins
+    return plugins + [Path(str(root.joinpath(f"{spec}.json"))) if spec in preset_names() else Path(spec)]
 
 
 def _command(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     """Run the handler the subcommand's parser set (inside ``_main``'s error handling and input protection)."""
+    load_plugins(args)
     return args.func(args, out, err)

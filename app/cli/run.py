@@ -32,6 +32,7 @@ from .common import (
     _table,
     _time,
     _write_output,
+    add_plugin_arg,
 )
 
 
@@ -298,7 +299,8 @@ def add_parsers(sub: Any) -> None:
                    description="Print the JSON Schema (2020-12) of a preset file, from the same declaration "
                                "that validates presets. Point an editor at it to check and complete files, "
                                "e.g. add \"$schema\": \"./ftsmc-preset.schema.json\" after "
-                               "'ftsmc schema > ftsmc-preset.schema.json'.")
+                               "'ftsmc schema > ftsmc-preset.schema.json'. With --plugin, the plug-ins' plants too.")
+    add_plugin_arg(q)
     q.set_defaults(func=cmd_schema)
 
     q = sub.add_parser("run", help="run a scenario and print its metrics", epilog=_RUN_HELP, formatter_class=_Help)
@@ -321,4 +323,5 @@ def add_parsers(sub: Any) -> None:
     q.add_argument("--only", metavar="N[,N...]", help="only these figure numbers")
     q.add_argument("--t-final", type=float, help="shorten every preset's horizon (quick looks)")
     q.add_argument("--no-png", action="store_true", help="HTML only")
+    add_plugin_arg(q)
     q.set_defaults(func=cmd_figures)

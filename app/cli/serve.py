@@ -8,7 +8,7 @@ from typing import Any, TextIO
 from ftsmc.core.presets import preset_names
 from ftsmc.core.scenario import ScenarioError
 
-from .common import UsageError
+from .common import UsageError, add_plugin_arg
 
 
 def _check_listen(host: str, port: int) -> None:
@@ -61,6 +61,7 @@ def add_parsers(sub: Any) -> None:
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
     q.add_argument("--preset", help="preset to open first")
+    add_plugin_arg(q)
     q.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                    help="also accept websockets from pages of this origin, e.g. https://lab.example.org "
                         "(a server behind a proxy): http(s)://host[:port], each named in full (no wildcards); repeatable. "
