@@ -29,7 +29,7 @@ from typing import Any
 
 from .batch import POLL_S, BatchError, _chunks, _evaluate, _Outcome
 from .extras import install_hint
-from .model import Scenario
+from .model import Plant, Scenario
 from .simulate import Cancelled
 
 __all__ = [
@@ -233,13 +233,23 @@ WARM_PRESETS = ("arm-test2", "vdp-test2")
 
 
 def warm_scenarios() -> list[Scenario]:
-    """Each of :data:`WARM_PRESETS` cut to 0.2 s and 400 samples: every step a run takes, in a moment."""
+    """Each of :data:`WARM_PRESETS` cut to 0.2 s and 400 samples: every step a run takes, in a moment;
+    then, for each registered plug-in plant, the warm preset of its channel count on that plant (its
+    default parameters and x(0)), which compiles the plug-in's kernel."""
+    from .plant_types import PLANTS  # noqa: PLC0415
     from .presets import load_preset  # noqa: PLC0415
 
     out = []
     for name in WARM_PRESETS:
         sc = load_preset(name)
         out.append(replace(sc, t_final=0.2, options=replace(sc.options, max_samples=400)))
+    for t in PLANTS.values():
+        if t.builtin:
+            continue
+        base = next(sc for sc in out if sc.channels == t.channels)
+        plant = Plant(kind=t.kind, params=t.defaults(), nominal=t.defaults())
+        runs = tuple(replace(r, x0=t.x0) for r in base.runs)
+        out.append(replace(base, name=f"warm-{t.kind}", plant=plant, runs=runs))
     return out
 
 

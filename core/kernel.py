@@ -621,7 +621,8 @@ key_cache_on_sources(run_kernel, sys.modules[__name__], controllers, functions, 
 
 # --- a plug-in plant's kernel ---------------------------------------------------------------------
 
-_PLUGIN_KERNELS: dict[tuple[str, str], Any] = {}
+#: One kernel per declaration (a reloaded, edited plug-in is a new declaration, with a kernel of its own).
+_PLUGIN_KERNELS: dict[PlantType, Any] = {}
 
 
 def _rebound(fn: Any, namespace: dict[str, Any], qualname: str | None = None) -> Any:
@@ -668,7 +669,7 @@ def kernel_for(t: PlantType) -> Any:
     cached on disk, keyed on every source it inlines (the plug-in's file included)."""
     if t.builtin:
         return run_kernel
-    key = (t.kind, t.source)
+    key = t
     got = _PLUGIN_KERNELS.get(key)
     if got is not None:
         return got

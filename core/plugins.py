@@ -29,7 +29,8 @@ import numpy as np
 from . import plant_types, plugin_dynamics
 from .plant_types import Param, PlantError, PlantType
 
-__all__ = ["PluginError", "Param", "register_plant", "load_plugin", "load_entry_points", "loaded_plugins",
+__all__ = ["PluginError", "Param", "register_plant", "load_plugin", "unload_plugin", "load_entry_points",
+           "loaded_plugins",
            "ENTRY_POINT_GROUP"]
 
 #: The entry-point group an installed package names its plug-in module in.
@@ -233,6 +234,21 @@ def load_plugin_text(path: str, text: str, folder: Path) -> LoadedPlugin:
     loaded = _LOADED.get(str(target.resolve())) or _load_text(target.resolve(), text, name)
     _LOADED[path] = loaded
     return loaded
+
+
+def unload_plugin(path: str | Path) -> None:
+    """Forget a plug-in file loaded by :func:`load_plugin`: its plants leave the registry (a notebook
+    reloading an edited file, a test cleaning up). Its compiled kernels stay in numba's cache."""
+    key = str(Path(path).expanduser().resolve())
+    loaded = _LOADED.pop(key, None)
+    if loaded is None:
+        return
+    for other in [k for k, v in _LOADED.items() if v is loaded]:
+        del _LOADED[other]
+    for kind in loaded.kinds:
+        if kind in plant_types.PLANTS:
+            plant_types.unregister_plant(kind)
+    sys.modules.pop(loaded.module, None)
 
 
 _ENTRY_POINTS_DONE: list[bool] = []

@@ -5,8 +5,9 @@ from __future__ import annotations
 import argparse
 from typing import Any, TextIO
 
+from ftsmc.core.model import Scenario
 from ftsmc.core.presets import preset_names
-from ftsmc.core.scenario import ScenarioError
+from ftsmc.core.scenario import ScenarioError, load_scenario
 
 from .common import UsageError, add_plugin_arg
 
@@ -33,8 +34,12 @@ def _check_listen(host: str, port: int) -> None:
 
 
 def cmd_serve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
+    first: str | Scenario | None = args.preset
     if args.preset is not None and args.preset not in preset_names():
-        raise ScenarioError(f"--preset: {args.preset!r} is not a preset; expected one of {', '.join(preset_names())}")
+        if not args.preset.endswith(".json"):
+            raise ScenarioError(f"--preset: {args.preset!r} is not a preset; expected one of "
+                                f"{', '.join(preset_names())}, or a preset file (.json)")
+        first = load_scenario(args.preset)  # after the plug-ins: a file may name a plug-in's plant
     if not 0 < args.port < 65536:
         raise UsageError(f"--port: {args.port}; expected 1-65535")
     _check_listen(args.host, args.port)
@@ -51,7 +56,7 @@ def cmd_serve(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     except ImportError as exc:
         err.write(f"ftsmc: the dashboard cannot be loaded ({exc})\n")
         return 1
-    serve(args.host, args.port, args.preset, allow_origins=origins)
+    serve(args.host, args.port, first, allow_origins=origins)
     return 0
 
 
@@ -60,7 +65,7 @@ def add_parsers(sub: Any) -> None:
     q = sub.add_parser("serve", help="start the browser dashboard")
     q.add_argument("--host", default="127.0.0.1", help="address to listen on (default 127.0.0.1)")
     q.add_argument("--port", type=int, default=8080, help="port (default 8080)")
-    q.add_argument("--preset", help="preset to open first")
+    q.add_argument("--preset", metavar="PRESET|FILE.json", help="preset (or preset file) to open first")
     add_plugin_arg(q)
     q.add_argument("--allow-origin", action="append", default=[], metavar="ORIGIN",
                    help="also accept websockets from pages of this origin, e.g. https://lab.example.org "

@@ -12,7 +12,7 @@ import contextlib
 import threading
 import time
 from collections import OrderedDict
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterator, Mapping
 
 import viser
 
@@ -28,17 +28,21 @@ from ftsmc.app.dashboard.panels.tune import TunePanel, WorstPanel
 from ftsmc.app.dashboard.runtime.kernel_gate import KERNEL
 from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
 from ftsmc.app.dashboard.runtime.worker import RunProgress, SimResult, SimWorker
+from ftsmc.app.dashboard.scene.chain import ChainScene
 from ftsmc.app.dashboard.scene.views import ArmScene, SceneView, VdpScene
 from ftsmc.app.dashboard.tour import learn
 from ftsmc.app.dashboard.tour.panel import TourPanel
 from ftsmc.app.text import escape_text, plain_text
 from ftsmc.core.model import ArmParams, Scenario
 from ftsmc.core.names import split_joint
+from ftsmc.core.plant_types import plant_type
 from ftsmc.core.presets import load_preset, preset_names
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.trace import Trace
 
 UPLOAD_PREFIX = "upload: "
+#: The dropdown label of a scenario the server was started with (``ftsmc serve --preset FILE``).
+FILE_PREFIX = "file: "
 #: Uploaded presets a tab keeps in its preset list (the oldest goes first): 600 uploads of 0.93 MB
 #: once took a server to 862 MB, each one kept with its entry in the list.
 MAX_UPLOADS = 8
@@ -60,7 +64,7 @@ LECTURE_STYLE = "<style>html { font-size: 18px; } .uplot, .u-legend { font-size:
 class ClientApp:
     """The dashboard of one connected browser tab."""
 
-    def __init__(self, client: viser.ClientHandle, preset: str) -> None:
+    def __init__(self, client: viser.ClientHandle, preset: str, files: Mapping[str, Scenario] | None = None) -> None:
         self.client = client
         self.gui = client.gui
         self._lock = threading.RLock()  # model edits, revision numbers and rebuilds
@@ -68,7 +72,9 @@ class ClientApp:
         self._applying = 0
         self._rev = 0
         self._closed = False
-        self.model = EditableScenario.from_scenario(load_preset(preset))
+        #: The server's own scenario files (``serve --preset FILE``), offered like presets.
+        self.files: dict[str, Scenario] = dict(files or {})
+        self.model = EditableScenario.from_scenario(self.files[preset] if preset in self.files else load_preset(preset))
         self.preset_label = preset
         self.uploaded: OrderedDict[str, Scenario] = OrderedDict()  # oldest first, at most MAX_UPLOADS
         self.channel = 0
@@ -127,7 +133,7 @@ class ClientApp:
         # The tour sits in the left panel, so a step's text is read beside the plots it names.
         self.tour_tab = tabs.add_tab("Tour", viser.Icon.SCHOOL)
         with self.scenario_tab:
-            options = preset_names()
+            options = list(preset_names()) + list(self.files)
             self.scenario_panel = ScenarioPanel(gui, self, options, preset)
         self.gains_panel = GainsPanel(gui, self._gain_moved)
         with self.files_tab:
@@ -262,7 +268,7 @@ class ClientApp:
         with self._lock:
             if label == self.preset_label:
                 return  # this tab's own dropdown write-back, or a pick superseded and re-picked
-            sc = self.uploaded.get(label)
+            sc = self.uploaded.get(label) or self.files.get(label)
             if sc is None:
                 if label not in preset_names():
                     return  # an upload dropped from the list meanwhile
@@ -276,7 +282,7 @@ class ClientApp:
             self.uploaded.move_to_end(label)
             while len(self.uploaded) > MAX_UPLOADS:
                 self.uploaded.popitem(last=False)
-            opts = list(preset_names()) + list(self.uploaded)
+            opts = list(preset_names()) + list(self.files) + list(self.uploaded)
             if list(self.scenario_panel.preset.options) != opts:
                 with self.suppressed():  # a dropped label that was shown makes viser pick another
                     self.scenario_panel.preset.options = opts
@@ -345,11 +351,20 @@ class ClientApp:
             self._scene.remove()
         # Shadows cost a render pass per frame and teach nothing here.
         self.client.scene.configure_default_lights(enabled=True, cast_shadow=False)
+        t = plant_type(kind)
         if kind == "arm":
             params = sc.plant.params if isinstance(sc.plant.params, ArmParams) else ArmParams()
             self._scene = ArmScene(self.client.scene, params)
-        else:
+        elif t.chain is not None:
+            self._scene = ChainScene(self.client.scene, t, sc.plant.params)
+        elif t.builtin:
             self._scene = VdpScene(self.client.scene, on_pick=self.start_from)
+        else:
+            # a plug-in without a drawing: the Lyapunov valley of the channel the phase plane shows
+            c = min(self.channel, t.channels - 1)
+            names = (f"ξ1 ({t.coordinates[c]})", f"ξ2 ({t.coordinates[c]}̇)")
+            self._scene = VdpScene(self.client.scene, on_pick=self.start_from if t.channels == 1 else None,
+                                   kind=kind, channel=c, axis_names=names)
         self._scene.prepare(sc)
         self._camera_set = False
 
@@ -451,7 +466,7 @@ class ClientApp:
     def start_from(self, x0: tuple[float, ...]) -> None:
         """A click on the 3D valley: the runs start from the clicked state (rounded to 3 digits)."""
         m = self.model
-        if m.plant != "vdp":
+        if m.channels != 1:
             return
         new = tuple(float(f"{v:.3g}") for v in x0)
         old = m.x0s[0]

@@ -20,7 +20,7 @@ from typing import TextIO
 
 import viser
 
-from ftsmc.app.dashboard.client import ClientApp
+from ftsmc.app.dashboard.client import FILE_PREFIX, ClientApp
 from ftsmc.app.dashboard.panels.timeseries import build_plots
 from ftsmc.app.dashboard.runtime.kernel_gate import KERNEL
 from ftsmc.app.dashboard.runtime.scheduling import SCHEDULING
@@ -30,7 +30,10 @@ from ftsmc.app.views.phase import fig1_figure, phase_spec, zoom_spec
 from ftsmc.app.views.plotly_json import FigureJSON
 from ftsmc.core.dask import warm_kernel, warm_scenarios
 from ftsmc.core.jitcache import cache_holds, last_compile_seconds, record_compile_seconds
-from ftsmc.core.kernel import run_kernel
+from ftsmc.core.kernel import kernel_for, run_kernel
+from ftsmc.core.model import Scenario
+from ftsmc.core.plant_types import PLANTS
+from ftsmc.core.plugins import loaded_plugins
 from ftsmc.core.presets import preset_names
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.simulate import simulate_all
@@ -45,7 +48,13 @@ def kernel_cached() -> bool | None:
     from Python (the surface, the bounds' coefficients) compile in a fraction of that. None when
     numba's cache cannot be inspected: then the start-up message claims neither.
     """
-    return cache_holds(run_kernel)
+    held = [cache_holds(k) for k in kernels()]
+    return False if False in held else (None if None in held else True)
+
+
+def kernels() -> list[object]:
+    """The kernels a tab may run: the built-ins' and one per registered plug-in plant."""
+    return [run_kernel] + [kernel_for(t) for t in PLANTS.values() if not t.builtin]
 
 
 def startup_message(cached: bool | None) -> str:
@@ -106,9 +115,12 @@ def compile_in_child() -> bool:
     :data:`CHILD_COMPILE_TIMEOUT` or cannot write the cache (a read-only cache: the child's compile
     would be lost).
     """
-    code = "from ftsmc.core.dask import warm_kernel; warm_kernel()"  # the same warm-up, without viser or plotly
+    # the same warm-up, without viser or plotly, with the plug-ins this server loaded
+    code = ("import sys; from ftsmc.core.plugins import load_plugin; from ftsmc.core.dask import warm_kernel; "
+            "[load_plugin(p) for p in sys.argv[1:]]; warm_kernel()")
     try:
-        done = subprocess.run([sys.executable, "-c", code], env=os.environ.copy(), stdin=subprocess.DEVNULL,
+        argv = [sys.executable, "-c", code, *[p.path for p in loaded_plugins()]]
+        done = subprocess.run(argv, env=os.environ.copy(), stdin=subprocess.DEVNULL,
                               stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=CHILD_COMPILE_TIMEOUT,
                               check=False)
     except (OSError, subprocess.TimeoutExpired):
@@ -129,10 +141,16 @@ def prepare_kernel(cached: bool | None) -> float:
 class Dashboard:
     """A running dashboard server; ``apps`` maps client ids to their per-tab state."""
 
-    def __init__(self, host: str = "127.0.0.1", port: int = 8080, preset: str | None = None,
+    def __init__(self, host: str = "127.0.0.1", port: int = 8080, preset: str | Scenario | None = None,
                  allow_origins: Sequence[str] = ()) -> None:
         preset = preset or DEFAULT_PRESET
-        if preset not in preset_names():
+        #: Scenarios every tab offers beside the presets (a --preset FILE), by their dropdown label.
+        self.files: dict[str, Scenario] = {}
+        if isinstance(preset, Scenario):
+            label = FILE_PREFIX + preset.name
+            self.files[label] = preset
+            preset = label
+        elif preset not in preset_names():
             raise ScenarioError(f"preset: {preset!r} is not a preset; expected one of {', '.join(preset_names())}")
         self.preset = preset
         self.apps: dict[int, ClientApp] = {}
@@ -184,7 +202,7 @@ class Dashboard:
 
     def _build(self, client: viser.ClientHandle) -> None:
         with SCHEDULING.building():
-            app = ClientApp(client, self.preset)
+            app = ClientApp(client, self.preset, self.files)
         with self._lock:
             gone = client.client_id in self._gone
             self._gone.discard(client.client_id)
@@ -227,7 +245,8 @@ def url_message(dash: Dashboard, cached: bool | None) -> str:
     return f"ftsmc dashboard: {dash.url}  (preset {dash.preset}{meanwhile}; Ctrl+C stops)"
 
 
-def start(host: str = "127.0.0.1", port: int = 8080, preset: str | None = None, allow_origins: Sequence[str] = (),
+def start(host: str = "127.0.0.1", port: int = 8080, preset: str | Scenario | None = None,
+          allow_origins: Sequence[str] = (),
           *, prepare: Callable[[bool | None], float] = prepare_kernel, out: TextIO | None = None,
           ) -> tuple[Dashboard, threading.Thread]:
     """Start the dashboard and print its URL at once; prepare the kernel in a background thread.
@@ -274,7 +293,7 @@ def start(host: str = "127.0.0.1", port: int = 8080, preset: str | None = None, 
     return dash, thread
 
 
-def serve(host: str = "127.0.0.1", port: int = 8080, preset: str | None = None,
+def serve(host: str = "127.0.0.1", port: int = 8080, preset: str | Scenario | None = None,
           allow_origins: Sequence[str] = ()) -> None:
     """Start the dashboard, print its URL, prepare the kernel behind it and serve until interrupted."""
     dash, _ = start(host, port, preset, allow_origins)

@@ -20,6 +20,7 @@ from ftsmc.core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
 from ftsmc.core.laws import Law, law
 from ftsmc.core.metrics import reaching_time
 from ftsmc.core.model import Scenario
+from ftsmc.core.plant_types import plant_type
 from ftsmc.core.trace import Trace
 
 _MARGIN = {"l": 55, "r": 12, "t": 40, "b": 45}
@@ -59,6 +60,12 @@ def _surface_name(x: Law, sc: Scenario | None = None) -> str:
 
 
 def _axis_names(sc: Scenario, channel: int) -> tuple[str, str]:
+    t = plant_type(sc.plant.kind)
+    if not t.builtin:
+        c = t.coordinates[channel]
+        x = t.position_unit
+        v = t.velocity_unit or (f"{x}/s" if x else "")
+        return (f"ξ1 = {c} − {c},d" + (f" ({x})" if x else ""), f"ξ2 = {c}̇ − {c}̇,d" + (f" ({v})" if v else ""))
     if sc.plant.kind == "arm":
         j = channel + 1
         return f"ξ1 = q{j} − q{j},d (rad)", f"ξ2 = q̇{j} − q̇{j},d (rad/s)"

@@ -12,19 +12,25 @@ import pytest
 
 import ftsmc
 from ftsmc.core import plant_types
-from ftsmc.core.plugins import PluginError, load_plugin
+from ftsmc.core.plugins import PluginError, load_plugin, unload_plugin
 from ftsmc.core.scenario import ScenarioError, scenario_from_dict
 
-HERE = Path(__file__).parent / "plugins"
+HERE = Path(__file__).parents[1] / "support" / "plugins"
 ROOT = Path(__file__).parents[2]
 PENDULUM = ROOT / "examples" / "plugins" / "pendulum.py"
 
 
+FILES = (HERE / "vdp_affine.py", HERE / "arm_mechanism.py", PENDULUM)
+
+
 @pytest.fixture(scope="module")
 def plugins():
-    for path in (HERE / "vdp_affine.py", HERE / "arm_mechanism.py", PENDULUM):
+    for path in FILES:
         load_plugin(path)
-    return plant_types.PLANTS
+    yield plant_types.PLANTS
+    for path in FILES:  # the registry is the process's: later tests see the built-ins only
+        unload_plugin(path)
+    assert plant_types.plant_kinds() == ("vdp", "arm")
 
 
 def as_kind(sc, kind: str):

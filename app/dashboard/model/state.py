@@ -28,6 +28,7 @@ from ftsmc.core.model import (
     derived_label,
     label_is_derived,
 )
+from ftsmc.core.plant_types import plant_type
 from ftsmc.core.scenario import ScenarioError, scenario_from_dict, scenario_to_dict
 
 
@@ -150,6 +151,9 @@ class EditableScenario:
     t_final: float
     options: Options
     loop: RealLoop
+    #: The simulated plant's parameters and the controller's model of them (core/plant_types.py).
+    params: Any = None
+    nominal: Any = None
     lock: threading.RLock = field(default_factory=threading.RLock, repr=False, compare=False)
 
     @classmethod
@@ -179,6 +183,8 @@ class EditableScenario:
             t_final=sc.t_final,
             options=sc.options,
             loop=sc.loop,
+            params=sc.plant.params,
+            nominal=sc.plant.nominal,
         )
 
     @property
@@ -219,8 +225,10 @@ class EditableScenario:
         """The preset mapping of the current state; ``for_ui`` caps the samples per run."""
         with self.lock:
             plant = self.base.plant
-            if self.plant == "arm":
+            if plant_type(self.plant).load_param is not None:
                 plant = replace(plant, load_change=self.load if self.load_on else None)
+            if self.params is not None:
+                plant = replace(plant, params=self.params, nominal=self.nominal)
             # Not validated here: scenario_to_dict only writes; to_scenario validates what it wrote.
             edited = replace(
                 self.base,
@@ -281,6 +289,19 @@ class EditableScenario:
                 self.load_on = on
             if changes:
                 self.load = replace(self.load, **changes)
+
+    def plant_param(self, name: str, nominal: bool = False) -> float:
+        """A plant parameter: the simulated plant's, or (``nominal``) the controller's model's."""
+        with self.lock:
+            return float(getattr(self.nominal if nominal else self.params, name))
+
+    def set_plant_param(self, name: str, value: float, nominal: bool = False) -> None:
+        """Change one plant parameter (validated against its declared range by :meth:`to_scenario`)."""
+        with self.lock:
+            if nominal:
+                self.nominal = replace(self.nominal, **{name: float(value)})
+            else:
+                self.params = replace(self.params, **{name: float(value)})
 
     def set_timing(self, dt: float | None = None, t_final: float | None = None) -> None:
         with self.lock:

@@ -27,6 +27,7 @@ from ftsmc.app.dashboard.runtime.live_engine import BUFFER_SECONDS, LiveEngine, 
 from ftsmc.app.text import escape_text, safe_name
 from ftsmc.core.export import traces_to_csv, traces_to_npz_bytes
 from ftsmc.core.model import Scenario
+from ftsmc.core.plant_types import plant_type
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.trace import Trace
 
@@ -165,11 +166,18 @@ class LivePanel:
 
     def adapt(self, sc: Scenario) -> None:
         """Show only the controls that apply to this plant."""
-        arm = sc.plant.kind == "arm"
-        for w in (self.joint, self.m2, self.load, self.unload, self.plot_joint):
-            w.visible = arm
-        self.target.label = "target q (rad)" if arm else "target x1 (first value)"
-        if not arm:
+        t = plant_type(sc.plant.kind)
+        two = t.channels > 1
+        for w in (self.joint, self.plot_joint):
+            w.visible = two
+        for handle in (self.m2, self.load, self.unload):
+            handle.visible = t.load_param is not None
+        if t.kind == "vdp":
+            self.target.label = "target x1 (first value)"
+        else:
+            unit = f" ({t.position_unit})" if t.position_unit else ""
+            self.target.label = f"target {'q' if t.kind == 'arm' else t.coordinates[0]}{unit}"
+        if not two:
             self._plot_channel = 0
 
     def set_live(self, on: bool, *, echo: bool = True) -> None:
@@ -352,7 +360,9 @@ class LivePanel:
 
     @staticmethod
     def _arm(e: LiveEngine) -> bool:
-        return e.scenario.plant.kind == "arm"
+        """Whether the 3D view poses the plant (the arm, a plug-in's chain) rather than a valley."""
+        t = plant_type(e.scenario.plant.kind)
+        return t.kind == "arm" or t.chain is not None
 
     def _pose(self, scene, e: LiveEngine, recent) -> None:
         if self._arm(e):

@@ -9,9 +9,11 @@ depend on the plant are rebuilt when the plant changes.
 
 from __future__ import annotations
 
+import math
 import threading
 from collections.abc import Callable
 from dataclasses import replace
+from pathlib import Path
 from typing import Any, Protocol
 
 import plotly.graph_objects as go
@@ -30,6 +32,7 @@ from ftsmc.app.dashboard.runtime.kernel_gate import KERNEL
 from ftsmc.app.dashboard.runtime.latest import LatestWins
 from ftsmc.app.text import escape_text
 from ftsmc.core.model import DISTURBANCE_INPUTS, LAMBDA_FORMS, MAX_STEPS, TERM_KINDS
+from ftsmc.core.plant_types import plant_type
 from ftsmc.core.scenario import ScenarioError
 
 #: Hover text of each "as printed" switch (what the paper prints against the corrected default).
@@ -45,6 +48,11 @@ _PRINTED_LABEL = {
     "reaching_as_printed": "reaching (53)", "omega_dot_as_printed": "ω̇ (36)", "feedforward_as_printed": "F (63)",
     "coriolis_as_printed": "C (60)", "gravity_as_printed": "G (60)", "bounds_as_printed": "bounds log",
 }
+
+
+def _step_of(x: float) -> float:
+    """A number box's step: about a hundredth of the value, rounded to a power of ten."""
+    return 10.0 ** math.floor(math.log10(abs(x) / 100.0)) if x else 0.01
 
 
 class Editor(Protocol):
@@ -106,29 +114,72 @@ class ScenarioPanel:
             self._plant_root.remove()
         self.widgets = {}
         self._plant_kind = shape
+        t = plant_type(m.plant)
         with self._gui.add_folder(None) as root:
             self._plant_root = root
+            self._plant(m)
             self._initial_state(m)
             self._disturbance(m)
-            if m.plant == "arm":
+            if t.load_param is not None:
                 self._load_change(m)
             self._timing(m)
             self._real_loop(m)
             self._printed(m)
 
+    def _plant(self, m: EditableScenario) -> None:
+        """The plant's parameters from its declaration (core/plant_types.py): the simulated plant's,
+        and the controller's model of it (the nominal values the control law and observer use)."""
+        t = plant_type(m.plant)
+        with self._gui.add_folder(f"Plant: {t.label}", expand_by_default=False):
+            src = "" if t.builtin else f" · plug-in {escape_text(Path(t.source).name)}"
+            self._gui.add_markdown(f"<small>{escape_text(t.equation)}{src}</small>")
+            for nominal in (False, True):
+                folder = self._gui.add_folder("Controller's model" if nominal else "True plant",
+                                              expand_by_default=not nominal)
+                with folder:
+                    for p in t.params:
+                        unit = f" ({p.unit})" if p.unit else ""
+                        what = "the controller's and observer's value" if nominal else "the simulated plant's value"
+                        w = self._gui.add_number(
+                            f"{p.name}{unit}", float(p.default), min=p.lo if p.lo > 0 else None,
+                            max=None if math.isinf(p.hi) else p.hi, step=_step_of(p.default),
+                            hint=f"{p.meaning}: {what}; {p.allowed()}." if p.meaning else f"{what}; {p.allowed()}.")
+                        self.widgets[f"plant.{'nominal' if nominal else 'params'}.{p.name}"] = w
+                        self._param_widget(w, p.name, nominal)
+
+    def _param_widget(self, handle: Any, name: str, nominal: bool) -> None:
+        def changed(_: viser.GuiEvent) -> None:
+            m = self._ed.model
+            old = m.plant_param(name, nominal)
+            new = float(handle.value)
+            self._ed.edit(lambda: m.set_plant_param(name, new, nominal), lambda: m.set_plant_param(name, old, nominal))
+
+        handle.on_update(changed)
+
     def _initial_state(self, m: EditableScenario) -> None:
+        t = plant_type(m.plant)
         with self._gui.add_folder("Initial state"):
-            if m.plant == "vdp":
+            if t.kind == "vdp":
                 w = self._gui.add_vector2("x(0)", (0.0, 0.0), step=0.01, hint="(x1(0), x2(0)) of the first run.")
                 self.widgets["x0"] = w
                 w.on_update(lambda _: self._primary_x0())
+            elif t.channels == 1:
+                c = t.coordinates[0]
+                units = ", ".join(u for u in (t.position_unit, t.velocity_unit) if u)
+                w = self._gui.add_vector2(f"({c}, {c}̇)(0)" + (f" {units}" if units else ""), (0.0, 0.0), step=0.01,
+                                          hint=f"({c}(0), {c}̇(0)) of the first run.")
+                self.widgets["x0"] = w
+                w.on_update(lambda _: self._primary_x0())
             else:
-                q = self._gui.add_vector2("q(0) rad", (0.0, 0.0), step=0.01, hint="Joint angles from the horizontal.")
-                dq = self._gui.add_vector2("q̇(0) rad/s", (0.0, 0.0), step=0.01, hint="Joint velocities at t = 0.")
+                pu = f" {t.position_unit}" if t.position_unit else ""
+                vu = f" {t.velocity_unit}" if t.velocity_unit else ""
+                hint = "Joint angles from the horizontal." if t.kind == "arm" else "Positions at t = 0."
+                q = self._gui.add_vector2(f"q(0){pu}", (0.0, 0.0), step=0.01, hint=hint)
+                dq = self._gui.add_vector2(f"q̇(0){vu}", (0.0, 0.0), step=0.01, hint="Velocities at t = 0.")
                 self.widgets["q0"], self.widgets["dq0"] = q, dq
                 q.on_update(lambda _: self._primary_x0())
                 dq.on_update(lambda _: self._primary_x0())
-            example = "5, 0.5; 10, 0" if m.plant == "arm" else "5, -2; 8, -1"
+            example = "5, 0.5; 10, 0" if t.channels == 2 else "5, -2; 8, -1"
             more = self._gui.add_text("more x(0)", "", hint=(
                 f"Further initial states, ';' between them, e.g. '{example}'. Every ticked controller runs "
                 "from each; far states show the fixed-time property."))
@@ -136,10 +187,14 @@ class ScenarioPanel:
             more.on_update(lambda _: self._extra_x0())
 
     def _disturbance(self, m: EditableScenario) -> None:
-        unit = "N m" if m.plant == "arm" else ""
+        t = plant_type(m.plant)
+        unit = t.input_unit
         with self._gui.add_folder("Disturbance d(t)", expand_by_default=False):
             for c, terms in enumerate(m.disturbance):
-                title = f"d{c + 1} (joint {c + 1}, {unit})" if m.plant == "arm" else "d"
+                if t.channels > 1:
+                    title = f"d{c + 1} ({t.joint_word()} {c + 1}" + (f", {unit})" if unit else ")")
+                else:
+                    title = f"d ({unit})" if unit and not t.builtin else "d"
                 with self._gui.add_folder(title):
                     for k in range(min(len(terms), MAX_TERMS)):
                         self._term(c, k)
@@ -199,7 +254,7 @@ class ScenarioPanel:
                                                      self._ed.model.t_final))
             for name, key, cast in (("lambda_form", "lam", str), ("noise_std", "noise", float), ("seed", "seed", int)):
                 self._option_widget(self.widgets[key], name, cast)
-            if m.plant == "arm":
+            if plant_type(m.plant).kind != "vdp":  # the circuit's B = 1: a torque is an acceleration
                 din = self._gui.add_dropdown("d enters as", list(DISTURBANCE_INPUTS), initial_value="torque",
                                              hint="torque: M q'' = u + d - h (60); acceleration: d added to q''.")
                 self.widgets["din"] = din
@@ -207,8 +262,9 @@ class ScenarioPanel:
 
     def _real_loop(self, m: EditableScenario) -> None:
         """The Real loop folder: actuator limits, the controller's sample time, sensors (all off: the paper)."""
-        unit = "N m" if m.plant == "arm" else ""
-        per = "one number, or one per joint ('40, 15')" if m.plant == "arm" else "a number"
+        t = plant_type(m.plant)
+        unit = t.input_unit
+        per = f"one number, or one per {t.joint_word()} ('40, 15')" if t.channels > 1 else "a number"
         with self._gui.add_folder("Real loop", expand_by_default=False):
             self._gui.add_markdown("<small>What hardware adds; empty or 0 is the paper's ideal loop. "
                                    "The Metrics tab says which of Theorem 2's assumptions then fail.</small>")
@@ -329,7 +385,7 @@ class ScenarioPanel:
                 # Arm-only formulas stay listed for the circuit, greyed out: every switch is visible.
                 arm_only = flag in ("feedforward_as_printed", "coriolis_as_printed", "gravity_as_printed")
                 box = self._gui.add_checkbox(_PRINTED_LABEL.get(flag, flag), False, hint=PRINTED_HINTS.get(flag),
-                                             disabled=arm_only and m.plant == "vdp")
+                                             disabled=arm_only and plant_type(m.plant).kind != "arm")
                 self.widgets[flag] = box
                 self._option_widget(box, flag, bool)
 
@@ -355,7 +411,7 @@ class ScenarioPanel:
 
     def _primary_x0(self) -> None:
         m = self._ed.model
-        if m.plant == "vdp":
+        if m.channels == 1:
             x0 = tuple(self.widgets["x0"].value)
         else:
             x0 = tuple(self.widgets["q0"].value) + tuple(self.widgets["dq0"].value)
@@ -376,14 +432,22 @@ class ScenarioPanel:
 
     def show_x0(self, m: EditableScenario) -> None:
         x0 = m.x0s[0]
-        if m.plant == "vdp":
+        if m.channels == 1:
             self.widgets["x0"].value = (x0[0], x0[1])
         else:
             self.widgets["q0"].value = (x0[0], x0[1])
             self.widgets["dq0"].value = (x0[2], x0[3])
         # An arm state at rest is shown as q only, the way the hint suggests typing it.
-        shown = [x[:2] if m.plant == "arm" and x[2:] == (0.0, 0.0) else x for x in m.x0s[1:]]
+        shown = [x[:2] if m.channels == 2 and x[2:] == (0.0, 0.0) else x for x in m.x0s[1:]]
         self.widgets["more"].value = "; ".join(format_x0(x)[1:-1] for x in shown)
+
+    def show_plant(self, m: EditableScenario) -> None:
+        t = plant_type(m.plant)
+        for nominal in (False, True):
+            for p in t.params:
+                w = self.widgets.get(f"plant.{'nominal' if nominal else 'params'}.{p.name}")
+                if w is not None:
+                    w.value = float(m.plant_param(p.name, nominal))
 
     def show_terms(self, m: EditableScenario) -> None:
         for c, terms in enumerate(m.disturbance):
@@ -404,6 +468,7 @@ class ScenarioPanel:
         for label, box in self.variants.items():
             box.value = label in m.variants  # type: ignore[misc]  # viser's value setter, which mypy misses
         self.show_x0(m)
+        self.show_plant(m)
         self.show_terms(m)
         if "load" in self.widgets:
             on, t, m2 = self.widgets["load"]

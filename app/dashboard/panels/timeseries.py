@@ -23,6 +23,7 @@ from ftsmc.app.views.style import BOUND_COLOUR, SERIES_BUCKETS, run_colour
 from ftsmc.core.bounds import has_theorem2_bounds, lyapunov_envelope, reaching_lemma, reaching_lyapunov_rates
 from ftsmc.core.metrics import entered_and_kept, reaching_time
 from ftsmc.core.model import Scenario
+from ftsmc.core.plant_types import plant_type
 from ftsmc.core.trace import Trace
 
 #: One line of a chart: label, colour, width, dash (uPlot's on/off pattern, or None for solid), y.
@@ -133,8 +134,26 @@ class _Chart:
     y_range: tuple[float, float] | None = None
 
 
+def _per_s(unit: str) -> str:
+    """``unit`` per second: "rad/s" → "rad/s²", "rad/s²" → "rad/s³", "m" → "m/s"."""
+    for a, b in (("/s²", "/s³"), ("/s", "/s²")):
+        if unit.endswith(a):
+            return unit[: -len(a)] + b
+    return f"{unit}/s"
+
+
 def _units(sc: Scenario, channel: int) -> dict[str, str]:
-    """Axis labels with units: rad, rad/s, N·m for the arm; the circuit's state in arbitrary units (a.u.)."""
+    """Axis labels with units: rad, rad/s, N·m for the arm; the circuit's state in arbitrary units
+    (a.u.); a plug-in plant's from its declaration (core/plant_types.py), a.u. where it gives none."""
+    t = plant_type(sc.plant.kind)
+    if not t.builtin:
+        x, u = t.position_unit or "a.u.", t.input_unit or "a.u."
+        v = t.velocity_unit or _per_s(x)
+        c = t.coordinates[channel]
+        return {"q": f"{c} ({x})", "e1": f"ξ1 ({x})", "e2": f"ξ2 ({v})", "s": f"s ({v})", "V": f"V (({v})²)",
+                "u": f"u{channel + 1 if t.channels > 1 else ''} ({u})", "D": f"D ({_per_s(v)})",
+                "D_err": f"D̂ − D ({_per_s(v)})", "v": f"v, |Ḋ| ({_per_s(_per_s(v))})",
+                "x1": f"{c} ({x})", "x2": f"{c}̇ ({v})"}
     if sc.plant.kind == "arm":
         j = channel + 1
         return {"q": f"q{j} (rad)", "e1": "ξ1 (rad)", "e2": "ξ2 (rad/s)", "s": "s (rad/s)", "V": "V (rad²/s²)",
@@ -267,8 +286,14 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
     """The time grid and every chart of one channel: its lines, markers and axis."""
     t, idx = _grid(traces)
     b = channel_bounds(sc, channel)
-    arm = sc.plant.kind == "arm"
+    pt = plant_type(sc.plant.kind)
+    arm = pt.kind == "arm"
+    # the paper's figure numbers belong to its two plants; a plug-in's charts name none
+    figs = (lambda ref: f" ({ref})") if pt.builtin else (lambda ref: "")
+    tracking = pt.kind != "vdp"  # q against q_d, ξ1, ξ2 (the circuit's charts are x1 and x2)
     j = channel + 1
+    cq = pt.coordinates[channel]
+    dq = f"q̇{j}" if arm else f"{cq}̇"  # the arm's symbol puts the dot on q, before the joint's number
     units = _units(sc, channel)
     obs = [(i, tr) for i, tr in enumerate(traces) if tr.observer]
     logged = {key for name in log for key in LOG_TOGGLES[name][1]}
@@ -309,16 +334,17 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
             kw["log"], unit = True, _log_unit(unit)
         charts.append(_Chart(key, title, unit, lines, marks, **kw))
 
-    if arm:
-        desired = [("q_d (desired)", BOUND_COLOUR, 1.4, (6, 4), _take(traces[0], "xd1", channel, idx[0]))]
-        chart("q", f"q{j} against the desired q{j},d (Figs. 8, 17)", lambda: per_run("x1") + desired, reach)
-        chart("e1", f"Tracking error ξ1 = q{j} − q{j},d (Figs. 9, 13, 15, 18)", lambda: per_run("e1"), marks_total)
-        chart("e2", f"Velocity error ξ2 = q̇{j} − q̇{j},d", lambda: per_run("e2"), marks_total)
+    if tracking:
+        desired = [(f"{'q' if arm else cq}_d (desired)", BOUND_COLOUR, 1.4, (6, 4), _take(traces[0], "xd1", channel, idx[0]))]
+        chart("q", f"{cq} against the desired {cq},d{figs('Figs. 8, 17')}", lambda: per_run("x1") + desired, reach)
+        chart("e1", f"Tracking error ξ1 = {cq} − {cq},d{figs('Figs. 9, 13, 15, 18')}", lambda: per_run("e1"),
+              marks_total)
+        chart("e2", f"Velocity error ξ2 = {dq} − {dq},d", lambda: per_run("e2"), marks_total)
     else:
         chart("x1", "x1 (Figs. 3a, 6a, 7a)", lambda: per_run("x1"), marks_total)
         chart("x2", "x2 (Figs. 3b, 6b, 7b)", lambda: per_run("x2"), marks_total)
     s_fig = "Figs. 10, 14, 16, 19" if arm else "Figs. 3c, 6c, 7c"
-    chart("s", f"Sliding variable s ({s_fig}): the reaching phase, then sliding on s = 0", lambda: per_run("s"),
+    chart("s", f"Sliding variable s{figs(s_fig)}: the reaching phase, then sliding on s = 0", lambda: per_run("s"),
           bound_marks + reach)
 
     if only is None or "V" in only:  # the envelopes cost a quadrature each: only for a chart shown
@@ -332,9 +358,10 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
             # The actuator changed what the controller asked for: the command, thin and dashed, under it.
             lines = lines + [(f"u commanded ({tr.label})", run_colour(i) + "99", 1.0, (4, 3),
                               _take(tr, "u_cmd", channel, idx[i])) for i, tr in enumerate(traces)]
-        title = f"Control input u{j if arm else ''}" + (": applied (solid) against commanded (dashed)" if limited else "")
+        title = f"Control input u{j if pt.channels > 1 else ''}" + (
+            ": applied (solid) against commanded (dashed)" if limited else "")
         chart("u", title + words, lines, reach, y_range=rng)
-    d_fig = "Fig. 11" if arm else "Fig. 4"
+    d_fig = figs("Fig. 11" if arm else "Fig. 4")
     if obs:
         def dist():
             lines: list[Line] = []
@@ -344,7 +371,7 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
                 lines.append((f"D̂ ({tr.label})", run_colour(i), 1.6, (5, 3), _take(tr, "D_hat", channel, idx[i])))
             return lines
 
-        chart("D", f"Lumped disturbance D (wide, pale) and its estimate D̂ (18) (dashed) ({d_fig})", dist, reach)
+        chart("D", f"Lumped disturbance D (wide, pale) and its estimate D̂ (18) (dashed){d_fig}", dist, reach)
         chart("D_err", "Estimation error e_D = D̂ − D: the reaching bound (42) counts once it is 0",
               lambda: [(f"D̂ − D ({tr.label})", run_colour(i), 1.6, None,
                         _take(tr, "D_hat", channel, idx[i]) - _take(tr, "D", channel, idx[i])) for i, tr in obs], reach)
@@ -357,8 +384,8 @@ def _lines(sc: Scenario, traces: list[Trace], channel: int, log: frozenset[str] 
                               _take(tr, "D_dot", channel, idx[i], np.abs)))
             return lines
 
-        v_fig = "Fig. 12" if arm else "Fig. 5"
-        chart("v", f"Adaptive gain v (22) against |Ḋ|: Theorem 1 needs v > |Ḋ| ({v_fig})", gain, reach)
+        v_fig = figs("Fig. 12" if arm else "Fig. 5")
+        chart("v", f"Adaptive gain v (22) against |Ḋ|: Theorem 1 needs v > |Ḋ|{v_fig}", gain, reach)
     else:
         chart("D", "Lumped disturbance D (no run uses the observer: tick NFNTSMC-ADO)",
               lambda: [("D", run_colour(0), 1.4, None, _take(traces[0], "D", channel, idx[0]))], reach)

@@ -279,7 +279,12 @@ class VdpScene:
     HALF = 2.0  # half-size of the display box; each axis is scaled into it
     TOP = 1.6  # display height of the highest V drawn
 
-    def __init__(self, scene: viser.SceneApi, on_pick=None) -> None:
+    def __init__(self, scene: viser.SceneApi, on_pick=None, *, kind: str = "vdp", channel: int = 0,
+                 axis_names: tuple[str, str] = ("x1", "x2")) -> None:
+        # any plant without a drawing of its own shows this valley (a plug-in's: of one channel)
+        self.kind = kind
+        self.channel = channel
+        self._axis_names = axis_names
         self._scene = scene
         self._root = scene.add_frame("/vdp", show_axes=False)
         self._runs: list[dict] = []
@@ -299,7 +304,8 @@ class VdpScene:
 
     def _scale(self, traces: list[Trace]) -> np.ndarray:
         """Half-spans of x1 and x2 and the top V drawn (the largest V(0), so every start is on the valley)."""
-        e = np.vstack([np.column_stack([tr["e1"][:, 0], tr["e2"][:, 0], 0.5 * tr["s"][:, 0] ** 2]) for tr in traces])
+        e = np.vstack([np.column_stack([tr["e1"][:, self.channel], tr["e2"][:, self.channel],
+                                        0.5 * tr["s"][:, self.channel] ** 2]) for tr in traces])
         e = e[np.all(np.isfinite(e), axis=1)]
         span = np.maximum(np.abs(e).max(axis=0) if e.size else np.ones(3), [1.2, 0.5, 0.5])
         return span * np.array([1.05, 1.05, 1.1])
@@ -312,12 +318,12 @@ class VdpScene:
         return np.minimum(0.5 * s * s, self._v_top) * k[2]
 
     def _sheet(self, sc: Scenario, span: np.ndarray, controller: str) -> None:
-        delta = sc.gain("delta", 0)
+        delta = sc.gain("delta", self.channel)
         self._v_top = span[2]
         k = np.array([self.HALF / span[0], self.HALF / span[1], self.TOP / span[2]])
         self._k = k
         x_all = np.linspace(-span[0], span[0], 801)
-        self._f = (x_all, -surface_x2(sc, controller, x_all))  # s(x1, 0), for picking
+        self._f = (x_all, -surface_x2(sc, controller, x_all, self.channel))  # s(x1, 0), for picking
         x2 = np.linspace(-span[1], span[1], 48)
         # The three regions of (17) in their colours; another controller's valley in one piece.
         by_region = law(controller).surface_family == "regions"
@@ -329,7 +335,7 @@ class VdpScene:
                 if reg != region:
                     continue
                 x1 = np.linspace(lo, hi, max(6, int(90 * (hi - lo) / (2 * span[0]))))
-                f = -surface_x2(sc, controller, x1)  # s(x1, 0)
+                f = -surface_x2(sc, controller, x1, self.channel)  # s(x1, 0)
                 X1, X2 = np.meshgrid(x1, x2, indexing="ij")
                 V = np.minimum(0.5 * (X2 + f[:, None]) ** 2, span[2])
                 base = sum(v.shape[0] for v in verts)
@@ -351,7 +357,7 @@ class VdpScene:
                 if self._on_pick is not None:
                     mesh.on_click(self._clicked)
                 self._sheets[region] = mesh
-        x2s = surface_x2(sc, controller, x_all)
+        x2s = surface_x2(sc, controller, x_all, self.channel)
         keep = np.abs(x2s) <= span[1]
         pts = np.column_stack([x_all * k[0], x2s * k[1], np.zeros_like(x_all)])[keep]
         self._scene.add_point_cloud("/vdp/zero_line", _dense(pts), (20, 20, 20), point_size=0.035,
@@ -370,8 +376,8 @@ class VdpScene:
         x = law(controller)
         name = f"{x.label} {x.surface_eq}" if x.surface_family == "regions" else x.label
         self._labels += [
-            add("/vdp/axis_x1", "x1", position=(h + 0.3, -h, 0.0), anchor="center-center"),
-            add("/vdp/axis_x2", "x2", position=(-h, h + 0.3, 0.0), anchor="center-center"),
+            add("/vdp/axis_x1", self._axis_names[0], position=(h + 0.3, -h, 0.0), anchor="center-center"),
+            add("/vdp/axis_x2", self._axis_names[1], position=(-h, h + 0.3, 0.0), anchor="center-center"),
             add("/vdp/axis_v", f"V = s²/2 ({name} surface)", position=(-h, h, self.TOP + 0.3), anchor="bottom-center"),
         ]
         for i, v in enumerate(nice_ticks(-span[0], span[0])):
@@ -418,7 +424,8 @@ class VdpScene:
             self._key = key
         for r, tr in zip(self._runs, traces):
             # Each run at the height of its own V = s²/2 (on the valley for the surface drawn).
-            p = self._points(tr["e1"][:, 0], tr["e2"][:, 0], tr["s"][:, 0])
+            c = self.channel
+            p = self._points(tr["e1"][:, c], tr["e2"][:, c], tr["s"][:, c])
             n = int(np.argmin(np.all(np.isfinite(p), axis=1))) if not np.all(np.isfinite(p)) else p.shape[0]
             p = p[:max(n, 1)]
             r["path"] = self._scene.add_point_cloud(r["path"].name, _dense(p), r["rgb"], point_size=0.025,
