@@ -270,7 +270,8 @@ class Scenario:
     name, title : str
         The preset's name and its one-line title.
     plant : Plant
-        ``kind`` ("vdp" or "arm"), the true ``params`` and the ``nominal`` ones the controller uses.
+        ``kind`` ("vdp", "arm" or a plug-in's: core/plant_types.py), the true ``params`` and the
+        ``nominal`` ones the controller uses.
     gains : mapping of str to tuple of float
         The controller's gains (alpha1-4, beta1-2, psi1-2, ... of eqs. (11)-(19)), one value per channel.
     runs : tuple of Run

@@ -51,7 +51,15 @@ class PlantError(ValueError):
 
 @dataclass(frozen=True)
 class Param:
-    """One plant parameter: name, default, unit, meaning and its open range ``lo < x < hi``."""
+    """One plant parameter: name, default, unit, meaning and its open range ``lo < x < hi``.
+
+    Examples
+    --------
+    >>> from ftsmc import Param
+    >>> p = Param("l", 0.5, "m", "length of the rod")
+    >>> p.allowed(), Param("zeta", 0.1, hi=1.0).allowed()
+    ('l > 0', '0 < zeta < 1')
+    """
 
     name: str
     default: float
@@ -185,7 +193,19 @@ GENERATION = [0]
 
 
 def plant_kinds() -> tuple[str, ...]:
-    """The registered kinds, built-ins first."""
+    """The registered kinds, built-ins first (a preset's ``plant.kind`` is one of them).
+
+    Returns
+    -------
+    tuple of str
+        The built-ins ``"vdp"`` and ``"arm"``, then every plug-in plant registered in this process.
+
+    Examples
+    --------
+    >>> import ftsmc
+    >>> ftsmc.plant_kinds()[:2]
+    ('vdp', 'arm')
+    """
     return tuple(PLANTS)
 
 

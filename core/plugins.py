@@ -38,7 +38,19 @@ ENTRY_POINT_GROUP = "ftsmc.plugins"
 
 
 class PluginError(PlantError):
-    """A plug-in that cannot be used; one line naming the file (and the function)."""
+    """A plug-in that cannot be used; one line naming the file (and the function).
+
+    The CLI prints it as ``ftsmc: error: ...`` and exits 2; ``ftsmc serve`` refuses to start.
+
+    Examples
+    --------
+    >>> import ftsmc
+    >>> try:
+    ...     ftsmc.load_plugin("/no/such/plugin.py")
+    ... except ftsmc.PluginError as exc:
+    ...     print(exc)
+    /no/such/plugin.py: cannot read (No such file or directory); expected a Python plug-in file
+    """
 
 
 @dataclass(frozen=True)
@@ -95,6 +107,41 @@ def register_plant(
 ) -> PlantType:
     """Register a fully actuated plant with one or two channels (docs/plugins.md).
 
+    Parameters
+    ----------
+    kind : str
+        The name presets give as ``plant.kind`` (an ASCII identifier no registered plant has).
+    channels : int
+        1 or 2 actuated channels.
+    params : list of Param
+        The parameters, in the order the functions read them from ``p``.
+    drift, input_gain : numba functions, optional
+        The control-affine form: f(q, q') and B(q).
+    mass, bias : numba functions, optional
+        The mechanism form: M(q) and h(q, q').
+    label, equation : str, optional
+        The display name and the model in one line.
+    coordinates : tuple of str, optional
+        Each channel's position symbol ("θ"; default "q" or "q1", "q2").
+    position_unit, velocity_unit, input_unit : str, optional
+        Units of q, q' and u (and d).
+    x0 : tuple of float, optional
+        A new run's initial state, positions then velocities (default 0.5 and 0).
+    chain : callable, optional
+        The 3D drawing (below).
+
+    Returns
+    -------
+    PlantType
+        The declaration, as :func:`ftsmc.core.plant_types.plant_type` returns it.
+
+    Raises
+    ------
+    PluginError
+        One line naming the file and the function.
+
+    Notes
+    -----
     Give either the control-affine form ``q'' = f(q, q') + B(q) (u + d)`` as ``drift(q, dq, p)`` and
     ``input_gain(q, p)``, or the mechanism form ``M(q) q'' + h(q, q') = u + d`` as ``mass(q, p)``
     and ``bias(q, dq, p)``; each a numba ``@njit`` function of tuples (``q``, ``dq``: one float per
@@ -106,7 +153,26 @@ def register_plant(
     (n, channels), points (n, k, 3) in metres from the base; without it the view shows each
     channel's Lyapunov valley.
 
-    Returns the :class:`~ftsmc.core.plant_types.PlantType`; raises :class:`PluginError`.
+    Examples
+    --------
+    >>> import ftsmc
+    >>> from numba import njit
+    >>> @njit
+    ... def drift(q, dq, p):  # a mass on a spring with damping: x'' = -k x - c x' + u
+    ...     return (-p[0] * q[0] - p[1] * dq[0],)
+    >>> @njit
+    ... def input_gain(q, p):
+    ...     return (1.0,)
+    >>> t = ftsmc.register_plant("doc_spring", channels=1, drift=drift, input_gain=input_gain,
+    ...                          params=[ftsmc.Param("k", 4.0, "1/s^2"), ftsmc.Param("c", 0.2, "1/s")])
+    >>> t.kind, t.channels, t.param_names, "doc_spring" in ftsmc.plant_kinds()
+    ('doc_spring', 1, ('k', 'c'), True)
+    >>> ftsmc.register_plant("arm", channels=1, drift=drift, input_gain=input_gain, params=[ftsmc.Param("k", 1.0)])
+    Traceback (most recent call last):
+    ...
+    ftsmc.core.plugins.PluginError: <doctest ...>: plant kind 'arm' clashes with the built-in plant of that name; ...
+    >>> from ftsmc.core.plant_types import unregister_plant
+    >>> unregister_plant("doc_spring")
     """
     affine_given = drift is not None or input_gain is not None
     mech_given = mass is not None or bias is not None
@@ -155,8 +221,36 @@ def _import_error(path: Path, exc: BaseException) -> PluginError:
 def load_plugin(path: str | Path) -> LoadedPlugin:
     """Import a plug-in file, which registers its plants; loading the same file again does nothing.
 
-    Raises :class:`PluginError` (one line naming the file) when the file cannot be read, does not
-    import, or registers a plant that cannot be used; then nothing of the file stays registered.
+    Parameters
+    ----------
+    path : str or Path
+        A Python file that calls :func:`register_plant` (examples/plugins/pendulum.py).
+
+    Returns
+    -------
+    LoadedPlugin
+        The file, its text and the kinds it registered.
+
+    Raises
+    ------
+    PluginError
+        One line naming the file when it cannot be read, does not import, or registers a plant
+        that cannot be used; then nothing of the file stays registered.
+
+    Examples
+    --------
+    >>> import ftsmc
+    >>> from pathlib import Path
+    >>> path = Path(ftsmc.__file__).parents[1] / "examples" / "plugins" / "pendulum.py"  # in the checkout
+    >>> ftsmc.load_plugin(path).kinds
+    ('pendulum',)
+    >>> sc = ftsmc.load(path.with_suffix(".json"))  # a preset naming the plug-in's plant by its kind
+    >>> sc.plant.kind, sc.plant.params.l, [r.label for r in sc.runs]
+    ('pendulum', 0.5, ['NFNTSMC-ADO', 'STA', 'SMC-BL'])
+    >>> from ftsmc.core.plugins import unload_plugin
+    >>> unload_plugin(path)
+    >>> "pendulum" in ftsmc.plant_kinds()
+    False
     """
     p = Path(path).expanduser()
     try:

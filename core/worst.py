@@ -430,9 +430,12 @@ def explain(res: WorstResult, case: WorstCase) -> list[str]:
                 why.append(f"channel {c + 1}: the observer had not converged before T* (v > |D'| from "
                            f"{'never' if not math.isfinite(g) else f'{g:.3g} s'}; Theorem 2 needs T* < T_r = "
                            f"{res.bound_reaching[c]:.3g} s)")
-    if sc.plant.kind == "arm" and sc.options.disturbance_input == "torque" and res.disturbed:
-        why.append("on the arm the torque d enters as D = M(q)^-1 d, so max |d'| bounds the observer's |D'| only "
-                   "up to M^-1 and its change with q: the assumption is checked on d, not on D")
+    if sc.plant.kind != "vdp" and sc.options.disturbance_input == "torque" and res.disturbed:
+        # the circuit's B is 1; every other plant's input d reaches q'' through its B(q) (the arm's M(q)^-1)
+        what = "on the arm the torque d enters as D = M(q)^-1 d" if sc.plant.kind == "arm" else \
+            f"on the {sc.plant.kind} the input d enters as D = B(q) d"
+        why.append(f"{what}, so max |d'| bounds the observer's |D'| only up to B and its change with q: the "
+                   "assumption is checked on d, not on D")
     if max(case.ddot + (0.0,)) >= min(res.d1):
         why.append("max |D'| is not below the observer's limit D1 (assumption of Theorem 1 violated)")
     if not why:

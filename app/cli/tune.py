@@ -12,6 +12,7 @@ from typing import Any, TextIO
 from ftsmc.core.export import scenario_to_json
 from ftsmc.core.files import write_files_atomic, write_text_atomic
 from ftsmc.core.model import Scenario
+from ftsmc.core.plant_types import plant_type
 
 from ..progress import progress_bar
 from ..summary import to_jsonable
@@ -146,6 +147,14 @@ def cmd_tune(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     return 0
 
 
+
+def _state_words(sc: Any) -> str:
+    """The initial state's coordinates with units, for a table header ("q rad, dq rad/s" on the arm)."""
+    t = plant_type(sc.plant.kind)
+    q = "q" if t.channels > 1 else t.coordinates[0]
+    return f"{q} {t.position_unit}, d{q} {t.velocity_unit}".replace(" ,", ",").strip()
+
+
 def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
     from ftsmc.core.worst import case_scenario, check_search, run_worst
 
@@ -179,7 +188,7 @@ def cmd_worst(args: argparse.Namespace, out: TextIO, err: TextIO) -> int:
                      never([b - r for b, r in zip(res.bound_reaching, case.reaching)]),
                      never([b - s for b, s in zip(res.bound_total, case.settling)]),
                      _fmt(list(case.x0)), f"{case.k:.3g} / {case.m:.3g}" if res.disturbed else "-"])
-    state = "x1, x2" if sc.plant.kind == "vdp" else "q rad, dq rad/s"
+    state = "x1, x2" if sc.plant.kind == "vdp" else _state_words(sc)
     out.write(_table(["method", "cases run", "wall time (s)", "T_reach (s)", "T_settle (s)", "T_r - T_reach (s)",
                       "T - T_settle (s)", f"x(0) ({state})", "amplitude / frequency (x preset)"], rows) + "\n")
     out.write(f"  cases over a bound or never (search / random): {report['search']['over']} / {report['baseline']['over']}\n")
