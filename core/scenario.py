@@ -411,7 +411,10 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
         if bad is not None:
             raise fail(bad[0], bad[1], "a finite number")
     except SchemaError as exc:
-        raise ScenarioError(str(exc)) from None
+        text = str(exc)
+        if text.startswith("plant.kind:"):  # a plug-in's kind is known once its file is loaded
+            text += " (a plug-in plant registers first: --plugin FILE, docs/plugins.md)"
+        raise ScenarioError(text) from None
     plant = _plant(f.plant)
     nc = plant.channels
     if f.dt > f.t_final:
