@@ -461,3 +461,38 @@ def test_learn_builds_no_mathml_from_scenario_text() -> None:
     assert md.count("<math") == plain.count("<math")  # the scenario's $...$ stays text
     assert "<b>x" not in md and "<img" not in md and "<script" not in md
     assert "&#36;&#60;b&#62;x&#60;/b&#62;&#36;" in md and "&#36;&#92;beta&#36;" in md
+
+
+def test_the_concept_steps_measure_what_they_claim() -> None:
+    """Issue 23, item 13: the reaching condition, the equivalent control, matched/unmatched, the singularity."""
+    rc = tour_facts.facts_reaching_condition()
+    # The sign law meets s s' <= -eta |s| with eta = K - max|D|; (37) has no such eta near s = 0 but
+    # meets |s|' <= -beta2 |s|^phi2 (39) once the observer has converged.
+    assert rc["share_smc"] == rc["share_ado"] == "100"
+    assert float(rc["slowest_smc"]) >= float(rc["eta"]) > 0 and float(rc["z_smc"]) <= float(rc["t_eta"])
+    assert float(rc["slowest_ado"]) < 0.1 * float(rc["eta"])
+    assert float(rc["ratio_min"]) == pytest.approx(float(rc["beta2"]), rel=0.05)
+    eq = tour_facts.facts_equivalent_control()
+    # Averaged over the window, the switching u is the continuous law's u (u_eq) to about 1 % of K.
+    assert float(eq["rms_avg"]) < 0.02 * float(eq["K"]) < 0.05 * float(eq["rms_raw"])
+    m = tour_facts.facts_matched()
+    assert float(m["x1_ado"]) < 1e-6 < 1e-2 < float(m["x1_no"])
+    # The unmatched offset solves (15) on s = 0: alpha1 x1 + beta1 omega(x1) = d_u (inside the linear region).
+    from ftsmc.core.functions import omega, omega_coeffs
+
+    sc = load_preset("vdp-test2")
+    g = {k: sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "delta", "theta")}
+    vp, sg = omega_coeffs(g["phi1"], g["delta"], g["theta"])
+    for i, d_u in enumerate(tour_facts.UNMATCHED_D):
+        x = tour_facts.sliding_offset(sc, d_u)
+        assert g["alpha1"] * x + g["beta1"] * omega(x, g["psi1"], g["phi1"], g["delta"], g["theta"], vp, sg) == \
+            pytest.approx(d_u, rel=1e-9)
+        assert m[f"xs{i}"] == f"{x:.3g}"
+    # Without the patch the peak at the crossing grows with a finer step (a singularity at the
+    # integrator's resolution); with it the peak stays within 2 %, and far below.
+    s = tour_facts.facts_singularity()
+    on = [tour_facts.crossing(load_preset("vdp-test1").gain("delta"), dt).u_peak for dt in tour_facts.SING_DTS]
+    off = [tour_facts.crossing(tour_facts.PATCH_OFF_DELTA, dt).u_peak for dt in tour_facts.SING_DTS]
+    assert off[1] > 1.3 * off[0] > 3 * on[0] and on[1] == pytest.approx(on[0], rel=0.02)
+    assert s["term_formula"] == s["term_off1"]  # the measured term is beta1 phi1 |x1|^(phi1 - 1) |x2|
+    assert float(s["u_cell_off"]) > float(s["u_cell_on"]) == pytest.approx(float(s["u0_on"]), rel=1e-3)

@@ -826,3 +826,201 @@ def facts_super_twisting() -> Facts:
     f.cell("r_low", low, "STA", "reaching", version=1, unit=True)
     f.cell("c_low", low, "STA", "chattering", version=1)
     return f
+
+
+# ---------------------------------------------------------------------------------------------
+# The concepts (issue 23, item 13): the reaching condition, the equivalent control, matched and
+# unmatched disturbances, the singularity of a terminal surface without its patch.
+
+
+def _d_abs_s(tr: Trace, t_to: float) -> tuple[np.ndarray, np.ndarray]:
+    """(|s|, d|s|/dt) between consecutive samples up to ``t_to``, both outside the tolerance (an
+    interval over the crossing of s = 0 would show the sampling, not the law)."""
+    t, s = tr.t, np.abs(tr["s"][:, 0])
+    rate = np.diff(s) / np.diff(t)
+    keep = (t[:-1] < t_to) & (s[:-1] > S_TOL) & (s[1:] > S_TOL)
+    return s[:-1][keep], rate[keep]
+
+
+def facts_reaching_condition() -> Facts:
+    """s s' < 0 and the eta-condition s s' <= -eta |s|, measured on the sign law and on (37)."""
+    sh = shown(REMEDY_PRESET, SIGN_OVERRIDES)
+    sc, by = sh.scenario, sh.by_label()
+    k = sc.gain("smc_k")
+    f = Facts({"K": g3(k), "s_tol": g3(S_TOL)})
+    smc, ado = by["SMC"], by["NFNTSMC-ADO"]
+    d_max = float(np.abs(smc["D"][:, 0]).max())
+    eta = k - d_max
+    for key, tr in (("smc", smc), ("ado", ado)):
+        z = float(zero_time(tr)[0])
+        s, rate = _d_abs_s(tr, z)
+        f[f"share_{key}"] = pct(float(np.mean(rate < 0.0)))  # s s' < 0 <=> d|s|/dt < 0
+        f[f"slowest_{key}"] = g3(float(-rate.max()))  # the smallest rate at which |s| falls
+        f[f"fastest_{key}"] = g3(float(-rate.min()))
+        f[f"s0_{key}"] = g3(float(abs(tr["s"][0, 0])))
+        f[f"z_{key}"] = f3(z)
+    # The sign law: |s|' = -K sign(s) s/|s| + D s/|s| >= ... at most -(K - max|D|): eta = K - max|D|,
+    # so |s| reaches 0 within |s(0)| / eta.
+    f.update({"d_max": g3(d_max), "eta": g3(eta), "t_eta": f3(abs(float(smc["s"][0, 0])) / eta)})
+    # (37): |s|' = -(alpha2 |s|^kappa2 + beta2 |s|^gamma2) - e_D s/|s|: no eta > 0 holds near s = 0,
+    # but |s|' <= -beta2 |s|^phi2 for |s| < 1 (once e_D = 0), a finite-time law.
+    z = float(zero_time(ado)[0])
+    s, rate = _d_abs_s(ado, z)
+    near = s < 1.0
+    t_star = observer_converged_time(ado, 0)
+    t_pair = ado.t[:-1][(ado.t[:-1] < z) & (np.abs(ado["s"][:-1, 0]) > S_TOL) & (np.abs(ado["s"][1:, 0]) > S_TOL)]
+    after = near & (t_pair >= t_star)
+    f.update({"beta2": g3(sc.gain("beta2")), "phi2": g3(sc.gain("phi2")),
+              "ratio_min": g3(float(np.min(-rate[after] / s[after] ** sc.gain("phi2")))) if after.any() else "n/a",
+              "slow_near": g3(float(-rate[near].max())), "s_near": g3(float(s[near][np.argmax(rate[near])])),
+              "t_star": g3(t_star)})
+    f.cell("r_smc", sh, "SMC", "reaching")
+    f.cell("r_ado", sh, "NFNTSMC-ADO", "reaching")
+    return f
+
+
+#: The equivalent-control step: the sign law beside super-twisting (continuous, same surface).
+EQ_RUNS = (_runs(_SMC, _STA), f"sta_k1={STA_K1:g}", f"sta_k2={STA_K2:g}")
+#: The averaging window (integration steps) over which the switching is compared with u_eq.
+EQ_WINDOW = 100
+
+
+@once
+def equivalent_control() -> tuple[float, float, float]:
+    """Over the second half, at every integration step: the RMS of (SMC's u averaged over EQ_WINDOW
+    steps minus STA's u), the same without averaging, and the window in s."""
+    sc = apply_overrides(load_preset(REMEDY_PRESET), [*EQ_RUNS, FULL_SAMPLES])
+    smc, sta = simulate_all(sc)
+    keep = _second_half(smc)
+    avg = np.convolve(smc["u"][:, 0], np.ones(EQ_WINDOW) / EQ_WINDOW, mode="same")
+    inner = keep & (np.arange(smc.t.size) < smc.t.size - EQ_WINDOW)  # where the window is full
+    diff = (avg - sta["u"][:, 0])[inner]
+    raw = (smc["u"][:, 0] - sta["u"][:, 0])[keep]
+    return (float(np.sqrt(np.mean(diff ** 2))), float(np.sqrt(np.mean(raw ** 2))),
+            EQ_WINDOW * float(smc.t[1] - smc.t[0]))
+
+
+def facts_equivalent_control() -> Facts:
+    sh = shown(REMEDY_PRESET, EQ_RUNS)
+    sc = sh.scenario
+    rms_avg, rms_raw, window = equivalent_control()
+    f = Facts({"K": g3(sc.gain("smc_k")), "c": g3(sc.gain("smc_c")), "rms_avg": g3(rms_avg), "rms_raw": g3(rms_raw),
+               "win": g3(1e3 * window), "steps": str(EQ_WINDOW), "share": f"{100 * rms_avg / sc.gain('smc_k'):.2g}",
+               "u_unit": unit_of(sc, "u")})
+    f.cell("c_smc", sh, "SMC", "chattering")
+    f.cell("c_sta", sh, "STA", "chattering")
+    return f
+
+
+#: The constant unmatched disturbance of the matched/unmatched step: x1' = x2 + d_u (not simulated:
+#: the plants have no such input; its sliding motion is computed from (15)).
+UNMATCHED_D = (0.1, 0.5)
+
+
+def sliding_offset(sc: Scenario, d_u: float) -> float:
+    """Where the sliding motion x1' = -(alpha1 sig(x1)^kappa1 + beta1 omega(x1)) + d_u of (15), held
+    at s = 0, comes to rest: the root x1* of alpha1 sig(x1)^kappa1 + beta1 omega(x1) = d_u."""
+    from scipy.optimize import brentq
+
+    from ftsmc.core.functions import kappa, omega, sig
+
+    g = {k: sc.gain(k) for k in ("alpha1", "beta1", "psi1", "phi1", "delta", "theta")}
+    varpi, sigma = omega_coeffs(g["phi1"], g["delta"], g["theta"])
+
+    def rhs(x: float) -> float:
+        return (g["alpha1"] * sig(x, kappa(x, g["psi1"]))
+                + g["beta1"] * omega(x, g["psi1"], g["phi1"], g["delta"], g["theta"], varpi, sigma) - d_u)
+
+    return float(brentq(rhs, 0.0, 10.0 * max(1.0, d_u), xtol=1e-14))
+
+
+def facts_matched() -> Facts:
+    d2, d0 = shown("vdp-test2"), shown("vdp-test1")
+    sc = d2.scenario
+    by, ref = d2.by_label(), d0.by_label()
+    ado, no = by["NFNTSMC-ADO"], by["NFNTSMC"]
+    f = Facts({"d": signal_text(sc.disturbance), "from": g3(STEADY_FROM), "s_tol": g3(S_TOL),
+               "x1_ado": f"{_max_after(ado, 'x1', STEADY_FROM):.1e}",
+               "x1_free": f"{_max_after(ref['NFNTSMC'], 'x1', STEADY_FROM):.1e}",
+               "x1_no": g3(_max_after(no, "x1", STEADY_FROM)), "s_no": g3(_max_after(no, "s", STEADY_FROM)),
+               "rmse": g3(float(_rmse(ado)[0])), "obs_from": g3(OBS_FROM),
+               "a1": g3(sc.gain("alpha1")), "b1": g3(sc.gain("beta1")), "delta": g3(sc.gain("delta"))})
+    for i, d_u in enumerate(UNMATCHED_D):
+        f[f"du{i}"] = g3(d_u)
+        f[f"xs{i}"] = g3(sliding_offset(sc, d_u))
+    f.cell("r_ado", d2, "NFNTSMC-ADO", "reaching", unit=True)
+    f.cell("r_no", d2, "NFNTSMC", "reaching", unit=True)
+    f.cell("r_free", d0, "NFNTSMC", "reaching", version=1, unit=True)
+    return f
+
+
+#: The singularity step: a start that crosses x1 = 0 with x2 != 0 on its way to the surface, with the
+#: sine patch of (16) shrunk to nothing (delta = 0 itself is outside 0 < delta < 1 and divides by 0
+#: in varpi) against the preset's patch.
+SING_X0 = (0.2, -3.0)
+PATCH_OFF_DELTA = 1e-9
+SING_RUNS = ("runs=" + json.dumps([{"label": "NFNTSMC", "controller": "nfntsmc", "observer": False,
+                                   "x0": list(SING_X0)}]),)
+SING_OFF = SING_RUNS + (f"delta={PATCH_OFF_DELTA:g}",)
+#: The steps at which the crossing is resolved (the preset's and ten times finer), and the runs' length
+#: (the crossing is at about 0.11 s; on the surface by 1 s).
+SING_DTS = (1e-4, 1e-5)
+SING_T_FINAL = 1.0
+#: |x1| below which the control is "at the crossing" (the preset's patch half-width).
+SING_BAND = 0.01
+
+
+@dataclass(frozen=True)
+class Crossing:
+    u_peak: float  # largest |u| while |x1| <= SING_BAND
+    term: float  # largest |beta1 omega'(x1) x2|, the term of (35)-(36) that the patch keeps finite
+    x1_min: float  # |x1| at the sample nearest 0 during the crossing (off the surface)
+    x2: float  # x2 there
+
+
+@once
+def crossing(delta: float, dt: float) -> Crossing:
+    """A run of :data:`SING_RUNS` at ``delta`` and ``dt`` recorded at every step, measured at the
+    crossing of x1 = 0 before the surface is reached."""
+    from ftsmc.core.functions import omega_prime
+
+    sc = apply_overrides(load_preset("vdp-test1"), [*SING_RUNS, f"delta={delta!r}", f"dt={dt!r}",
+                                                    f"t_final={SING_T_FINAL!r}", FULL_SAMPLES])
+    tr = simulate_all(sc)[0]
+    g = {k: sc.gain(k) for k in ("beta1", "psi1", "phi1", "delta", "theta")}
+    varpi, sigma = omega_coeffs(g["phi1"], g["delta"], g["theta"])
+    x1, x2 = tr["x1"][:, 0], tr["x2"][:, 0]
+    t_z = float(zero_time(tr)[0])
+    band = (np.abs(x1) <= SING_BAND) & (tr.t < t_z)  # the crossing, before s = 0
+    dw = np.array([omega_prime(float(x), g["psi1"], g["phi1"], g["delta"], g["theta"], varpi, sigma) for x in x1[band]])
+    term = np.abs(g["beta1"] * dw * x2[band])
+    near = int(np.argmin(np.abs(x1[band])))
+    return Crossing(u_peak=float(np.abs(tr["u"][band, 0]).max()), term=float(term.max()),
+                    x1_min=float(np.abs(x1[band][near])), x2=float(x2[band][near]))
+
+
+def facts_singularity() -> Facts:
+    off, on = shown("vdp-test1", SING_OFF), shown("vdp-test1", SING_RUNS)
+    sc = on.scenario
+    g = {k: sc.gain(k) for k in ("beta1", "phi1", "theta")}
+    delta = sc.gain("delta")
+    varpi, sigma = omega_coeffs(g["phi1"], delta, g["theta"])
+    f = Facts({"x0": state_text(SING_X0), "delta": g3(delta), "delta_off": g3(PATCH_OFF_DELTA), "phi1": g3(g["phi1"]),
+               "band": g3(SING_BAND), "u_unit": unit_of(sc, "u"),
+               "slope0": g3(omega1_prime(0.0, g["phi1"], delta, g["theta"], varpi, sigma))})
+    for k, dt in enumerate(SING_DTS):
+        f[f"dt{k}"] = g3(dt)
+        for key, d in (("on", delta), ("off", PATCH_OFF_DELTA)):
+            c = crossing(d, dt)
+            f[f"u_{key}{k}"], f[f"term_{key}{k}"] = g3(c.u_peak), g3(c.term)
+            f[f"x1_{key}{k}"], f[f"x2_{key}{k}"] = f"{c.x1_min:.1e}", g3(c.x2)
+    # Without the patch the term is beta1 phi1 |x1|^(phi1 - 1) |x2|: its value at the nearest sample.
+    c = crossing(PATCH_OFF_DELTA, SING_DTS[-1])
+    f["term_formula"] = g3(g["beta1"] * g["phi1"] * c.x1_min ** (g["phi1"] - 1.0) * abs(c.x2))
+    f["growth"] = f"{crossing(PATCH_OFF_DELTA, SING_DTS[1]).u_peak / crossing(PATCH_OFF_DELTA, SING_DTS[0]).u_peak:.1f}"
+    f["u0_on"] = g3(float(abs(on.by_label()["NFNTSMC"]["u"][0, 0])))  # the patched run's peak: at t = 0
+    f.cell("u_cell_off", off, "NFNTSMC", "max_u")
+    f.cell("u_cell_on", on, "NFNTSMC", "max_u", version=1)
+    f.cell("r_off", off, "NFNTSMC", "reaching")
+    f.cell("r_on", on, "NFNTSMC", "reaching", version=1)
+    return f

@@ -15,6 +15,7 @@ from ftsmc.app.dashboard.tour.facts import (
     BL_VERSIONS,
     CRITICAL_VERSIONS,
     EFFORT_OVERRIDES,
+    EQ_RUNS,
     FAR_X0,
     FIXED_TIME_FINITE,
     FIXED_TIME_OVERRIDES,
@@ -25,6 +26,8 @@ from ftsmc.app.dashboard.tour.facts import (
     REMEDY_PRESET,
     SAMPLING_DTS,
     SIGN_OVERRIDES,
+    SING_OFF,
+    SING_RUNS,
     STA_OVERRIDES,
     STA_VERSIONS,
     SWEEP_PRESET,
@@ -33,17 +36,21 @@ from ftsmc.app.dashboard.tour.facts import (
     facts_chattering,
     facts_critical,
     facts_effort,
+    facts_equivalent_control,
     facts_fixed_time,
     facts_live,
     facts_load,
+    facts_matched,
     facts_noise,
     facts_observer_arm,
     facts_observer_init,
     facts_observer_vdp,
     facts_omega,
+    facts_reaching_condition,
     facts_regions,
     facts_sampling,
     facts_sign_law,
+    facts_singularity,
     facts_super_twisting,
     facts_test1,
     facts_welcome,
@@ -252,6 +259,48 @@ from the step's initial states.""",
         look="The **Metrics** tab (every run against T_r and T); the sweep chart below this text.",
     ),
     TourStep(
+        key="singularity",
+        title="The singularity of a terminal surface: the patch switched off",
+        preset="vdp-test1",
+        overrides=SING_OFF,
+        versions=(Version("with the sine patch (the preset's δ)", SING_RUNS, "vdp-test1"),),
+        facts=facts_singularity,
+        tabs=("Time series", "Metrics"),
+        charts=("u",),
+        predict="Shrink the sine patch of (16) to nothing, so that $\\omega = \\operatorname{{sig}}(x_1)^{{\\varphi_1}}$ down to "
+                "$x_1 = 0$. This start crosses $x_1 = 0$ with $x_2 \\ne 0$ before it reaches the surface. What does $u$ do "
+                "at the crossing, and does a ten times finer step tame it?",
+        answer="$u$ spikes: its largest $|u|$ while $|x_1| \\le$ {band} is {u_off0} {u_unit} at dt = {dt0} s and {u_off1} at "
+               "dt = {dt1} s without the patch, against {u_on0} and {u_on1} with it. A finer step makes it worse, not better: "
+               "the samples land nearer $x_1 = 0$, where the term has no bound.",
+        text="""A terminal surface uses a power $\\varphi_1 < 1$ of $x_1$. Its rate (36) holds
+$\\dot{{\\omega}} = \\omega'(x_1)\\, x_2$, and without a patch $\\omega'(x_1) = \\varphi_1 |x_1|^{{\\varphi_1 - 1}}$: a negative power of a
+number going to zero. The paper says it under (12): "if $x_1 = 0$ and $x_2 \\ne 0$, the singularity may occur due to
+$\\varphi_1 - 1 < 0$". The equivalent part of $u$ (38) carries $\\beta_1 \\dot{{\\omega}}$, so $u$ would be infinite there. On the surface
+itself nothing happens ($x_2 \\to 0$ with $x_1$); the danger is a trajectory that crosses $x_1 = 0$ *off* the surface,
+as this one from x(0) = {x0} does. The patch $\\varpi \\sin x_1 + \\sigma \\operatorname{{sig}}(x_1)^{{\\theta}}$ of (14)/(16) replaces the power
+inside $|x_1| \\le \\delta$ by a function of finite slope ($\\omega'(0)$ = {slope0} at δ = {delta}).
+
+Loaded: the patch shrunk to δ = {delta_off} ($\\delta = 0$ itself divides by zero in $\\varpi$; (16) asks $0 < \\delta < 1$). Measured
+at the crossing ($|x_1| \\le$ {band}, before $s = 0$), from runs that record every step:
+
+| | dt = {dt0} s | dt = {dt1} s |
+| --- | --- | --- |
+| no patch: largest $\\lvert u \\rvert$ | {u_off0} | {u_off1} |
+| no patch: largest $\\lvert \\beta_1 \\omega'(x_1) x_2 \\rvert$ | {term_off0} | {term_off1} |
+| patch: largest $\\lvert u \\rvert$ | {u_on0} | {u_on1} |
+| patch: largest $\\lvert \\beta_1 \\omega'(x_1) x_2 \\rvert$ | {term_on0} | {term_on1} |
+
+Without the patch the peak grows {growth} times for a ten times finer step: the sample nearest the crossing
+has $|x_1|$ = {x1_off1} (with $x_2$ = {x2_off1}), where $\\beta_1 \\varphi_1 |x_1|^{{\\varphi_1 - 1}} |x_2|$ = {term_formula}, and a finer
+step only lands closer. With the patch the peak stays put: it is the law's, not the sampling's. The
+Metrics tab's max |u| (the whole run) is {u_cell_off} without the patch and {u_cell_on} with it (there the
+peak is at t = 0: {u0_on}); the reaching times hardly differ ({r_off} s and {r_on} s). With $\\varphi_1$ = {phi1} the blow-up is
+mild, $|x_1|^{{\\varphi_1 - 1}}$; the smaller $\\varphi_1$, the steeper, and an actuator meets it as a kick.""",
+        look="**Time series**: the {chart_u} chart, the spike at the crossing of $x_1 = 0$ (then the menu's version, "
+             "with the patch); **Metrics**: max |u|.",
+    ),
+    TourStep(
         key="observer_vdp",
         title="The observer and its adaptive gain (Figs. 4, 5)",
         preset="vdp-test2",
@@ -298,6 +347,43 @@ after {from} s the RMS of $\\hat{{D}} - D$ is {rmse1} and {rmse2}. Joint 2's est
 against joint 1's {a4_1}.""",
         look="**Time series**: choose the joint in the **Joint** menu at the top of the tab, then the {chart_D} "
              "and {chart_v} charts.",
+    ),
+    TourStep(
+        key="matched",
+        title="Matched and unmatched disturbances: what the observer can cancel",
+        preset="vdp-test2",
+        versions=(Version("no disturbance (test 1)", (), "vdp-test1"),),
+        facts=facts_matched,
+        tabs=("Time series", "Metrics"),
+        charts=("x1", "D"),
+        predict="The observer cancels $d$ in $\\dot{{x}}_2$ (1). Suppose a disturbance acted on $\\dot{{x}}_1 = x_2 + d_u$ instead. "
+                "Could any $u$, with or without an observer, still bring $x_1$ to 0?",
+        answer="No. $u$ enters only $\\dot{{x}}_2$: on $s = 0$, $\\dot{{x}}_1 = -(\\alpha_1 \\operatorname{{sig}}(x_1)^{{\\kappa_1}} + \\beta_1 \\omega(x_1)) + d_u$, "
+               "so a constant $d_u$ = {du0} leaves $x_1$ at {xs0} ({du1}: {xs1}), whatever the observer does. The matched "
+               "$d$ of test 2 is cancelled: after {from} s $|x_1|$ stays below {x1_ado} with the observer.",
+        text="""A disturbance is **matched** when it enters where the control does: in (1), $\\dot{{x}}_2 = F + B u + D$, so
+$u$ can cancel any $D$, and on $s = 0$ the motion (the surface's own equation in $x_1$) does not contain $D$ at
+all (invariance). Test 2's $d$ = {d} is matched:
+
+| run | $\\max \\lvert x_1 \\rvert$ for t ≥ {from} s | reaching time |
+| --- | --- | --- |
+| NFNTSMC-ADO, with $d$ | {x1_ado} | {r_ado} |
+| NFNTSMC, no observer, with $d$ | {x1_no} | {r_no} |
+| NFNTSMC, no $d$ (test 1, the menu's version) | {x1_free} | {r_free} |
+
+With the observer $\\hat{{D}}$ follows $D$ (RMS error {rmse} after {obs_from} s) and the run settles as if $d$ were not there;
+without it the continuous reaching law (37) only pushes back, $|s|$ stays up to {s_no} and $x_1$ wanders.
+
+An **unmatched** disturbance enters elsewhere, e.g. $\\dot{{x}}_1 = x_2 + d_u$. No $u$ reaches that equation, and
+the observer (18) estimates only what is in $\\dot{{x}}_2$. The best the loop can do is hold $s = 0$; then
+(15) gives $\\dot{{x}}_1 = -(\\alpha_1 \\operatorname{{sig}}(x_1)^{{\\kappa_1}} + \\beta_1 \\omega(x_1)) + d_u$: the sliding motion itself is
+disturbed. For a constant $d_u$ it rests where the surface's pull equals $d_u$ (root of (15), $\\alpha_1 = \\beta_1$ = {a1},
+δ = {delta}): $x_1^*$ = {xs0} for $d_u$ = {du0}, {xs1} for $d_u$ = {du1}. A stronger surface shrinks the offset, nothing
+removes it. (The plants here have no input for $d_u$, so this part is the formula, not a run.) The paper
+leaves mismatched disturbances to future work (Conclusion); [29] and [32] treat them with a surface
+built on the disturbance estimate.""",
+        look="**Time series**: the {chart_x1} chart (both runs start alike, only the one with the observer comes to 0) "
+             "and the {chart_D} chart; **Metrics**: the reaching times.",
     ),
     TourStep(
         key="chattering",
@@ -359,6 +445,76 @@ the RMS of $u$ above {f_cut} Hz over the second half of the run: **{c_smc}** for
 NFNTSMC-ADO. A real actuator would be asked to switch by {jump} at the sample rate: that is chattering.""",
         look="**Time series**: the {chart_u} chart, where SMC's $u$ fills a band of width $2K$ once $s = 0$ is reached, "
              "and the {chart_s} chart; **Metrics**: the chatter column.",
+    ),
+    TourStep(
+        key="reaching_condition",
+        title="The reaching condition: why s gets to zero",
+        preset=REMEDY_PRESET,
+        overrides=SIGN_OVERRIDES,
+        facts=facts_reaching_condition,
+        notes=_NOTES_SMC,
+        tabs=("Time series", "Metrics"),
+        charts=("s",),
+        predict="The classical reaching condition $s \\dot{{s}} \\le -\\eta |s|$ ($\\eta > 0$) makes $|s|$ fall at least at the "
+                "rate $\\eta$. The sign law SMC meets it. Does the paper's law (37) meet it too, with some $\\eta > 0$?",
+        answer="No. Near the surface (37)'s $|s|$ falls ever more slowly: at $|s|$ = {s_near} only at {slowest_ado} per s, and "
+               "the rate goes to 0 with $|s|$. It reaches $s = 0$ all the same (at {z_ado} s), because it meets a stronger "
+               "condition: $|s|$ falls at least at $\\beta_2 |s|^{{\\varphi_2}}$ (measured: at least {ratio_min} $|s|^{{\\varphi_2}}$, "
+               "$\\beta_2$ = {beta2}). SMC's $|s|$ falls at {slowest_smc} per s or faster, above $\\eta$ = {eta}.",
+        text="""For $V = s^2/2$, $\\dot{{V}} = s \\dot{{s}}$. The **reaching condition** $s \\dot{{s}} < 0$ says that $|s|$ falls
+wherever $s \\ne 0$. It is not enough: $\\dot{{s}} = -s$ meets it and never arrives. The **η-reaching condition**
+$s \\dot{{s}} \\le -\\eta |s|$, i.e. $\\frac{{d}}{{dt}}|s| \\le -\\eta$, makes $|s|$ fall at a rate of at least η, so $s = 0$ is reached within
+$|s(0)|/\\eta$.
+
+Measured on the two runs loaded (vdp-test2, the previous step's), between consecutive samples with
+$|s|$ above the tolerance {s_tol}, before each is on $s = 0$:
+
+- **SMC**, $\\dot{{s}} = -K \\operatorname{{sign}}(s) + D$: $s \\dot{{s}} < 0$ at {share_smc} % of them, and $|s|$ falls at {slowest_smc} to
+  {fastest_smc} per s. K = {K} > max $|D|$ = {d_max} gives $\\eta = K - \\max|D|$ = {eta}, so from $|s(0)|$ = {s0_smc} the
+  condition promises $s = 0$ within {t_eta} s; it is there at {z_smc} s.
+- **NFNTSMC-ADO**, (39): $\\dot{{s}} = -\\alpha_2 \\operatorname{{sig}}(s)^{{\\kappa_2}} - \\beta_2 \\operatorname{{sig}}(s)^{{\\gamma_2}}$ once $\\hat{{D}} = D$:
+  $s \\dot{{s}} < 0$ at {share_ado} %, but the rate goes from {fastest_ado} per s far out (from $|s(0)|$ = {s0_ado}) down
+  to {slowest_ado} near the surface. No η > 0 holds down to $s = 0$. What holds instead, for $|s| < 1$ and after the
+  observer has converged (t ≥ {t_star} s), is $\\frac{{d}}{{dt}}|s| \\le -\\beta_2 |s|^{{\\varphi_2}}$ with $\\varphi_2$ = {phi2} < 1: measured,
+  $-\\frac{{d}}{{dt}}|s| / |s|^{{\\varphi_2}}$ is at least {ratio_min} ($\\beta_2$ = {beta2}). A power below one is enough for finite
+  time, and the power $\\psi_2 > 1$ far out makes the time fixed (Lemma 3): $s \\dot{{s}} \\le -\\alpha_2|s|^{{\\kappa_2+1}} - \\beta_2|s|^{{\\gamma_2+1}}$.
+
+The η-condition is sufficient, not necessary: the paper's law breaks it near $s = 0$ and still arrives, here
+earlier (the Metrics tab's reaching times: {r_ado} s against SMC's {r_smc} s, from other values of $s(0)$).""",
+        look="**Time series**: the {chart_s} chart (tick *log |s|*: SMC's $|s|$ falls along a straight line in time, "
+             "NFNTSMC-ADO's slows down as it nears 0); **Metrics**: the reaching times.",
+    ),
+    TourStep(
+        key="equivalent_control",
+        title="The equivalent control: what the switching averages to",
+        preset=REMEDY_PRESET,
+        overrides=EQ_RUNS,
+        facts=facts_equivalent_control,
+        notes=_NOTES_SMC,
+        tabs=("Time series", "Metrics"),
+        charts=("u",),
+        predict="On $s = 0$ the sign law's $u$ jumps between two levels thousands of times a second. Which continuous "
+                "$u$ would hold $s = 0$ just as well, and how close is the switching $u$, averaged, to it?",
+        answer="The equivalent control $u_{{eq}}$, the $u$ that makes $\\dot{{s}} = 0$. Averaged over {win} ms ({steps} steps), "
+               "SMC's $u$ differs from super-twisting's continuous $u$ on the same surface by {rms_avg} {u_unit} RMS "
+               "({share} % of K = {K}); unaveraged by {rms_raw}.",
+        text="""On the surface $s = e_2 + c\\, e_1$ (c = {c}), $\\dot{{s}} = F(x) + B u + D + c\\, x_2$. The **equivalent control** is
+the $u$ that keeps $\\dot{{s}} = 0$: $u_{{eq}} = -B^{{-1}} (F(x) + c\\, x_2 + D)$. It needs $D$, which nobody measures. The sign
+law uses the known part and replaces $-B^{{-1}} D$ by $-B^{{-1}} K \\operatorname{{sign}}(s)$: on $s = 0$ the switching cannot
+stay at either level, and in the mean it does exactly what $u_{{eq}}$ would (Filippov's solution, Utkin's
+equivalent-control method). So $u = u_{{eq}}$ + a square wave of zero mean.
+
+Loaded: SMC beside super-twisting (STA), same surface, same start. Once on $s = 0$, STA's $u$ is continuous
+and holds $s$ there, so it *is* $u_{{eq}}$ up to its tiny $|s|$. Measured over the second half, at every step:
+
+- SMC's $u$ minus STA's: {rms_raw} RMS (the square wave; SMC's chattering {c_smc} against STA's {c_sta}, Metrics);
+- SMC's $u$ averaged over {win} ms ({steps} steps) minus STA's: **{rms_avg}** RMS, {share} % of K.
+
+The same idea runs the paper's observer backwards: the switching term $v \\operatorname{{sign}}(\\Lambda)$ of (18), filtered
+by the fal filter (24)-(25), *is* the equivalent value $\\dot{{D}}$ (20), which the adaptive law (22) reads (the
+observer step). And (38) is $u_{{eq}}$ of (35) with $\\hat{{D}}$ for $D$, plus the reaching law.""",
+        look="**Time series**: the {chart_u} chart, SMC's band of width $2K$ and STA's smooth line through its middle; "
+             "**Metrics**: the chatter column.",
     ),
     TourStep(
         key="boundary_layer",
