@@ -1,8 +1,9 @@
-"""The ``ftsmc`` command line: presets, run, bounds, figures, sweep, map, dt-study, tune, worst, serve.
+"""The ``ftsmc`` command line: presets, run, bounds, figures, sweep, map, dt-study, tune, worst, serve, challenge.
 
 One module per command family, each owning its parsers, help texts and handlers:
 :mod:`.run` (presets, schema, run, bounds, figures), :mod:`.explore` (sweep, map, dt-study),
-:mod:`.tune` (tune, tune --pareto, worst) and :mod:`.serve`; :mod:`.common` holds what they share
+:mod:`.tune` (tune, tune --pareto, worst), :mod:`.serve` and :mod:`.challenge` (the assessed
+challenges); :mod:`.common` holds what they share
 (scenario arguments, output checks, tables, the error mapping). Exit codes: 0 success; 2 bad
 input (one line on stderr, never a traceback); 1 a run that diverged or a renderer that failed
 (the message says at what time and why). ``main(argv)`` returns the code, so tests call it
@@ -17,7 +18,7 @@ from collections.abc import Sequence
 from typing import TextIO, cast
 
 from ..terminal import HumanStream
-from . import explore, run, serve, tune
+from . import challenge, explore, run, serve, tune
 from .common import UsageError, _main, _Parser, _terminate_as_exception, add_runs
 
 __all__ = ["UsageError", "add_runs", "build_parser", "main"]
@@ -29,7 +30,7 @@ def build_parser() -> argparse.ArgumentParser:
                                           "the paper's scenarios, bounds and figures.")
     sub = p.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     sub.required = True
-    for family in (run, explore, tune, serve):
+    for family in (run, explore, tune, serve, challenge):
         family.add_parsers(sub)
     return p
 
