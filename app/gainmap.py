@@ -19,6 +19,7 @@ from ftsmc.core.gainmap import MapResult, current_value
 from ftsmc.core.metrics import DWELL, F_CUT, S_TOL
 
 from .text import escape_text
+from .views.style import run_colour
 
 #: What each metric is, for titles and colour bars.
 METRIC_LABELS: dict[str, str] = {
@@ -127,7 +128,7 @@ def map_figure(res: MapResult, metric: str, run: int | str = 0, *, height: int =
         if finite.any() and margin[finite].min() < 0 < margin[finite].max():
             fig.add_trace(go.Contour(
                 x=xs, y=ys, z=margin, contours={"start": 0, "end": 0, "size": 1, "coloring": "none"},
-                line={"color": "#e31a1c", "width": 3, "dash": "dash"}, showscale=False, hoverinfo="skip",
+                line={"color": run_colour(1), "width": 3, "dash": "dash"}, showscale=False, hoverinfo="skip",
                 name=f"{escape_text(measured)} = {escape_text(bound)}", showlegend=True,
             ))
         over = int((margin[finite] > 0).sum())
@@ -139,7 +140,7 @@ def map_figure(res: MapResult, metric: str, run: int | str = 0, *, height: int =
     x0, y0 = current_value(res.batch.base, res.x.name), current_value(res.batch.base, res.y.name)
     if x0 is not None and y0 is not None:
         fig.add_trace(go.Scatter(x=[x0], y=[y0], mode="markers", name=f"{escape_text(res.batch.base.name)}'s own gains",
-                                 marker={"symbol": "star", "size": 16, "color": "#ff7f0e",
+                                 marker={"symbol": "star", "size": 16, "color": run_colour(4),
                                          "line": {"width": 1.5, "color": "#000"}},
                                  hovertemplate=f"preset: {x_t}={x0:g}, {y_t}={y0:g}<extra></extra>"))
     joint = " (largest over the joints)" if res.batch.channels > 1 else ""

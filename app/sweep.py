@@ -18,6 +18,7 @@ from plotly.subplots import make_subplots
 from ftsmc.core.sweep import SweepResult
 
 from .text import escape_text
+from .views.style import BOUND_COLOUR, run_colour
 
 
 def sweep_csv(res: SweepResult) -> str:
@@ -73,11 +74,11 @@ def sweep_figure(res: SweepResult) -> go.Figure:
         ok = np.isfinite(t)
         fig.add_trace(go.Scatter(x=res.norm[ok], y=t[ok], mode="markers", name="initial state" if row == 1 else None,
                                  showlegend=row == 1, legendgroup="runs",
-                                 marker={"size": 5, "color": "#1f77b4", "opacity": 0.6}), row=row, col=1)
+                                 marker={"size": 5, "color": run_colour(0), "opacity": 0.6}), row=row, col=1)
         bound = res.bounds[key]
         if not math.isfinite(bound):  # the classical SMC baseline: Theorem 2 does not apply
             continue
-        fig.add_hline(y=bound, line={"color": "#d62728", "dash": "dash"}, row=row, col=1,
+        fig.add_hline(y=bound, line={"color": BOUND_COLOUR, "dash": "dash"}, row=row, col=1,
                       annotation={"text": f"{eq} bound = {bound:.3f} s"}, annotation_position="top left")
         fig.update_yaxes(title_text="time (s)", rangemode="tozero", row=row, col=1)
         fig.update_xaxes(title_text="|\u03be(0)|", row=row, col=1)

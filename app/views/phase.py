@@ -278,7 +278,7 @@ def fig1_figure(sc: Scenario, channel: int = 0) -> go.Figure:
     """Fig. 1: omega1 (14) lies above omega0 (13) on (0, delta), so x1 slides to 0 faster."""
     g = {k: sc.gain(k, channel) for k in ("phi1", "delta", "theta", "alpha1", "beta1")}
     x, w0, w1, ref, xs, t0, t1 = fig1_data(g["phi1"], g["delta"], g["theta"], g["alpha1"], g["beta1"])
-    c0, c1 = "#D55E00", "#0072B2"
+    c0, c1 = run_colour(1), run_colour(0)
     data = [
         line_trace(x, ref, "sig(x1)^φ1: infinite slope at 0 (singular)", "#999", 1.5, line={"dash": "dot"}),
         line_trace(x, w0, "ω0 (13): FNTSMC, NTSMC", c0, 2.5),

@@ -2,7 +2,11 @@
 
 from __future__ import annotations
 
-#: One colour per compared run, in run order (colour-blind-safe Okabe-Ito order, then extras).
+#: The one palette: a colour per compared run, in run order. The first eight are Okabe and Ito's
+#: colour-blind-safe set (its yellow, too pale on white, replaced by grey), then four of Paul Tol's
+#: muted set. Every other chart colour (a map's level line, its marker, Fig. 1's two patches) is
+#: taken from here; the bounds are BOUND_COLOUR. A colour never carries a meaning alone: every
+#: curve is named in its legend, and a second curve of a run differs by width, dash or markers.
 RUN_COLOURS: tuple[str, ...] = (
     "#0072B2", "#D55E00", "#009E73", "#CC79A7", "#E69F00", "#56B4E9", "#000000", "#999999",
     "#882255", "#117733", "#332288", "#AA4499",

@@ -2,7 +2,9 @@
 
 For every step: the tabs, Time series charts and menus the step declares exist and show; the colour
 words it uses are drawn on the phase plane (as plotly renders them); its formulas arrive as MathML;
-its explanation is on screen only after "Reveal the answer" (predict first); and every number it
+its explanation and the text alternative of its charts are on screen only after "Reveal the answer"
+(predict first), which, like Start, Next and Back, is reached and pressed from the keyboard (Tab,
+Enter); and every number it
 quotes from the Metrics tab equals the table's cell as the browser shows it, for
 the version of the step that the number belongs to (chosen in the tour's Version menu).
 """
@@ -80,6 +82,26 @@ def _snippet(step) -> str:
     return next(r for r in runs if r not in others)
 
 
+#: Whether the focused element is the visible button labelled ``name``.
+FOCUSED_JS = """(name) => { const e = document.activeElement;
+  return !!e && e.tagName === 'BUTTON' && e.offsetParent !== null && e.innerText.trim() === name; }"""
+#: Tab presses allowed to reach a button (the left panel's controls, then the right panel's tabs).
+TAB_LIMIT = 400
+#: The tour panel's folder with the text alternative of the step's charts.
+TABLES = "The step's charts as tables (text)"
+
+
+def _press_from_keyboard(pg, name: str) -> None:
+    """Reach the button ``name`` with Tab from where the focus is and press it with Enter, as a
+    keyboard user does (no mouse)."""
+    for _ in range(TAB_LIMIT):
+        pg.keyboard.press("Tab")
+        if pg.evaluate(FOCUSED_JS, name):
+            pg.keyboard.press("Enter")
+            return
+    raise AssertionError(f"the button {name!r} is not reached with Tab")
+
+
 def _choose_joint(pg, app, joint: int) -> None:
     """Choose ``joint`` (0-based) in the Time series tab's Joint menu, as a user does."""
     menu = app.results.joint_series
@@ -118,12 +140,23 @@ def test_each_step_names_what_the_screen_shows(page) -> None:
         pg.wait_for_timeout(800)  # the panels lay out again
         shot(pg, f"tour-step-{i + 1}")
         pg.set_viewport_size(size)
+    # Back, from the keyboard: the step before the last, loaded again.
+    pg.get_by_role("button", name="Reveal the answer").or_(pg.get_by_role("button", name="Back")).first.wait_for(
+        timeout=UI_WAIT)
+    pg.get_by_role("button", name="Back").focus()
+    pg.keyboard.press("Shift+Tab")
+    _press_from_keyboard(pg, "Back")
+    pg.get_by_text(f"step {len(STEPS) - 1} of {len(STEPS)}").wait_for(timeout=UI_WAIT)
 
 
 def _check_step(pg, app, i: int, step) -> None:
     tour = app.tour
     if True:
-        pg.get_by_role("button", name="Start the tour" if i == 0 else "Next").click(timeout=UI_WAIT, no_wait_after=True)
+        button = "Start the tour" if i == 0 else "Next"
+        if i < 2:  # the first two from the keyboard: Tab from the Tour tab (then from Reveal's place), Enter
+            _press_from_keyboard(pg, button)
+        else:
+            pg.get_by_role("button", name=button).click(timeout=UI_WAIT, no_wait_after=True)
         pg.get_by_text(f"step {i + 1} of {len(STEPS)}").wait_for(timeout=UI_WAIT)
         text, _ = step.render()
         wait_until(lambda: tour.text.content == text, 60.0, f"step {i + 1} text")
@@ -137,9 +170,12 @@ def _check_step(pg, app, i: int, step) -> None:
         reveal.wait_for(timeout=UI_WAIT)
         assert not pg.evaluate(SHOWS_JS, witness), (step.key, "explanation shown before Reveal", witness)
         assert not pg.get_by_text("Answer:", exact=False).first.is_visible(), step.key
-        reveal.click(timeout=UI_WAIT, no_wait_after=True)
+        assert not pg.get_by_text(TABLES, exact=True).first.is_visible(), step.key
+        _press_from_keyboard(pg, "Reveal the answer")  # from Next, a few Tabs on
         pg.get_by_text("Answer:", exact=False).first.wait_for(timeout=UI_WAIT)
         pg.wait_for_function(SHOWS_JS, arg=witness, timeout=UI_WAIT)
+        if tour.tables.content:  # each chart the step names has its text alternative, now
+            pg.get_by_text(TABLES, exact=True).first.wait_for(timeout=UI_WAIT)
         for tab in step.tabs:
             assert pg.get_by_role("tab", name=tab, exact=True).first.is_visible(), (step.key, tab)
         if step.colours:

@@ -11,6 +11,7 @@ import pytest
 
 from ftsmc.app.dashboard.panels.timeseries import CHART_ORDER, build_plots
 from ftsmc.app.dashboard.tour import facts as tour_facts
+from ftsmc.app.dashboard.tour.charts import figure_table, step_figures
 from ftsmc.app.dashboard.tour.facts import signal_text
 from ftsmc.app.dashboard.tour.model import TourStep, as_shown, shown, shown_step
 from ftsmc.app.dashboard.tour.notes import section, sections
@@ -351,9 +352,13 @@ def test_walking_the_tour_applies_each_step() -> None:
                 wait_until(lambda: tour.text.content == text and tour.reveal.visible, 30.0, f"step {i + 1} text")
                 # Predict first: the explanation (its numbers answer the question) waits for Reveal.
                 assert not tour.text.visible and not tour.answer.visible and not tour.figure.visible
+                assert not tour.tables_folder.visible  # the charts' numbers answer too
                 client.set_value(tour.reveal._impl.uuid, True)
                 wait_until(lambda: tour.text.visible and tour.answer.visible, 10.0, f"step {i + 1} revealed")
                 assert tour.figure.visible == (step.figure is not None)
+                # Every chart the step names has a text alternative (issue 23, item 17).
+                assert tour.tables_folder.visible == bool(step_figures(step)), step.key
+                assert tour.tables.content.count("as a table") == len(step_figures(step)), step.key
                 assert tour.back.disabled == (i == 0) and tour.next.disabled == (i == len(STEPS) - 1)
                 if step.versions:
                     shown_n = tour.shown
@@ -496,3 +501,32 @@ def test_the_concept_steps_measure_what_they_claim() -> None:
     assert off[1] > 1.3 * off[0] > 3 * on[0] and on[1] == pytest.approx(on[0], rel=0.02)
     assert s["term_formula"] == s["term_off1"]  # the measured term is beta1 phi1 |x1|^(phi1 - 1) |x2|
     assert float(s["u_cell_off"]) > float(s["u_cell_on"]) == pytest.approx(float(s["u0_on"]), rel=1e-3)
+
+
+@pytest.mark.parametrize("step", [s for s in STEPS if s.charts or s.figure], ids=lambda s: s.key)
+def test_every_tour_chart_has_a_text_alternative(step: TourStep) -> None:
+    """Item 17: a table per chart (each named curve with its least, largest and last value, as drawn),
+    and on the worksheet an alt text that names the curves without their numbers."""
+    from ftsmc.app.dashboard.tour.charts import figure_alt
+
+    for caption, fig in step_figures(step):
+        table = figure_table(caption, fig)
+        named = [tr for tr in fig.data if tr.name and tr.x is not None and
+                 np.isfinite(np.array([np.nan if v is None else v for v in tr.y], dtype=float)).any()]
+        rows = [r for r in table.splitlines() if r.startswith("| ") and not r.startswith(("| chart", "| ---"))]
+        assert len(rows) == len(named) > 0
+        for tr, row in zip(named, rows):
+            y = np.array([np.nan if v is None else v for v in tr.y], dtype=float)
+            x = np.array([np.nan if v is None else v for v in tr.x], dtype=float)
+            y = y[np.isfinite(y) & np.isfinite(x)]
+            cells = [c.strip() for c in row.strip("|").split(" | ")]
+            assert cells[-3:] == [f"{y.min():.4g}", f"{y.max():.4g}", f"{y[-1]:.4g}"], (step.key, tr.name)
+        alt = figure_alt(caption, fig)
+        assert all(str(tr.name) in alt for tr in named)
+    # Dashed curves (the second of a pair in one colour) carry markers too.
+    if step.charts:
+        from ftsmc.app.dashboard.tour.charts import timeseries_figure
+
+        for tr in timeseries_figure(step).data:
+            if tr.line.dash == "dash" and tr.x is not None and tr.x[0] is not None:
+                assert "markers" in tr.mode and tr.marker.symbol, (step.key, tr.name)

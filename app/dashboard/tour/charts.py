@@ -20,7 +20,7 @@ from ftsmc.app.text import escape_text
 from ftsmc.app.views.phase import axis_spec, fig1_figure, layout_spec, line_trace, phase_figure
 from ftsmc.app.views.style import BOUND_COLOUR, run_colour
 
-__all__ = ["step_figures", "sweep_figure", "timeseries_figure"]
+__all__ = ["figure_alt", "figure_table", "step_figures", "sweep_figure", "timeseries_figure"]
 
 
 def sweep_figure() -> go.Figure:
@@ -40,11 +40,13 @@ def sweep_figure() -> go.Figure:
                                    mode="markers+lines", marker={"size": 6, "symbol": symbol},
                                    legendgroup=name, showlegend=k == 0))
     lo = float(fixed.norm.min())
+    # The bound and the limit: neither in a run's colour (a line told from NFNTSMC-ADO's by its dash
+    # alone would need colour vision to read), each its own colour and orientation.
     data.append(line_trace(np.array([lo, lim.largest]), [fixed.bound_reaching] * 2,
-                           f"T_r (42) = {fixed.bound_reaching:.3f} s", run_colour(0), 1.2, line={"dash": "dash"}))
+                           f"T_r (42) = {fixed.bound_reaching:.3f} s", BOUND_COLOUR, 1.2, line={"dash": "dash"}))
     top = 1.15 * float(np.nanmax(np.concatenate([fixed.reaching, finite.reaching])))
     data.append(line_trace(np.array([lim.largest] * 2), [0.0, top], f"largest |x(0)| at dt {lim.dt:g} s: {lim.largest:.3g}",
-                           BOUND_COLOUR, 1.2, line={"dash": "dot"}))
+                           run_colour(3), 1.2, line={"dash": "dot"}))
     # The legend inside the plot's empty upper left (both laws are fast there), so that it hides
     # neither the x axis nor its label on the short chart.
     layout = layout_spec("Reaching time against the distance of the initial state",
@@ -87,8 +89,12 @@ def timeseries_figure(step: TourStep) -> go.Figure:
                 continue
             # legend groups by position, not by label: a label is data and stays out of the markup
             group = groups.setdefault(label, f"run{len(groups)}")
-            fig.add_trace(go.Scatter(x=x, y=np.asarray(y, dtype=float), mode="lines", name=escape_text(label),
-                                     legendgroup=group, showlegend=label not in seen,
+            # A dashed line is the second curve of a pair in its run's colour (D̂ on D, |Ḋ| under v, the
+            # command under the applied u): markers too, so that print and colour-blind eyes tell them apart.
+            marks = {"mode": "lines+markers", "marker": {"symbol": PAIR_MARKERS[len(groups) % len(PAIR_MARKERS)],
+                                                          "size": 6, "color": colour, "maxdisplayed": 14}} if dash else {}
+            fig.add_trace(go.Scatter(x=x, y=np.asarray(y, dtype=float), **({"mode": "lines"} | marks),
+                                     name=escape_text(label), legendgroup=group, showlegend=label not in seen,
                                      line={"color": colour, "width": float(series.get("width", 1.6)),
                                            "dash": "dash" if dash else "solid"}), row=row, col=1)
             seen.add(label)
@@ -103,6 +109,58 @@ def timeseries_figure(step: TourStep) -> go.Figure:
     fig.update_layout(template="plotly_white", height=340 * len(specs) + 200, margin={"t": 70, "l": 70, "r": 20, "b": 50},
                       legend={"orientation": "h", "y": -0.06, "yanchor": "top", "font": {"size": 11}}, font={"color": "#222"})
     return fig
+
+
+#: The markers of the dashed curve of a pair (one per legend group, in turn).
+PAIR_MARKERS = ("diamond", "square", "triangle-up", "cross", "star", "circle-open")
+
+
+def _num(x: float) -> str:
+    return f"{x:.4g}"
+
+
+def _cell(text: str) -> str:
+    """A figure's text (already escaped by the figure's builder) as a markdown table cell."""
+    return str(text).replace("|", "\\|").replace("\n", " ")
+
+
+def _chart_of(fig: go.Figure, yaxis: str) -> str:
+    """The chart a trace is drawn in: its subplot's title (several rows), else the figure's title."""
+    n = int(yaxis[1:] or 1) if yaxis and yaxis.startswith("y") else 1
+    titles = [a.text for a in fig.layout.annotations or () if a.text and a.yref == "paper" and a.xref == "paper"]
+    if len([k for k in fig.layout if k.startswith("yaxis")]) > 1 and n <= len(titles):
+        return str(titles[n - 1])
+    return str(fig.layout.title.text or "")
+
+
+def figure_table(caption: str, fig: go.Figure) -> str:
+    """A text alternative of a chart (markdown): per named curve, the chart it is in, its samples as
+    drawn, the x range, and y at the start, its least and largest value and at the end."""
+    rows = []
+    for tr in fig.data:
+        name, x, y = getattr(tr, "name", None), getattr(tr, "x", None), getattr(tr, "y", None)
+        if not name or x is None or y is None:
+            continue
+        xa = np.array([np.nan if v is None else v for v in x], dtype=float)
+        ya = np.array([np.nan if v is None else v for v in y], dtype=float)
+        ok = np.isfinite(xa) & np.isfinite(ya)
+        if not ok.any():
+            continue  # a legend entry of a marker line
+        xs, ys = xa[ok], ya[ok]
+        rows.append(f"| {_cell(_chart_of(fig, getattr(tr, 'yaxis', None) or 'y'))} | {_cell(name)} | {ok.sum()} | "
+                    f"{_num(xs[0])} to {_num(xs[-1])} | {_num(ys[0])} | {_num(ys.min())} | {_num(ys.max())} | "
+                    f"{_num(ys[-1])} |")
+    head = ("| chart | curve | points | x from / to | y first | y least | y largest | y last |\n"
+            "| --- | --- | --- | --- | --- | --- | --- | --- |")
+    return f"**{_cell(caption)}**, as a table (the curves as drawn):\n\n" + head + "\n" + "\n".join(rows)
+
+
+def figure_alt(caption: str, fig: go.Figure) -> str:
+    """A short description of a chart without its numbers (an image's alt text on a worksheet, which
+    must not give the answer away): the caption, the chart titles and the curves' names."""
+    names = list(dict.fromkeys(str(tr.name) for tr in fig.data if getattr(tr, "name", None)))
+    charts = list(dict.fromkeys(_chart_of(fig, getattr(tr, "yaxis", None) or "y") for tr in fig.data))
+    return f"{caption}: {'; '.join(c for c in charts if c)}. Curves: {', '.join(names)}."
 
 
 def step_figures(step: TourStep) -> list[tuple[str, go.Figure]]:

@@ -687,7 +687,7 @@ FIXED_TIME_OVERRIDES = _fixed_time_runs("nfntsmc", True)
 FIXED_TIME_FINITE = _fixed_time_runs(FINITE_LAW, False, "STA ")
 
 
-# Chattering and its remedies (steps 9-11): vdp-test2 without the observer, the nominal model equal
+# Chattering and its remedies (steps 11, 14, 15): vdp-test2 without the observer, the nominal model equal
 # to the plant (so the lumped disturbance is D = d). The sign law -K sign(s) chatters; its boundary
 # layer -K sat(s/eps) removes the chattering and loses accuracy (|s| of order eps |D|/K); the
 # super-twisting algorithm removes it and keeps |s| near 0 when its gains dominate |D'|. None of the
@@ -707,7 +707,7 @@ _SMC = ("SMC", "smc", False)
 _BL = ("SMC-BL", "smc_bl", False)
 _STA = ("STA", "sta", False)
 
-#: (a) the sign law beside the paper's law with its observer (step 8's run, which does not chatter).
+#: (a) the sign law beside the paper's law with its observer (the chattering step's run, which does not chatter).
 SIGN_OVERRIDES = (_runs(_SMC, ("NFNTSMC-ADO", "nfntsmc", True)),)
 #: Every integration step recorded, to count the sign law's switches (the tab's trace keeps 4000 samples).
 FULL_SAMPLES = "options.max_samples=200000"

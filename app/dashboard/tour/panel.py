@@ -18,7 +18,7 @@ from typing import Protocol
 import plotly.graph_objects as go
 import viser
 
-from ftsmc.app.dashboard.tour.charts import sweep_figure
+from ftsmc.app.dashboard.tour.charts import figure_table, step_figures, sweep_figure
 from ftsmc.app.dashboard.tour.model import TourStep, fill
 from ftsmc.app.dashboard.tour.notes import sections
 from ftsmc.app.dashboard.tour.steps import STEPS
@@ -57,7 +57,7 @@ class TourPanel:
         self._lock = threading.Lock()
         self.index = -1  # -1: not started
         self.revealed = False  # the current step's answer (and explanation) shown
-        self._has_figure = self._has_notes = False
+        self._has_figure = self._has_notes = self._has_tables = False
         self.shown = 0  # steps applied so far (tests)
         self.version = 0  # the step's version shown (0: the default)
         self._generation = 0
@@ -76,6 +76,11 @@ class TourPanel:
         self.look = gui.add_markdown("")
         self.text = gui.add_markdown("", visible=False)
         self.figure = gui.add_plotly(go.Figure(), aspect=0.75, config=_PLOTLY_CONFIG, visible=False)
+        # A text alternative of every chart the step names (item 17 of issue 23): the curves' numbers,
+        # so it waits for Reveal like the explanation.
+        self.tables_folder = gui.add_folder("The step's charts as tables (text)", expand_by_default=False, visible=False)
+        with self.tables_folder:
+            self.tables = gui.add_markdown("")
         self.challenge = gui.add_markdown("", visible=False)
         self.check = gui.add_button("Check", icon=viser.Icon.CHECK, visible=False,
                                     hint="Check the challenge on the current result (the Metrics tab's numbers).")
@@ -129,8 +134,9 @@ class TourPanel:
         self.version = 0
         self.predict.content = "*Computing this step's numbers…*"
         self.revealed = False
-        self._has_figure = self._has_notes = False
-        for w in (self.reveal, self.answer, self.text, self.challenge, self.check, self.verdict, self.notes_folder):
+        self._has_figure = self._has_notes = self._has_tables = False
+        for w in (self.reveal, self.answer, self.text, self.challenge, self.check, self.verdict, self.notes_folder,
+                  self.tables_folder):
             w.visible = False
         self.text.content = ""
         self.look.content = ""
@@ -190,6 +196,7 @@ class TourPanel:
         self.text.visible = True
         self.figure.visible = self._has_figure
         self.notes_folder.visible = self._has_notes
+        self.tables_folder.visible = self._has_tables
 
     def _check_clicked(self) -> None:
         """The Check button (a viser callback returns nothing; the verdict is shown)."""
@@ -243,10 +250,11 @@ class TourPanel:
             fig = sweep_figure() if step.figure == "sweep" else None
             task = fill(step.challenge.task, facts) if step.challenge is not None else ""
             notes = sections(step.notes) if step.notes else ""
+            tables = "\n\n".join(figure_table(cap, f) for cap, f in step_figures(step))
         except Exception as exc:
             traceback.print_exc()
             text = f"*The numbers of this step could not be computed: {type(exc).__name__}: {escape_text(exc)}*"
-            look, question, answer, fig, task, notes = "", "", "", None, "", ""
+            look, question, answer, fig, task, notes, tables = "", "", "", None, "", "", ""
         with self._lock:
             if gen != self._generation:
                 return  # the user moved on meanwhile
@@ -256,7 +264,8 @@ class TourPanel:
         self.text.content = text
         if fig is not None:
             self.figure.figure = fig
-        self._has_figure, self._has_notes = fig is not None, bool(notes)
+        self._has_figure, self._has_notes, self._has_tables = fig is not None, bool(notes), bool(tables)
+        self.tables.content = tables
         if step.challenge is not None:
             crit = "\n".join(f"- {escape_text(c.text())}" for c in step.challenge.criteria)
             self.challenge.content = (f"**Challenge:** {task}\n\nPass criteria (run {escape_text(step.challenge.label)}):"

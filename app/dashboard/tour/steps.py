@@ -417,7 +417,7 @@ Pol); on the arm {sa1_ado} / {sa2_ado} against {sa1_no} / {sa2_no}.""",
         look="**Time series**: the {chart_s} and {chart_u} charts of both runs (Fig. 6); the offset of NFNTSMC's $s$ "
              "is the visible difference.",
     ),
-    # chattering that does happen, and its two remedies (steps 9-11)
+    # chattering that does happen, and its two remedies (steps 11, 14, 15)
     TourStep(
         key="sign_law",
         title="Chattering: the sign law of classical SMC",

@@ -16,7 +16,7 @@ from pathlib import Path
 
 from markdown_it import MarkdownIt
 
-from ftsmc.app.dashboard.tour.charts import step_figures
+from ftsmc.app.dashboard.tour.charts import figure_alt, figure_table, step_figures
 from ftsmc.app.dashboard.tour.model import TourStep, fill
 from ftsmc.app.dashboard.tour.notes import sections
 from ftsmc.app.dashboard.tour.steps import STEPS
@@ -72,7 +72,9 @@ def _figures(step: TourStep) -> str:
                 out.append(f"<p class='missing'>{html.escape(caption)}: not included ({html.escape(str(exc))}).</p>")
                 continue
             uri = "data:image/png;base64," + base64.b64encode(png.read_bytes()).decode("ascii")
-            out.append(f"<figure><img src='{uri}' alt='{html.escape(caption, quote=True)}'>"
+            # The alt text names the charts and curves, not their numbers: the sheet must not answer.
+            alt = html.escape(html.unescape(figure_alt(caption, fig)), quote=True)
+            out.append(f"<figure><img src='{uri}' alt='{alt}'>"
                        f"<figcaption>{html.escape(caption)} (step {STEPS.index(step) + 1}, as loaded).</figcaption></figure>")
     return "\n".join(out)
 
@@ -119,6 +121,9 @@ def answer_key_html(step: TourStep) -> str:
     parts = [f"<h1>Answer key, step {k} of {len(STEPS)}: {html.escape(step.title)}</h1>",
              "<h2>The question</h2>", _md(question),
              "<h2>Answer to the prediction</h2>", _md(answer), "<h2>Explanation</h2>", _md(text)]
+    figs = step_figures(step)
+    if figs:  # the text alternative of the sheet's charts: their numbers belong with the answers
+        parts.append("<h2>The charts as tables</h2>" + "".join(_md(figure_table(cap, f)) for cap, f in figs))
     if step.notes:
         parts.append("<h2>Paper notes</h2>" + _md(sections(step.notes)))
     return _page(f"ftsmc answer key {k}: {step.title}", "\n".join(parts))
