@@ -109,8 +109,9 @@ def test_the_tour_is_its_model_its_facts_and_its_steps() -> None:
     assert _module_level_imports(tour / "steps.py") <= {"__future__"} | layers["steps"]  # data only
     assert all(step.facts is None or step.facts.__module__ == facts.__name__ for step in steps.STEPS)
     assert steps.STEPS[0].__class__ is tour_model.TourStep
-    # was 1.2k lines with the model and the facts in it; the texts alone of 19 steps are about 700
-    assert len((tour / "steps.py").read_text().splitlines()) < 800
+    # was 1.2k lines with the model and the facts in it; the texts alone are about 40 lines a step
+    # (19 steps: 700 lines; 23: 870)
+    assert len((tour / "steps.py").read_text().splitlines()) < 42 * len(steps.STEPS)
     unused = subprocess.run([sys.executable, "-m", "ruff", "check", "--no-cache", "--select", "F841,F401",
                              "--output-format", "concise", str(tour)], capture_output=True, text=True)
     if "No module named ruff" not in unused.stderr:
