@@ -417,6 +417,15 @@ def check_hand_in(record: Mapping[str, Any], secret: str) -> CheckResult:
     want = _sign(record, student_key(secret, sid))
     if not hmac.compare_digest(want, sig):
         raise ChallengeError(f"bad signature: not signed with the key of student {sid!r}, or changed since")
+    try:
+        return _recheck(key, sid, record, gains, measured, var_in)
+    except (TypeError, ValueError, AttributeError) as exc:
+        if isinstance(exc, ChallengeError):
+            raise
+        raise ChallengeError(f"a malformed hand-in ({type(exc).__name__}: {exc})") from None
+
+
+def _recheck(key: str, sid: str, record: Mapping[str, Any], gains: Any, measured: Any, var_in: Any) -> CheckResult:
     spec = challenge(key)
     var = variant(key, sid)
     if str(var_in.get("seed")) != str(var.seed) or float(var_in.get("scale")) != var.scale:

@@ -86,6 +86,12 @@ def test_the_recheck_accepts_a_genuine_hand_in_and_rejects_tampering(tmp_path) -
     moved["signature"] = ch._sign(moved, ch.student_key(SECRET, "bob"))
     with pytest.raises(ch.ChallengeError, match="variant is not student 'bob'"):
         ch.check_hand_in(moved, SECRET)
+    # A value that is not a number, signed with the student's key: one line, not a crash.
+    bad = json.loads(json.dumps(rec))
+    bad["measured"]["settling"] = "soon"
+    bad["signature"] = ch._sign(bad, key)
+    with pytest.raises(ch.ChallengeError, match="malformed hand-in"):
+        ch.check_hand_in(bad, SECRET)
     # A gain the challenge does not let the student move is refused at hand-in.
     with pytest.raises(ch.ChallengeError, match="not delta"):
         ch.hand_in("effort", "alice", {"delta": 0.5}, key)

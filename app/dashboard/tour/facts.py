@@ -687,7 +687,7 @@ FIXED_TIME_OVERRIDES = _fixed_time_runs("nfntsmc", True)
 FIXED_TIME_FINITE = _fixed_time_runs(FINITE_LAW, False, "STA ")
 
 
-# Chattering and its remedies (steps 11, 14, 15): vdp-test2 without the observer, the nominal model equal
+# Chattering and its remedies (steps 11-13): vdp-test2 without the observer, the nominal model equal
 # to the plant (so the lumped disturbance is D = d). The sign law -K sign(s) chatters; its boundary
 # layer -K sat(s/eps) removes the chattering and loses accuracy (|s| of order eps |D|/K); the
 # super-twisting algorithm removes it and keeps |s| near 0 when its gains dominate |D'|. None of the

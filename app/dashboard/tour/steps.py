@@ -417,7 +417,7 @@ Pol); on the arm {sa1_ado} / {sa2_ado} against {sa1_no} / {sa2_no}.""",
         look="**Time series**: the {chart_s} and {chart_u} charts of both runs (Fig. 6); the offset of NFNTSMC's $s$ "
              "is the visible difference.",
     ),
-    # chattering that does happen, and its two remedies (steps 11, 14, 15)
+    # chattering that does happen, and its two remedies (steps 11-13)
     TourStep(
         key="sign_law",
         title="Chattering: the sign law of classical SMC",
@@ -445,76 +445,6 @@ the RMS of $u$ above {f_cut} Hz over the second half of the run: **{c_smc}** for
 NFNTSMC-ADO. A real actuator would be asked to switch by {jump} at the sample rate: that is chattering.""",
         look="**Time series**: the {chart_u} chart, where SMC's $u$ fills a band of width $2K$ once $s = 0$ is reached, "
              "and the {chart_s} chart; **Metrics**: the chatter column.",
-    ),
-    TourStep(
-        key="reaching_condition",
-        title="The reaching condition: why s gets to zero",
-        preset=REMEDY_PRESET,
-        overrides=SIGN_OVERRIDES,
-        facts=facts_reaching_condition,
-        notes=_NOTES_SMC,
-        tabs=("Time series", "Metrics"),
-        charts=("s",),
-        predict="The classical reaching condition $s \\dot{{s}} \\le -\\eta |s|$ ($\\eta > 0$) makes $|s|$ fall at least at the "
-                "rate $\\eta$. The sign law SMC meets it. Does the paper's law (37) meet it too, with some $\\eta > 0$?",
-        answer="No. Near the surface (37)'s $|s|$ falls ever more slowly: at $|s|$ = {s_near} only at {slowest_ado} per s, and "
-               "the rate goes to 0 with $|s|$. It reaches $s = 0$ all the same (at {z_ado} s), because it meets a stronger "
-               "condition: $|s|$ falls at least at $\\beta_2 |s|^{{\\varphi_2}}$ (measured: at least {ratio_min} $|s|^{{\\varphi_2}}$, "
-               "$\\beta_2$ = {beta2}). SMC's $|s|$ falls at {slowest_smc} per s or faster, above $\\eta$ = {eta}.",
-        text="""For $V = s^2/2$, $\\dot{{V}} = s \\dot{{s}}$. The **reaching condition** $s \\dot{{s}} < 0$ says that $|s|$ falls
-wherever $s \\ne 0$. It is not enough: $\\dot{{s}} = -s$ meets it and never arrives. The **η-reaching condition**
-$s \\dot{{s}} \\le -\\eta |s|$, i.e. $\\frac{{d}}{{dt}}|s| \\le -\\eta$, makes $|s|$ fall at a rate of at least η, so $s = 0$ is reached within
-$|s(0)|/\\eta$.
-
-Measured on the two runs loaded (vdp-test2, the previous step's), between consecutive samples with
-$|s|$ above the tolerance {s_tol}, before each is on $s = 0$:
-
-- **SMC**, $\\dot{{s}} = -K \\operatorname{{sign}}(s) + D$: $s \\dot{{s}} < 0$ at {share_smc} % of them, and $|s|$ falls at {slowest_smc} to
-  {fastest_smc} per s. K = {K} > max $|D|$ = {d_max} gives $\\eta = K - \\max|D|$ = {eta}, so from $|s(0)|$ = {s0_smc} the
-  condition promises $s = 0$ within {t_eta} s; it is there at {z_smc} s.
-- **NFNTSMC-ADO**, (39): $\\dot{{s}} = -\\alpha_2 \\operatorname{{sig}}(s)^{{\\kappa_2}} - \\beta_2 \\operatorname{{sig}}(s)^{{\\gamma_2}}$ once $\\hat{{D}} = D$:
-  $s \\dot{{s}} < 0$ at {share_ado} %, but the rate goes from {fastest_ado} per s far out (from $|s(0)|$ = {s0_ado}) down
-  to {slowest_ado} near the surface. No η > 0 holds down to $s = 0$. What holds instead, for $|s| < 1$ and after the
-  observer has converged (t ≥ {t_star} s), is $\\frac{{d}}{{dt}}|s| \\le -\\beta_2 |s|^{{\\varphi_2}}$ with $\\varphi_2$ = {phi2} < 1: measured,
-  $-\\frac{{d}}{{dt}}|s| / |s|^{{\\varphi_2}}$ is at least {ratio_min} ($\\beta_2$ = {beta2}). A power below one is enough for finite
-  time, and the power $\\psi_2 > 1$ far out makes the time fixed (Lemma 3): $s \\dot{{s}} \\le -\\alpha_2|s|^{{\\kappa_2+1}} - \\beta_2|s|^{{\\gamma_2+1}}$.
-
-The η-condition is sufficient, not necessary: the paper's law breaks it near $s = 0$ and still arrives, here
-earlier (the Metrics tab's reaching times: {r_ado} s against SMC's {r_smc} s, from other values of $s(0)$).""",
-        look="**Time series**: the {chart_s} chart (tick *log |s|*: SMC's $|s|$ falls along a straight line in time, "
-             "NFNTSMC-ADO's slows down as it nears 0); **Metrics**: the reaching times.",
-    ),
-    TourStep(
-        key="equivalent_control",
-        title="The equivalent control: what the switching averages to",
-        preset=REMEDY_PRESET,
-        overrides=EQ_RUNS,
-        facts=facts_equivalent_control,
-        notes=_NOTES_SMC,
-        tabs=("Time series", "Metrics"),
-        charts=("u",),
-        predict="On $s = 0$ the sign law's $u$ jumps between two levels thousands of times a second. Which continuous "
-                "$u$ would hold $s = 0$ just as well, and how close is the switching $u$, averaged, to it?",
-        answer="The equivalent control $u_{{eq}}$, the $u$ that makes $\\dot{{s}} = 0$. Averaged over {win} ms ({steps} steps), "
-               "SMC's $u$ differs from super-twisting's continuous $u$ on the same surface by {rms_avg} {u_unit} RMS "
-               "({share} % of K = {K}); unaveraged by {rms_raw}.",
-        text="""On the surface $s = e_2 + c\\, e_1$ (c = {c}), $\\dot{{s}} = F(x) + B u + D + c\\, x_2$. The **equivalent control** is
-the $u$ that keeps $\\dot{{s}} = 0$: $u_{{eq}} = -B^{{-1}} (F(x) + c\\, x_2 + D)$. It needs $D$, which nobody measures. The sign
-law uses the known part and replaces $-B^{{-1}} D$ by $-B^{{-1}} K \\operatorname{{sign}}(s)$: on $s = 0$ the switching cannot
-stay at either level, and in the mean it does exactly what $u_{{eq}}$ would (Filippov's solution, Utkin's
-equivalent-control method). So $u = u_{{eq}}$ + a square wave of zero mean.
-
-Loaded: SMC beside super-twisting (STA), same surface, same start. Once on $s = 0$, STA's $u$ is continuous
-and holds $s$ there, so it *is* $u_{{eq}}$ up to its tiny $|s|$. Measured over the second half, at every step:
-
-- SMC's $u$ minus STA's: {rms_raw} RMS (the square wave; SMC's chattering {c_smc} against STA's {c_sta}, Metrics);
-- SMC's $u$ averaged over {win} ms ({steps} steps) minus STA's: **{rms_avg}** RMS, {share} % of K.
-
-The same idea runs the paper's observer backwards: the switching term $v \\operatorname{{sign}}(\\Lambda)$ of (18), filtered
-by the fal filter (24)-(25), *is* the equivalent value $\\dot{{D}}$ (20), which the adaptive law (22) reads (the
-observer step). And (38) is $u_{{eq}}$ of (35) with $\\hat{{D}}$ for $D$, plus the reaching law.""",
-        look="**Time series**: the {chart_u} chart, SMC's band of width $2K$ and STA's smooth line through its middle; "
-             "**Metrics**: the chatter column.",
     ),
     TourStep(
         key="boundary_layer",
@@ -588,6 +518,76 @@ Theorem 2 does not cover STA (its reaching time grows with |s(0)|: no fixed-time
 tab gives it no bound to pass or fail.""",
         look="**Time series**: the {chart_s} chart (tick *log |s|* to compare the three levels) and the {chart_u} "
              "chart (STA's $u$ is smooth); **Metrics**: the chatter and reach columns.",
+    ),
+    TourStep(
+        key="reaching_condition",
+        title="The reaching condition: why s gets to zero",
+        preset=REMEDY_PRESET,
+        overrides=SIGN_OVERRIDES,
+        facts=facts_reaching_condition,
+        notes=_NOTES_SMC,
+        tabs=("Time series", "Metrics"),
+        charts=("s",),
+        predict="The classical reaching condition $s \\dot{{s}} \\le -\\eta |s|$ ($\\eta > 0$) makes $|s|$ fall at least at the "
+                "rate $\\eta$. The sign law SMC meets it. Does the paper's law (37) meet it too, with some $\\eta > 0$?",
+        answer="No. Near the surface (37)'s $|s|$ falls ever more slowly: at $|s|$ = {s_near} only at {slowest_ado} per s, and "
+               "the rate goes to 0 with $|s|$. It reaches $s = 0$ all the same (at {z_ado} s), because it meets a stronger "
+               "condition: $|s|$ falls at least at $\\beta_2 |s|^{{\\varphi_2}}$ (measured: at least {ratio_min} $|s|^{{\\varphi_2}}$, "
+               "$\\beta_2$ = {beta2}). SMC's $|s|$ falls at {slowest_smc} per s or faster, above $\\eta$ = {eta}.",
+        text="""For $V = s^2/2$, $\\dot{{V}} = s \\dot{{s}}$. The **reaching condition** $s \\dot{{s}} < 0$ says that $|s|$ falls
+wherever $s \\ne 0$. It is not enough: $\\dot{{s}} = -s$ meets it and never arrives. The **η-reaching condition**
+$s \\dot{{s}} \\le -\\eta |s|$, i.e. $\\frac{{d}}{{dt}}|s| \\le -\\eta$, makes $|s|$ fall at a rate of at least η, so $s = 0$ is reached within
+$|s(0)|/\\eta$.
+
+Measured on the two runs loaded (vdp-test2, the sign law's step), between consecutive samples with
+$|s|$ above the tolerance {s_tol}, before each is on $s = 0$:
+
+- **SMC**, $\\dot{{s}} = -K \\operatorname{{sign}}(s) + D$: $s \\dot{{s}} < 0$ at {share_smc} % of them, and $|s|$ falls at {slowest_smc} to
+  {fastest_smc} per s. K = {K} > max $|D|$ = {d_max} gives $\\eta = K - \\max|D|$ = {eta}, so from $|s(0)|$ = {s0_smc} the
+  condition promises $s = 0$ within {t_eta} s; it is there at {z_smc} s.
+- **NFNTSMC-ADO**, (39): $\\dot{{s}} = -\\alpha_2 \\operatorname{{sig}}(s)^{{\\kappa_2}} - \\beta_2 \\operatorname{{sig}}(s)^{{\\gamma_2}}$ once $\\hat{{D}} = D$:
+  $s \\dot{{s}} < 0$ at {share_ado} %, but the rate goes from {fastest_ado} per s far out (from $|s(0)|$ = {s0_ado}) down
+  to {slowest_ado} near the surface. No η > 0 holds down to $s = 0$. What holds instead, for $|s| < 1$ and after the
+  observer has converged (t ≥ {t_star} s), is $\\frac{{d}}{{dt}}|s| \\le -\\beta_2 |s|^{{\\varphi_2}}$ with $\\varphi_2$ = {phi2} < 1: measured,
+  $-\\frac{{d}}{{dt}}|s| / |s|^{{\\varphi_2}}$ is at least {ratio_min} ($\\beta_2$ = {beta2}). A power below one is enough for finite
+  time, and the power $\\psi_2 > 1$ far out makes the time fixed (Lemma 3): $s \\dot{{s}} \\le -\\alpha_2|s|^{{\\kappa_2+1}} - \\beta_2|s|^{{\\gamma_2+1}}$.
+
+The η-condition is sufficient, not necessary: the paper's law breaks it near $s = 0$ and still arrives, here
+earlier (the Metrics tab's reaching times: {r_ado} s against SMC's {r_smc} s, from other values of $s(0)$).""",
+        look="**Time series**: the {chart_s} chart (tick *log |s|*: SMC's $|s|$ falls along a straight line in time, "
+             "NFNTSMC-ADO's slows down as it nears 0); **Metrics**: the reaching times.",
+    ),
+    TourStep(
+        key="equivalent_control",
+        title="The equivalent control: what the switching averages to",
+        preset=REMEDY_PRESET,
+        overrides=EQ_RUNS,
+        facts=facts_equivalent_control,
+        notes=_NOTES_SMC,
+        tabs=("Time series", "Metrics"),
+        charts=("u",),
+        predict="On $s = 0$ the sign law's $u$ jumps between two levels thousands of times a second. Which continuous "
+                "$u$ would hold $s = 0$ just as well, and how close is the switching $u$, averaged, to it?",
+        answer="The equivalent control $u_{{eq}}$, the $u$ that makes $\\dot{{s}} = 0$. Averaged over {win} ms ({steps} steps), "
+               "SMC's $u$ differs from super-twisting's continuous $u$ on the same surface by {rms_avg} {u_unit} RMS "
+               "({share} % of K = {K}); unaveraged by {rms_raw}.",
+        text="""On the surface $s = e_2 + c\\, e_1$ (c = {c}), $\\dot{{s}} = F(x) + B u + D + c\\, x_2$. The **equivalent control** is
+the $u$ that keeps $\\dot{{s}} = 0$: $u_{{eq}} = -B^{{-1}} (F(x) + c\\, x_2 + D)$. It needs $D$, which nobody measures. The sign
+law uses the known part and replaces $-B^{{-1}} D$ by $-B^{{-1}} K \\operatorname{{sign}}(s)$: on $s = 0$ the switching cannot
+stay at either level, and in the mean it does exactly what $u_{{eq}}$ would (Filippov's solution, Utkin's
+equivalent-control method). So $u = u_{{eq}}$ + a square wave of zero mean.
+
+Loaded: SMC beside super-twisting (STA), same surface, same start. Once on $s = 0$, STA's $u$ is continuous
+and holds $s$ there, so it *is* $u_{{eq}}$ up to its tiny $|s|$. Measured over the second half, at every step:
+
+- SMC's $u$ minus STA's: {rms_raw} RMS (the square wave; SMC's chattering {c_smc} against STA's {c_sta}, Metrics);
+- SMC's $u$ averaged over {win} ms ({steps} steps) minus STA's: **{rms_avg}** RMS, {share} % of K.
+
+The same idea runs the paper's observer backwards: the switching term $v \\operatorname{{sign}}(\\Lambda)$ of (18), filtered
+by the fal filter (24)-(25), *is* the equivalent value $\\dot{{D}}$ (20), which the adaptive law (22) reads (the
+observer step). And (38) is $u_{{eq}}$ of (35) with $\\hat{{D}}$ for $D$, plus the reaching law.""",
+        look="**Time series**: the {chart_u} chart, SMC's band of width $2K$ and STA's smooth line through its middle; "
+             "**Metrics**: the chatter column.",
     ),
     TourStep(
         key="load",
