@@ -232,3 +232,11 @@ def _check_step(pg, app, i: int, step) -> None:
                     assert time.monotonic() < end, (step.key, name, label, key, got, facts[name])
                     time.sleep(0.2)
         pg.get_by_role("tab", name="Tour").first.click(timeout=UI_WAIT, no_wait_after=True)
+        if step.challenge is not None:
+            # The challenge, checked by the app on what the tab shows (the last version chosen): the
+            # verdict on screen is the one the criteria give for that result.
+            ok, lines = step.challenge.check(app.last.scenario, list(app.last.traces))
+            pg.get_by_role("button", name="Check", exact=True).click(timeout=UI_WAIT, no_wait_after=True)
+            pg.get_by_text("Passed." if ok else "Not yet.", exact=True).first.wait_for(timeout=UI_WAIT)
+            for line in lines:
+                pg.wait_for_function(SHOWS_JS, arg=line, timeout=UI_WAIT)
