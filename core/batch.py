@@ -59,11 +59,13 @@ from typing import Any
 import numpy as np
 
 from .bounds import scenario_bounds
+from .layout import OK
+from .lockstep import LockstepResult, covers, group_key, simulate_lockstep
 from .metrics import METRICS, all_metrics
 from .model import Scenario
 from .overrides import apply_overrides, parse_assignment
 from .scenario import ScenarioError, over_budget
-from .simulate import Cancelled, pack, simulate
+from .simulate import Cancelled, divergence_message, make_trace, pack, simulate
 
 __all__ = [
     "BATCH_STEP_BUDGET", "BOUND_NAMES", "BatchError", "BatchPool", "BatchResult", "METRIC_NAMES", "POLL_S",
@@ -84,6 +86,13 @@ BATCH_STEP_BUDGET = 2_000_000_000
 #: (variants, evaluations, cases), from the calling thread. run_batch, run_sweep, run_map, tune,
 #: pareto and run_worst take it; the CLI's bars and the dashboard's job panels give it.
 Progress = Callable[[int, int], None]
+
+#: Fewest (variant, run) pairs of one lockstep group that go through the lockstep kernel
+#: (:mod:`ftsmc.core.lockstep`); a smaller group is simulated run by run.
+LOCKSTEP_MIN = 8
+#: Most pairs per lockstep call: a group is cut into pieces of at most this many (at least one per
+#: worker thread), so the threads share the work and progress is reported as pieces finish.
+LOCKSTEP_CHUNK = 64
 
 #: How often, in s, the calling thread reports progress and polls ``cancel``.
 POLL_S = 0.02
@@ -129,9 +138,9 @@ class _Outcome:
     steps: int = 0
 
 
-def _score(sc: Scenario, run_index: int, packed: Any, cancel: Callable[[], bool] | None) -> _Outcome:
+def _outcome(sc: Scenario, run_index: int, tr: Any) -> _Outcome:
+    """A trace's scores: every metric of :func:`all_metrics` (a diverged run is never scored) and the bounds."""
     run = sc.runs[run_index]
-    tr = simulate(sc, run, packed, cancel=cancel)
     vals = np.full((len(METRIC_NAMES), sc.channels), np.nan)
     if tr.ok:  # a diverged run is flagged, never scored
         m = all_metrics(tr)
@@ -141,6 +150,22 @@ def _score(sc: Scenario, run_index: int, packed: Any, cancel: Callable[[], bool]
     for c, b in enumerate(scenario_bounds(sc, run.controller)):
         vals[len(METRICS):, c] = (b.reaching, b.sliding, b.total)
     return _Outcome(tr.status, tr.message, vals, int(tr.meta.get("steps", 0)))
+
+
+def _score(sc: Scenario, run_index: int, packed: Any, cancel: Callable[[], bool] | None) -> _Outcome:
+    return _outcome(sc, run_index, simulate(sc, sc.runs[run_index], packed, cancel=cancel))
+
+
+def _lockstep_outcome(sc: Scenario, run_index: int, res: LockstepResult) -> _Outcome:
+    """A lockstep run's scores, as :func:`_score` gives them (its trace carries no samples: the
+    metrics come from the accumulators, as a per-run trace's do)."""
+    run = sc.runs[run_index]
+    ok = res.status == OK
+    t_fail = None if ok else (res.steps + 1) * sc.dt  # the first bad state, as simulate() says it
+    tr = make_trace(sc, run, np.zeros(0), {"x1": np.zeros((0, sc.channels))}, status="ok" if ok else "diverged",
+                    message="" if t_fail is None else divergence_message(run.label, res.status, t_fail),
+                    meta={"steps": res.steps}, step_metrics=res.metrics)
+    return _outcome(sc, run_index, tr)
 
 
 def _evaluate(sc: Scenario, runs: Sequence[int], cancel: Callable[[], bool] | None) -> list[_Outcome]:
@@ -349,43 +374,113 @@ def _gated(stop: threading.Event, share: Any, owner: Any) -> tuple[Callable[[], 
     return between, done
 
 
-def _run_threads(jobs, runs, workers, chunk, progress, cancel, total, share=None, owner=None) -> dict[int, list[_Outcome]]:
-    stop = threading.Event()
-    lock = threading.Lock()
-    done = [0]
+#: A unit of local work: how many (variant, run) pairs it completes, and the function that
+#: simulates them, given the callback it polls between kernel chunks: it returns each pair's
+#: (variant index, position in ``runs``, outcome).
+Unit = tuple[int, Callable[[Callable[[], bool]], list[tuple[int, int, "_Outcome"]]]]
 
-    def task(items: list[tuple[int, Scenario]]) -> list[tuple[int, list[_Outcome]]]:
-        out = []
+
+def _variant_unit(items: list[tuple[int, Scenario]], runs: Sequence[int], positions: Sequence[int]) -> Unit:
+    """Variants simulated one by one with the per-run kernel: the runs at ``positions`` of ``runs``."""
+    chosen = [runs[p] for p in positions]
+
+    def work(cancel: Callable[[], bool]) -> list[tuple[int, int, _Outcome]]:
+        out: list[tuple[int, int, _Outcome]] = []
         for i, sc in items:
-            if stop.is_set():
+            if cancel():
                 raise Cancelled("batch")
-            if share is None:
-                out.append((i, _evaluate(sc, runs, stop.is_set)))
-            else:
-                between, release = _gated(stop, share, owner)
-                try:
-                    if between():  # the first chunk waits for a slot too
-                        raise Cancelled("batch")
-                    out.append((i, _evaluate(sc, runs, between)))
-                finally:
-                    release()
-            with lock:
-                done[0] += 1
+            out.extend((i, p, o) for p, o in zip(positions, _evaluate(sc, chosen, cancel), strict=True))
         return out
 
-    results: dict[int, list[_Outcome]] = {}
+    return len(items) * len(positions), work
+
+
+def _lockstep_unit(cells: list[tuple[int, int, Scenario]], runs: Sequence[int]) -> Unit:
+    """(variant, run) pairs of one lockstep group (:func:`ftsmc.core.lockstep.group_key`), advanced together."""
+
+    def work(cancel: Callable[[], bool]) -> list[tuple[int, int, _Outcome]]:
+        if cancel():
+            raise Cancelled("batch")
+        items = [(sc, sc.runs[runs[p]], pack(sc)) for _, p, sc in cells]
+        res = simulate_lockstep(items, cancel)
+        return [(i, p, _lockstep_outcome(sc, runs[p], r)) for (i, p, sc), r in zip(cells, res, strict=True)]
+
+    return len(cells), work
+
+
+def plan_units(jobs: list[tuple[int, Scenario]], runs: Sequence[int], chunk: int, workers: int) -> list[Unit]:
+    """The local work of a batch: lockstep groups of at least :data:`LOCKSTEP_MIN` covered runs
+    (:func:`ftsmc.core.lockstep.covers`) that share a group key, in pieces of at most
+    :data:`LOCKSTEP_CHUNK` spread over the ``workers``; every other (variant, run) one by one, in
+    chunks of ``chunk`` variants, as before."""
+    groups: dict[tuple, list[tuple[int, int, Scenario]]] = {}
+    for i, sc in jobs:
+        pk = None
+        for p, r in enumerate(runs):
+            run = sc.runs[r]
+            if covers(sc, run):
+                pk = pk or pack(sc)
+                groups.setdefault(group_key(sc, run, pk), []).append((i, p, sc))
+    lockstep: set[tuple[int, int]] = set()
+    units: list[Unit] = []
+    for cells in groups.values():
+        if len(cells) < LOCKSTEP_MIN:
+            continue
+        pieces = max(workers, math.ceil(len(cells) / LOCKSTEP_CHUNK))
+        size = max(LOCKSTEP_MIN, math.ceil(len(cells) / pieces))
+        for part in _chunks(cells, size):
+            units.append(_lockstep_unit(part, runs))
+        lockstep.update((i, p) for i, p, _ in cells)
+    rest: dict[tuple[int, ...], list[tuple[int, Scenario]]] = {}
+    for i, sc in jobs:
+        positions = tuple(p for p in range(len(runs)) if (i, p) not in lockstep)
+        if positions:
+            rest.setdefault(positions, []).append((i, sc))
+    for positions, items in rest.items():
+        units.extend(_variant_unit(part, runs, positions) for part in _chunks(items, chunk))
+    return units
+
+
+def _run_units(units: list[Unit], runs: Sequence[int], workers: int, progress, cancel, total: int, n_jobs: int,
+               share=None, owner=None) -> dict[int, list[_Outcome]]:
+    """Run ``units`` on a pool of ``workers`` threads; each variant's outcomes in the order of ``runs``."""
+    stop = threading.Event()
+    lock = threading.Lock()
+    done = [0]  # (variant, run) pairs finished
+    nr = len(runs)
+
+    def task(unit: Unit) -> list[tuple[int, int, _Outcome]]:
+        pairs, work = unit
+        if stop.is_set():
+            raise Cancelled("batch")
+        if share is None:
+            out = work(stop.is_set)
+        else:
+            between, release = _gated(stop, share, owner)
+            try:
+                if between():  # the first chunk waits for a slot too
+                    raise Cancelled("batch")
+                out = work(between)
+            finally:
+                release()
+        with lock:
+            done[0] += pairs
+        return out
+
+    cells: dict[int, list[_Outcome | None]] = {}
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix="ftsmc-batch")
-    futures = [pool.submit(task, c) for c in _chunks(jobs, chunk)]
+    futures = [pool.submit(task, u) for u in units]
     try:
         pending = set(futures)
         reported = -1
         while pending:
             finished, pending = wait_futures(pending, timeout=POLL_S, return_when=FIRST_COMPLETED)
             for f in finished:
-                results.update(f.result())  # re-raises a worker's error here
-            if progress is not None and done[0] != reported:
-                reported = done[0]
-                progress(total - len(jobs) + reported, total)
+                for i, p, o in f.result():  # re-raises a worker's error here
+                    cells.setdefault(i, [None] * nr)[p] = o
+            if progress is not None and done[0] // nr != reported:
+                reported = done[0] // nr
+                progress(total - n_jobs + reported, total)
             if cancel is not None and cancel():
                 raise Cancelled("batch")
     finally:
@@ -393,7 +488,7 @@ def _run_threads(jobs, runs, workers, chunk, progress, cancel, total, share=None
         for f in futures:
             f.cancel()
         pool.shutdown(wait=True)  # the running simulations stop within CANCEL_CHUNK steps
-    return results
+    return {i: [o for o in outs if o is not None] for i, outs in cells.items()}
 
 
 class BatchPool:
@@ -578,10 +673,8 @@ def run_batch(
         else:
             n = max(1, workers or default_workers())
             size = chunk or max(1, min(16, len(jobs) // (32 * n)))
-            if n == 1 and cancel is None and progress is None and share is None:
-                results = {i: _evaluate(sc, run_idx, None) for i, sc in jobs}
-            else:
-                results = _run_threads(jobs, run_idx, n, size, progress, cancel, total, share, owner)
+            units = plan_units(jobs, run_idx, size, n)
+            results = _run_units(units, run_idx, n, progress, cancel, total, len(jobs), share, owner)
     elif progress is not None:
         progress(total, total)
     nc = base.channels

@@ -169,6 +169,14 @@ def _entry(last: float, inside: bool, t: float) -> float:
 
 
 @njit(cache=True, nogil=True, inline="always")
+def filter_alpha(h: float, tau: float) -> float:
+    """The high-pass sections' smoothing factor for a sample spacing ``h`` and time constant ``tau``:
+    the exact discretization of a first-order section (the lockstep kernel computes it once per
+    step for every run, as every run has the same spacing)."""
+    return -math.expm1(-h / tau)
+
+
+@njit(cache=True, nogil=True, inline="always")
 def fold_sample(
     acc: np.ndarray, lim: tuple, c: int, ti: float, e1: float, e2: float, u: float, v: float, s: float,
     d_hat: float, d: float, d_dot_raw: float,
@@ -197,7 +205,7 @@ def fold_sample(
         acc[ACC_ENERGY, c] += 0.5 * h * (uu + acc[ACC_UU, c])
         if h != acc[ACC_H, c]:
             acc[ACC_H, c] = h
-            acc[ACC_ALPHA, c] = -math.expm1(-h / lim[LIM_TAU])
+            acc[ACC_ALPHA, c] = filter_alpha(h, lim[LIM_TAU])
         a = acc[ACC_ALPHA, c]
         acc[ACC_LP1, c] += a * (u - acc[ACC_LP1, c])
         h1 = u - acc[ACC_LP1, c]

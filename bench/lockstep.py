@@ -1,0 +1,134 @@
+"""The lockstep batch kernel against the single-run kernel: µs per run-step, as A/B pairs.
+
+Run ``python bench/lockstep.py`` (``--quick``: fewer pairs and steps). For each loop (the
+circuit's and the arm's NFNTSMC without and with the observer) and each batch size R (16, 64, 256),
+R variants of the preset's gains (alpha2, beta2 drawn at random, fixed seed) are simulated
+
+- A: all R together by :func:`ftsmc.core.lockstep.simulate_lockstep`;
+- B: one after another by :func:`ftsmc.core.simulate.simulate` (the single-run kernel, as a map
+  ran them before);
+
+on one thread, alternately (A B, B A, ...) so that both see the same machine; the ratio A / B of
+each pair is reported (median and range), with the µs per run-step of both. ``--map`` also times a
+20x20 gain map of vdp-test1 end to end (``run_map`` with and without the lockstep path). The
+machine's load averages are printed before and after: the numbers are wall clock on shared cores.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import statistics
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+
+from ftsmc.core import batch, load_preset  # noqa: E402
+from ftsmc.core.gainmap import parse_axis, run_map  # noqa: E402
+from ftsmc.core.lockstep import simulate_lockstep  # noqa: E402
+from ftsmc.core.overrides import apply_overrides  # noqa: E402
+from ftsmc.core.simulate import pack, simulate  # noqa: E402
+
+LOOPS = (("vdp-test2", "NFNTSMC"), ("vdp-test2", "NFNTSMC-ADO"), ("arm-test2", "NFNTSMC"),
+         ("arm-test2", "NFNTSMC-ADO"))
+SIZES = (16, 64, 256)
+
+
+def svml_state() -> str:
+    """What numba says of Intel's SVML here (the vector pow/exp/sin it would use)."""
+    from llvmlite import binding as ll
+    from numba.core import config
+
+    return (f"numba USING_SVML={config.USING_SVML}, llvmlite built with SVML={ll.config.has_svml}; "
+            "pow/exp/sin are scalar libm calls in both kernels")
+
+
+def load() -> str:
+    return " ".join(f"{x:.2f}" for x in os.getloadavg())
+
+
+def items_for(preset: str, label: str, R: int, steps: int):
+    base = load_preset(preset)
+    run = [r.label for r in base.runs].index(label)
+    base = apply_overrides(base, [f"t_final={steps * base.dt!r}"])
+    rng = np.random.default_rng(R)
+    scs = [apply_overrides(base, [f"alpha2={a!r}", f"beta2={b!r}"])
+           for a, b in zip(rng.uniform(1.0, 5.0, R), rng.uniform(0.5, 5.0, R), strict=True)]
+    return [(sc, sc.runs[run], pack(sc)) for sc in scs]
+
+
+def timers(items) -> tuple[Callable[[], float], Callable[[], float]]:
+    """A and B on ``items``, each returning its µs per run-step."""
+    n = sum(sc.n_steps for sc, _, _ in items)
+
+    def a() -> float:
+        t0 = time.perf_counter()
+        simulate_lockstep(items)
+        return (time.perf_counter() - t0) / n * 1e6
+
+    def b() -> float:
+        t0 = time.perf_counter()
+        for sc, run, pk in items:
+            simulate(sc, run, pk)
+        return (time.perf_counter() - t0) / n * 1e6
+
+    return a, b
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help="3 pairs of 200k run-steps")
+    ap.add_argument("--pairs", type=int, default=5)
+    ap.add_argument("--map", action="store_true", help="also a 20x20 vdp-test1 map, lockstep and per run")
+    args = ap.parse_args(argv)
+    pairs = 3 if args.quick else args.pairs
+    work = 200_000 if args.quick else 600_000  # run-steps per measurement
+    print(f"# {svml_state()}")
+    print(f"# load averages before: {load()}")
+    print(f"{'loop':26} {'R':>4} {'lockstep us':>12} {'single us':>10} {'ratio':>6} {'range':>12}")
+    for preset, label in LOOPS:
+        for R in SIZES:
+            items = items_for(preset, label, R, max(500, work // R))
+            a, b = timers(items)
+            simulate_lockstep(items[:2])  # compile or load both kernels before timing
+            simulate(*items[0])
+            ta, tb, ratios = [], [], []
+            for k in range(pairs):
+                if k % 2 == 0:
+                    x = a()
+                    y = b()
+                else:
+                    y = b()
+                    x = a()
+                ta.append(x)
+                tb.append(y)
+                ratios.append(x / y)
+            print(f"{preset + ' ' + label:26} {R:4d} {statistics.median(ta):12.3f} {statistics.median(tb):10.3f} "
+                  f"{statistics.median(ratios):6.2f} {min(ratios):5.2f}-{max(ratios):4.2f}", flush=True)
+    if args.map:
+        sc = load_preset("vdp-test1")
+        x, y = parse_axis("alpha2=0.5:5:20"), parse_axis("beta2=0.2:6:20:log", "--y")
+        run_map(apply_overrides(sc, ["t_final=0.01"]), x, y)  # imports and compiles outside the timing
+        keep = batch.LOCKSTEP_MIN
+        times: dict[str, list[float]] = {"lockstep": [], "per run": []}
+        for k in range(pairs):
+            for mode in (("lockstep", "per run") if k % 2 == 0 else ("per run", "lockstep")):
+                batch.LOCKSTEP_MIN = keep if mode == "lockstep" else 10**9
+                t0 = time.perf_counter()
+                run_map(sc, x, y)
+                times[mode].append(time.perf_counter() - t0)
+        batch.LOCKSTEP_MIN = keep
+        ls, pr = statistics.median(times["lockstep"]), statistics.median(times["per run"])
+        print(f"vdp-test1 20x20 map, {sc.t_final:g} s per cell, 2 threads: lockstep {ls:.2f} s, per run {pr:.2f} s, "
+              f"ratio {ls / pr:.2f}")
+    print(f"# load averages after: {load()}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
