@@ -57,7 +57,7 @@ def items_for(preset: str, label: str, R: int, steps: int):
     run = [r.label for r in base.runs].index(label)
     base = apply_overrides(base, [f"t_final={steps * base.dt!r}"])
     rng = np.random.default_rng(R)
-    scs = [apply_overrides(base, [f"alpha2={a!r}", f"beta2={b!r}"])
+    scs = [apply_overrides(base, [f"alpha2={float(a)!r}", f"beta2={float(b)!r}"])
            for a, b in zip(rng.uniform(1.0, 5.0, R), rng.uniform(0.5, 5.0, R), strict=True)]
     return [(sc, sc.runs[run], pack(sc)) for sc in scs]
 

@@ -54,7 +54,8 @@ from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor
 from concurrent.futures import wait as wait_futures
 from dataclasses import dataclass, field
-from typing import Any
+from functools import partial
+from typing import Any, TypeVar
 
 import numpy as np
 
@@ -98,6 +99,7 @@ LOCKSTEP_CHUNK = 64
 POLL_S = 0.02
 
 Variant = Sequence[str] | Mapping[str, Any]
+T = TypeVar("T")
 
 
 class BatchError(ScenarioError):
@@ -374,22 +376,35 @@ def _gated(stop: threading.Event, share: Any, owner: Any) -> tuple[Callable[[], 
     return between, done
 
 
+#: The gate a unit opens around each piece of its work: ``(between, release)`` of
+#: :func:`_gated` (with a fair share), or the stop flag and nothing to release (without one).
+OpenGate = Callable[[], tuple[Callable[[], bool], Callable[[], None]]]
 #: A unit of local work: how many (variant, run) pairs it completes, and the function that
-#: simulates them, given the callback it polls between kernel chunks: it returns each pair's
-#: (variant index, position in ``runs``, outcome).
-Unit = tuple[int, Callable[[Callable[[], bool]], list[tuple[int, int, "_Outcome"]]]]
+#: simulates them, given the gate it opens around each piece (a variant, a lockstep group): it
+#: returns each pair's (variant index, position in ``runs``, outcome).
+Unit = tuple[int, Callable[[OpenGate], list[tuple[int, int, "_Outcome"]]]]
+
+
+def _gated_piece(open_gate: OpenGate, piece: Callable[[Callable[[], bool]], T]) -> T:
+    """``piece(between)`` inside one opening of the gate; the first kernel chunk waits for a slot too."""
+    between, release = open_gate()
+    try:
+        if between():
+            raise Cancelled("batch")
+        return piece(between)
+    finally:
+        release()
 
 
 def _variant_unit(items: list[tuple[int, Scenario]], runs: Sequence[int], positions: Sequence[int]) -> Unit:
     """Variants simulated one by one with the per-run kernel: the runs at ``positions`` of ``runs``."""
     chosen = [runs[p] for p in positions]
 
-    def work(cancel: Callable[[], bool]) -> list[tuple[int, int, _Outcome]]:
+    def work(open_gate: OpenGate) -> list[tuple[int, int, _Outcome]]:
         out: list[tuple[int, int, _Outcome]] = []
         for i, sc in items:
-            if cancel():
-                raise Cancelled("batch")
-            out.extend((i, p, o) for p, o in zip(positions, _evaluate(sc, chosen, cancel), strict=True))
+            outcomes = _gated_piece(open_gate, partial(_evaluate, sc, chosen))
+            out.extend((i, p, o) for p, o in zip(positions, outcomes, strict=True))
         return out
 
     return len(items) * len(positions), work
@@ -398,11 +413,9 @@ def _variant_unit(items: list[tuple[int, Scenario]], runs: Sequence[int], positi
 def _lockstep_unit(cells: list[tuple[int, int, Scenario]], runs: Sequence[int]) -> Unit:
     """(variant, run) pairs of one lockstep group (:func:`ftsmc.core.lockstep.group_key`), advanced together."""
 
-    def work(cancel: Callable[[], bool]) -> list[tuple[int, int, _Outcome]]:
-        if cancel():
-            raise Cancelled("batch")
+    def work(open_gate: OpenGate) -> list[tuple[int, int, _Outcome]]:
         items = [(sc, sc.runs[runs[p]], pack(sc)) for _, p, sc in cells]
-        res = simulate_lockstep(items, cancel)
+        res = _gated_piece(open_gate, lambda between: simulate_lockstep(items, between))
         return [(i, p, _lockstep_outcome(sc, runs[p], r)) for (i, p, sc), r in zip(cells, res, strict=True)]
 
     return len(cells), work
@@ -449,20 +462,14 @@ def _run_units(units: list[Unit], runs: Sequence[int], workers: int, progress, c
     done = [0]  # (variant, run) pairs finished
     nr = len(runs)
 
+    def no_gate() -> tuple[Callable[[], bool], Callable[[], None]]:
+        return stop.is_set, lambda: None
+
     def task(unit: Unit) -> list[tuple[int, int, _Outcome]]:
         pairs, work = unit
         if stop.is_set():
             raise Cancelled("batch")
-        if share is None:
-            out = work(stop.is_set)
-        else:
-            between, release = _gated(stop, share, owner)
-            try:
-                if between():  # the first chunk waits for a slot too
-                    raise Cancelled("batch")
-                out = work(between)
-            finally:
-                release()
+        out = work(no_gate if share is None else lambda: _gated(stop, share, owner))
         with lock:
             done[0] += pairs
         return out

@@ -11,21 +11,22 @@ The grid's variants are ordered row by row: cell (iy, ix) is variant ``iy * nx +
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .batch import BATCH_STEP_BUDGET, BatchError, BatchResult, format_value, run_batch
+from .batch import BATCH_STEP_BUDGET, BatchError, BatchResult, assignments_of, format_value, run_batch
 from .model import GAIN_NAMES, Scenario
 from .names import split_axis, split_joint
 from .names import tokens as name_tokens
 from .overrides import apply_overrides
 from .scenario import ScenarioError, over_budget, scenario_to_dict
 
-__all__ = ["MAX_AXIS_POINTS", "Axis", "MapResult", "check_axis", "current_value", "parse_axis", "run_map"]
+__all__ = ["MAX_AXIS_POINTS", "Axis", "MapResult", "check_axis", "coarse_cells", "current_value", "parse_axis", "run_map",
+           "run_map_refined"]
 
 #: Largest number of values on one axis.
 MAX_AXIS_POINTS = 200
@@ -245,6 +246,17 @@ class MapResult:
             yield {"ix": i % nx, "iy": i // nx, **row}
 
 
+def _check_map(sc: Scenario, x: Axis, y: Axis, budget: int) -> None:
+    """Two different axes, each value valid, the grid's steps within ``budget``: one-line errors."""
+    if x.name == y.name:
+        raise ScenarioError(f"--y: {y.name} is already the x axis; expected two different names")
+    steps = map_steps(sc, check_axis(sc, x, "--x"), check_axis(sc, y, "--y"))
+    if steps > budget:
+        # checked here too, before run_batch validates every cell: a huge grid fails at once
+        raise BatchError(f"the map asks for too many steps ({x.n} x {y.n} cells): {over_budget(steps, budget)}; "
+                         "fewer cells, a shorter t_final or a larger dt")
+
+
 def map_variants(x: Axis, y: Axis) -> list[dict[str, float]]:
     return [{x.name: float(vx), y.name: float(vy)} for vy in y.values for vx in x.values]
 
@@ -285,12 +297,84 @@ def run_map(sc: Scenario, x: Axis, y: Axis, *, run: int | str = 0, **batch_kwarg
            [3.349, 2.655, 2.322],
            [1.446, 1.42 , 1.398]])
     """
-    if x.name == y.name:
-        raise ScenarioError(f"--y: {y.name} is already the x axis; expected two different names")
-    steps = map_steps(sc, check_axis(sc, x, "--x"), check_axis(sc, y, "--y"))
-    budget = batch_kwargs.get("max_steps", BATCH_STEP_BUDGET)
-    if steps > budget:
-        # checked here too, before run_batch validates every cell: a huge grid fails at once
-        raise BatchError(f"the map asks for too many steps ({x.n} x {y.n} cells): {over_budget(steps, budget)}; "
-                         "fewer cells, a shorter t_final or a larger dt")
+    _check_map(sc, x, y, batch_kwargs.get("max_steps", BATCH_STEP_BUDGET))
     return MapResult(x, y, run_batch(sc, map_variants(x, y), runs=[run], **batch_kwargs))
+
+
+def coarse_cells(nx: int, ny: int) -> np.ndarray:
+    """Whether each cell (iy, ix) of an ny x nx grid is in the coarse pass: every other row and
+    column, the last ones included, so the coarse map spans the whole grid."""
+    def take(n: int) -> np.ndarray:
+        keep = np.arange(n) % 2 == 0
+        keep[-1] = True
+        return keep
+
+    return take(ny)[:, None] & take(nx)[None, :]
+
+
+def _nearest_coarse(keep: np.ndarray) -> np.ndarray:
+    """For each cell of the grid, the flat index of a coarse cell next to it (itself if coarse)."""
+    ny, nx = keep.shape
+    rows, cols = np.flatnonzero(keep.any(axis=1)), np.flatnonzero(keep.any(axis=0))
+    iy = rows[np.abs(np.arange(ny)[:, None] - rows[None, :]).argmin(axis=1)]
+    ix = cols[np.abs(np.arange(nx)[:, None] - cols[None, :]).argmin(axis=1)]
+    return (iy[:, None] * nx + ix[None, :]).ravel()
+
+
+def _merged(base: Scenario, texts: list[tuple[str, ...]], parts: Sequence[tuple[np.ndarray, BatchResult]]) -> BatchResult:
+    """One batch of the grid's variants from batches of some of them (``parts``: the variant indices of each)."""
+    first = parts[0][1]
+    n = len(texts)
+    status = np.full((n, len(first.runs)), "refused", dtype=object)
+    reason = np.full(status.shape, "", dtype=object)
+    values = np.full((n, *first.values.shape[1:]), np.nan)
+    for idx, b in parts:
+        status[idx], reason[idx], values[idx] = b.status, b.reason, b.values
+    return BatchResult(base=base, variants=tuple(texts), runs=first.runs, status=status, reason=reason, values=values,
+                       steps=sum(b.steps for _, b in parts), elapsed=sum(b.elapsed for _, b in parts),
+                       scheduler=first.scheduler, metric_names=first.metric_names, run_indices=first.run_indices)
+
+
+def run_map_refined(
+    sc: Scenario, x: Axis, y: Axis, *, run: int | str = 0, on_coarse: Callable[[MapResult], None] | None = None,
+    **batch_kwargs: Any,
+) -> MapResult:
+    """:func:`run_map` in two passes: the coarse cells (:func:`coarse_cells`, about a quarter), then the rest.
+
+    After the first pass ``on_coarse`` gets the whole grid drawn from it: each cell not yet simulated
+    shows its nearest coarse cell's values (its variant text says the cell's own gains). The result
+    is the full map, every cell's values equal to :func:`run_map`'s (each cell is simulated once, by
+    the same engine); ``progress`` counts both passes' variants as one. Keywords go to
+    :func:`~ftsmc.core.batch.run_batch` (``progress``, ``cancel``, ...).
+    """
+    _check_map(sc, x, y, batch_kwargs.get("max_steps", BATCH_STEP_BUDGET))
+    variants = map_variants(x, y)
+    texts = [assignments_of(v) for v in variants]
+    keep = coarse_cells(x.n, y.n).ravel()
+    first, rest = np.flatnonzero(keep), np.flatnonzero(~keep)
+    progress = batch_kwargs.pop("progress", None)
+    total = len(variants)
+
+    def shifted(offset: int):
+        if progress is None:
+            return None
+        return lambda done, _n: progress(offset + done, total)
+
+    coarse = run_batch(sc, [variants[i] for i in first], runs=[run], progress=shifted(0), **batch_kwargs)
+    if on_coarse is not None:
+        near = _nearest_coarse(keep.reshape(y.n, x.n))
+        where = np.full(total, -1)
+        where[first] = np.arange(first.size)
+        drawn = _merged(sc, texts, [(np.arange(total), _take(coarse, where[near]))])
+        on_coarse(MapResult(x, y, drawn))
+    if rest.size == 0:
+        return MapResult(x, y, _merged(sc, texts, [(first, coarse)]))
+    fine = run_batch(sc, [variants[i] for i in rest], runs=[run], progress=shifted(first.size), **batch_kwargs)
+    return MapResult(x, y, _merged(sc, texts, [(first, coarse), (rest, fine)]))
+
+
+def _take(b: BatchResult, idx: np.ndarray) -> BatchResult:
+    """The batch's variants at ``idx`` (repeats allowed), as a batch."""
+    return BatchResult(base=b.base, variants=tuple(b.variants[i] for i in idx), runs=b.runs, status=b.status[idx],
+                       reason=b.reason[idx], values=b.values[idx], steps=b.steps, elapsed=b.elapsed,
+                       scheduler=b.scheduler, metric_names=b.metric_names, run_indices=b.run_indices)

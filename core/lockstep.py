@@ -145,9 +145,10 @@ def run_lockstep(
 ) -> int:
     """Evaluate the ideal loop of every live run at plant steps k0 ... k0 + n_eval - 1, in place.
 
-    R runs, nc channels (dist.shape[0]); column ``c * R + r`` is channel c of run r in every
-    per-run array: ``G`` (N_GAINS, nc R), ``K`` (N_COEFFS, nc R), ``X`` (N_STATE, 2 R: the
-    circuit's channel 1 stays 0, as in the reference), ``acc`` (N_ACC, nc R), ``lim`` (N_LIM, nc R).
+    R runs (``live.shape[0]``), nc channels (dist.shape[0]); column ``c * R + r`` is channel c of
+    run r in every per-run array: ``G`` (N_GAINS, >= nc R), ``K`` (N_COEFFS, >= nc R), ``X``
+    (N_STATE, >= 2 R: the circuit's channel 1 stays 0, as in the reference), ``acc`` (N_ACC, >= nc R),
+    ``lim`` (N_LIM, >= nc R); the rows may be longer (:func:`_width`).
     The run-independent ones are the reference kernel's (:func:`~ftsmc.core.kernel.run_kernel`):
     ``flags``, the plant parameters, ``dist`` and ``des``.
 
@@ -158,7 +159,7 @@ def run_lockstep(
     false. The caller checks :func:`covers` (the kernel assumes the ideal loop: ns = 1 and none of
     the real loop's options).
     """
-    R = X.shape[1] // 2
+    R = live.shape[0]
     nc = dist.shape[0]
     use_obs = flags[FLAG_OBSERVER] != 0
     lam_diff = flags[FLAG_LAMBDA_DIFF] != 0
@@ -371,6 +372,14 @@ def group_key(sc: Scenario, run: Run, pk: Packed) -> tuple:
             pk.dist.tobytes(), pk.des.shape, pk.des.tobytes())
 
 
+def _width(columns: int) -> int:
+    """A row length of at least ``columns`` floats and an odd number of 64-byte lines: a step reads
+    one column of every row, and rows a power of two of lines apart (R = 64, 256, ...) would all
+    fall into the same few sets of the L1 cache and evict one another (R = 256 ran 2x slower)."""
+    lines = -(-columns // 8)
+    return 8 * (lines + 1 - lines % 2)
+
+
 @dataclass(frozen=True)
 class LockstepResult:
     """What the lockstep kernel gives back per run: status (OK, NONFINITE, EXPLODED), the
@@ -383,13 +392,15 @@ class LockstepResult:
 
 def simulate_lockstep(
     items: Sequence[tuple[Scenario, Run, Packed]], cancel: Callable[[], bool] | None = None,
-    chunk: int = CANCEL_CHUNK,
+    chunk: int | None = None,
 ) -> list[LockstepResult]:
     """Simulate runs that share a :func:`group_key` and are each :func:`covers`-ed, in lockstep.
 
     Each run's metrics equal those :func:`ftsmc.core.simulate.simulate` folds for it, to the bit.
     With ``cancel``, the work goes in chunks of ``chunk`` steps and raises
-    :class:`~ftsmc.core.simulate.Cancelled` as soon as ``cancel()`` is true between two.
+    :class:`~ftsmc.core.simulate.Cancelled` as soon as ``cancel()`` is true between two; the
+    default chunk takes as many run-steps as :data:`~ftsmc.core.simulate.CANCEL_CHUNK` steps of 8
+    runs, so a cancel waits about as long as in a batch of single runs on a few threads.
     """
     if not items:
         return []
@@ -400,11 +411,11 @@ def simulate_lockstep(
             raise ValueError("simulate_lockstep: the runs must share a group_key and be covered")
     R = len(items)
     nc = sc0.channels
-    G = np.empty((N_GAINS, nc * R))
-    K = np.empty((N_COEFFS, nc * R))
-    X = np.zeros((N_STATE, 2 * R))
-    acc = np.empty((N_ACC, nc * R))
-    lim = np.empty((N_LIM, nc * R))
+    G = np.zeros((N_GAINS, _width(nc * R)))
+    K = np.zeros((N_COEFFS, _width(nc * R)))
+    X = np.zeros((N_STATE, _width(2 * R)))
+    acc = np.zeros((N_ACC, _width(nc * R)))
+    lim = np.zeros((N_LIM, _width(nc * R)))
     settings = MetricSettings()
     for r, (sc, run, pk) in enumerate(items):
         cols = [c * R + r for c in range(nc)]
@@ -413,7 +424,7 @@ def simulate_lockstep(
         X[:, [r, R + r]] = initial_state(run, pk)[:N_STATE]
         acc[:, cols] = new_accumulator(nc)
         lim[:, cols] = limits(settings, sc.gains, nc, sc.t_final)
-    if np.any(lim[LIM_TAU] != lim[LIM_TAU, 0]):
+    if np.any(lim[LIM_TAU, :nc * R] != lim[LIM_TAU, 0]):
         raise ValueError("simulate_lockstep: the runs' metric settings differ")
     flags = pack_flags(sc0, run0)
     ctrl = CONTROLLER_IDS[run0.controller]
@@ -422,6 +433,8 @@ def simulate_lockstep(
     status = np.full(R, OK, dtype=np.int64)
     n_eval = sc0.n_steps + 1
     steps = np.full(R, n_eval, dtype=np.int64)
+    if chunk is None:
+        chunk = max(100, CANCEL_CHUNK * 8 // R)
     step = n_eval if cancel is None else chunk
     done = 0
     while done < n_eval and n_live > 0:

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from ftsmc.core import batch, load_preset
-from ftsmc.core.gainmap import parse_axis, run_map
+from ftsmc.core.gainmap import coarse_cells, parse_axis, run_map, run_map_refined
 from ftsmc.core.laws import LAW_NAMES
 from ftsmc.core.lockstep import covers, group_key, simulate_lockstep
 from ftsmc.core.metrics import StepMetrics
@@ -136,3 +136,23 @@ def test_a_map_with_diverged_and_uncovered_cells_equals_the_per_run_map(monkeypa
     assert fast.values.tobytes() == slow.values.tobytes()
     assert fast.status.tolist() == slow.status.tolist() and fast.reason.tolist() == slow.reason.tolist()
     assert fast.steps == slow.steps
+
+
+def test_the_refined_map_equals_the_map_and_its_coarse_pass_spans_the_grid() -> None:
+    sc = apply_overrides(load_preset("vdp-test1"), ["t_final=0.2"])
+    x, y = parse_axis("alpha2=0.5:5:5"), parse_axis("beta2=0.2:6:4", "--y")
+    seen = []
+    done = []
+    refined = run_map_refined(sc, x, y, on_coarse=seen.append, progress=lambda d, n: done.append((d, n)), workers=2)
+    whole = run_map(sc, x, y, workers=2)
+    assert refined.batch.values.tobytes() == whole.batch.values.tobytes()
+    assert refined.batch.variants == whole.batch.variants and refined.batch.steps == whole.batch.steps
+    keep = coarse_cells(5, 4)
+    assert np.flatnonzero(keep.any(axis=1)).tolist() == [0, 2, 3] and keep.sum() == 9  # the last row too
+    assert np.flatnonzero(keep.any(axis=0)).tolist() == [0, 2, 4]
+    (coarse,) = seen
+    assert coarse.shape == (4, 5) and coarse.batch.variants == whole.batch.variants
+    grid, full = coarse.grid("iae"), whole.grid("iae")
+    assert grid[keep].tobytes() == full[keep].tobytes()  # the coarse cells are already the map's
+    assert grid[1, 1] == full[0, 0] and grid[1, 3] == full[0, 2]  # the others show a coarse neighbour
+    assert done[-1] == (20, 20) and [d for d, _ in done] == sorted(d for d, _ in done)

@@ -8,6 +8,12 @@ the batch engine's cancel latency. A drawn map brings the camera to the height f
 for the browser's view); a first click on a bar names its cell, a second loads that cell's gains
 into the scenario (the sliders move) and simulates them; a sphere over the field marks the
 current gains and follows the sliders.
+
+A map is drawn twice: first from its coarse cells (every other row and column, about a quarter:
+:func:`ftsmc.core.gainmap.run_map_refined`), each other cell showing its nearest coarse neighbour,
+then refined in place with every cell its own. With *Follow the gains* on, moving a gain that is not
+one of the map's axes redraws the map of the new gains, and the stale map is cancelled (as a
+newer map always cancels the running one); moving an axis gain only moves the sphere.
 """
 
 from __future__ import annotations
@@ -30,7 +36,7 @@ from ftsmc.app.text import escape_text
 from ftsmc.core.batch import METRIC_NAMES
 from ftsmc.core.bounds import has_theorem2_bounds
 from ftsmc.core.dask import dask_client
-from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map
+from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map_refined
 from ftsmc.core.model import GAIN_NAMES
 from ftsmc.core.names import split_joint
 from ftsmc.core.scenario import ScenarioError
@@ -92,6 +98,8 @@ class ExplorePanel(JobPanel):
         self.maps_started = 0
         self.maps_done = 0
         self.maps_cancelled = 0
+        #: the gains of the newest map's scenario and its axes' names (what *Follow* compares with)
+        self._mapped: tuple[dict[str, tuple[float, ...]], tuple[str, str]] | None = None
         channels = app.model.channels
         gui.add_markdown("Map a metric over two gains of this scenario. Click a bar of the 3D height field to "
                          "name its cell, click it again to load its gains; the orange sphere marks the current gains.")
@@ -110,6 +118,9 @@ class ExplorePanel(JobPanel):
                                        hint="; ".join(f"{k}: {v}" for k, v in METRIC_LABELS.items()))
         self.cells = gui.add_slider("cells per axis", min=MIN_CELLS, max=MAX_CELLS, step=1, initial_value=DEFAULT_CELLS)
         self.draw = self._add_job_controls(gui, "Draw map", viser.Icon.MAP, "Cancel")
+        self.follow = gui.add_checkbox("Follow the gains", False,
+                                       hint="Redraw the map when a gain that is not an axis moves (the stale map is "
+                                            "cancelled).")
         self.plot = gui.add_plotly(go.Figure(), aspect=0.9)
         self.show3d = gui.add_checkbox("Height field in 3D", True)
         self.look = gui.add_button("Look at the 3D map", icon=viser.Icon.EYE)
@@ -156,8 +167,9 @@ class ExplorePanel(JobPanel):
 
     # -- the map job ------------------------------------------------------------------------
 
-    def start(self) -> None:
-        """Draw a map of the current scenario; a running one is cancelled first."""
+    def start(self, follow: bool = False) -> None:
+        """Draw a map of the current scenario; a running one is cancelled first. ``follow``: started
+        because a gain moved (the camera stays where the user has it)."""
         if self._closed:
             return
         try:
@@ -170,10 +182,32 @@ class ExplorePanel(JobPanel):
         run = labels.index(self.run.value) if self.run.value in labels else 0
         job, cancel = self._begin()
         self.maps_started += 1
+        self._mapped = ({k: tuple(v) for k, v in sc.gains.items()}, (x.name, y.name))
         self._say(f"Mapping {x.n} × {y.n} cells of {escape_text(sc.runs[run].label)}…")
-        self._launch(self._work, (job, sc, x, y, run, cancel), f"ftsmc-map-{self._app.client.client_id}")
+        self._launch(self._work, (job, sc, x, y, run, cancel, follow), f"ftsmc-map-{self._app.client.client_id}")
 
-    def _work(self, job, sc, x, y, run, cancel: threading.Event) -> None:
+    def _off_axis_moved(self) -> bool:
+        """Whether a gain that is not an axis of the newest map differs from that map's scenario."""
+        if self._mapped is None:
+            return False
+        gains, axes = self._mapped
+        on_axis: set[tuple[str, int]] = set()
+        for name in axes:
+            g, j = split_joint(name)
+            on_axis.update((g, c) for c in ([j] if j is not None else range(len(gains.get(g, ())))))
+        now = self._app.model.gains
+        return any(now[g][c] != v for g, vs in gains.items() for c, v in enumerate(vs) if (g, c) not in on_axis)
+
+    def _show(self, job: int, cancel: threading.Event, res: MapResult, look: bool) -> None:
+        """Draw ``res`` (a coarse or the refined map) unless its job was cancelled or superseded."""
+        if cancel.is_set() or not self._is_current(job):
+            return
+        self.result = res
+        self._redraw()
+        if look:
+            self.look_at_field()
+
+    def _work(self, job, sc, x, y, run, cancel: threading.Event, follow: bool = False) -> None:
         last = [0.0]
 
         def progress(done: int, total: int) -> None:
@@ -185,15 +219,19 @@ class ExplorePanel(JobPanel):
 
         # Locally each kernel chunk holds a slot of the tabs' fair share of the cores, so that a
         # map does not take them from the other tabs' slider edits.
-        res = self._outcome(job, cancel, lambda: run_map(
-            sc, x, y, run=run, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
+        def coarse(res: MapResult) -> None:
+            self._show(job, cancel, res, look=not follow)
+            if not cancel.is_set() and self._is_current(job):
+                self._say(f"Coarse map drawn; refining {x.n} × {y.n} cells…")
+
+        res = self._outcome(job, cancel, lambda: run_map_refined(
+            sc, x, y, run=run, on_coarse=coarse, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
             scheduler=shared_scheduler(), share=FAIR_SHARE, owner=self,
         ), cancelled="Map cancelled.", refused="Not drawn", counter="maps_cancelled")
         if res is None:
             return
         self.result = res
         self._redraw()
-        self.look_at_field()
         b = res.batch
         diverged = res.report()["diverged"]  # counted as ftsmc map --json counts
         self._finish(f"{x.n * y.n} cells, {b.steps:,} steps in {b.elapsed:.1f} s ({escape_text(b.scheduler)})"
@@ -232,7 +270,10 @@ class ExplorePanel(JobPanel):
         self.gains_changed()
 
     def gains_changed(self) -> None:
-        """Move the marker to the current gains (a slider moved, a cell was loaded)."""
+        """Move the marker to the current gains (a slider moved, a cell was loaded); with *Follow*
+        on, a moved gain that is not an axis redraws the map (cancelling the stale one)."""
+        if self.follow.value and not self._closed and self._off_axis_moved():
+            self.start(follow=True)
         res = self.result
         if res is None or self._closed:
             return
@@ -306,6 +347,7 @@ class ExplorePanel(JobPanel):
         if self.result is not None:
             self.look_at_plant()
         self.result = None
+        self._mapped = None
         self.field.set_visible(False)
         self.plot.figure = go.Figure()
         self._reset_ranges()
