@@ -10,7 +10,8 @@ R variants of the preset's gains (alpha2, beta2 drawn at random, fixed seed) are
 
 on one thread, alternately (A B, B A, ...) so that both see the same machine; the ratio A / B of
 each pair is reported (median and range), with the µs per run-step of both. ``--map`` also times a
-20x20 gain map of vdp-test1 end to end (``run_map`` with and without the lockstep path). The
+20x20 gain map of vdp-test1 end to end (``run_map`` with and without the lockstep path) and the
+Explore tab's two passes (``run_map_refined``: when the coarse map is ready, when the whole). The
 machine's load averages are printed before and after: the numbers are wall clock on shared cores.
 """
 
@@ -29,7 +30,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ftsmc.core import batch, load_preset  # noqa: E402
-from ftsmc.core.gainmap import parse_axis, run_map  # noqa: E402
+from ftsmc.core.gainmap import parse_axis, run_map, run_map_refined  # noqa: E402
 from ftsmc.core.lockstep import simulate_lockstep  # noqa: E402
 from ftsmc.core.overrides import apply_overrides  # noqa: E402
 from ftsmc.core.simulate import pack, simulate  # noqa: E402
@@ -80,6 +81,14 @@ def timers(items) -> tuple[Callable[[], float], Callable[[], float]]:
     return a, b
 
 
+def two_passes(sc, x, y) -> tuple[float, float]:
+    """Seconds until the coarse map is ready and until the refined one is."""
+    t0 = time.perf_counter()
+    first: list[float] = []
+    run_map_refined(sc, x, y, on_coarse=lambda _res: first.append(time.perf_counter() - t0))
+    return first[0], time.perf_counter() - t0
+
+
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="3 pairs of 200k run-steps")
@@ -126,6 +135,11 @@ def main(argv: list[str] | None = None) -> int:
         ls, pr = statistics.median(times["lockstep"]), statistics.median(times["per run"])
         print(f"vdp-test1 20x20 map, {sc.t_final:g} s per cell, 2 threads: lockstep {ls:.2f} s, per run {pr:.2f} s, "
               f"ratio {ls / pr:.2f}")
+        # The Explore tab's drawing: the coarse pass (drawn in full), then the refined map.
+        for _ in range(pairs):
+            coarse, whole = two_passes(sc, x, y)
+            print(f"vdp-test1 20x20 in two passes: coarse map after {coarse:.2f} s, refined after {whole:.2f} s "
+                  f"(load {load()})", flush=True)
     print(f"# load averages after: {load()}")
     return 0
 

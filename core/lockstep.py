@@ -375,7 +375,8 @@ def group_key(sc: Scenario, run: Run, pk: Packed) -> tuple:
 def _width(columns: int) -> int:
     """A row length of at least ``columns`` floats and an odd number of 64-byte lines: a step reads
     one column of every row, and rows a power of two of lines apart (R = 64, 256, ...) would all
-    fall into the same few sets of the L1 cache and evict one another (R = 256 ran 2x slower)."""
+    fall into the same few sets of the L1 cache and evict one another (R = 256, vdp-test2's
+    NFNTSMC-ADO, six alternating pairs at load 5-6: 0.75 µs per run-step unpadded, 0.63 padded)."""
     lines = -(-columns // 8)
     return 8 * (lines + 1 - lines % 2)
 

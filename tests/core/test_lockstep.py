@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import fields, replace
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -156,3 +158,13 @@ def test_the_refined_map_equals_the_map_and_its_coarse_pass_spans_the_grid() -> 
     assert grid[keep].tobytes() == full[keep].tobytes()  # the coarse cells are already the map's
     assert grid[1, 1] == full[0, 0] and grid[1, 3] == full[0, 2]  # the others show a coarse neighbour
     assert done[-1] == (20, 20) and [d for d, _ in done] == sorted(d for d, _ in done)
+
+
+def test_the_cache_is_keyed_on_every_inlined_source() -> None:
+    from ftsmc.core import controllers, functions, kernel, laws, layout, lockstep, metrics, observer, plants
+    from ftsmc.core.jitcache import source_stamp
+
+    digest = hashlib.sha256()
+    for module in (lockstep, controllers, functions, kernel, laws, layout, metrics, observer, plants):
+        digest.update(Path(module.__file__).read_bytes())
+    assert source_stamp(lockstep.run_lockstep) == ("sources", digest.hexdigest())
