@@ -1,18 +1,21 @@
-"""The lockstep batch kernel against the single-run kernel: µs per run-step, as A/B pairs.
+"""The lockstep batch kernel against the single-run kernel: µs per run-step, as alternating pairs.
 
 Run ``python bench/lockstep.py`` (``--quick``: fewer pairs and steps). For each loop (the
 circuit's and the arm's NFNTSMC without and with the observer) and each batch size R (16, 64, 256),
 R variants of the preset's gains (alpha2, beta2 drawn at random, fixed seed) are simulated
 
 - A: all R together by :func:`ftsmc.core.lockstep.simulate_lockstep`;
-- B: one after another by :func:`ftsmc.core.simulate.simulate` (the single-run kernel, as a map
-  ran them before);
+- B: one after another by the single-run kernel alone (:func:`ftsmc.core.simulate.step_kernel`,
+  every step folded into the metrics as a map needs, one trace row: the kernel's own µs/step);
+- C: one after another by :func:`ftsmc.core.simulate.simulate` (what a map ran per cell before:
+  the kernel plus each run's trace and fixed costs);
 
-on one thread, alternately (A B, B A, ...) so that both see the same machine; the ratio A / B of
-each pair is reported (median and range), with the µs per run-step of both. ``--map`` also times a
-20x20 gain map of vdp-test1 end to end (``run_map`` with and without the lockstep path) and the
-Explore tab's two passes (``run_map_refined``: when the coarse map is ready, when the whole). The
-machine's load averages are printed before and after: the numbers are wall clock on shared cores.
+on one thread, in alternating order (A B C, C B A, ...) so that all see the same machine; the
+ratios A / B (the kernel's, the headline) and A / C of each round are reported (median and range),
+in process CPU time per run-step (the machine is shared: wall time counts other engineers' work).
+``--map`` also times a 20x20 gain map of vdp-test1 end to end in wall time (``run_map`` with and
+without the lockstep path) and the Explore tab's two passes (``run_map_refined``: when the coarse
+map is ready, when the whole). The load averages are printed before and after.
 """
 
 from __future__ import annotations
@@ -31,9 +34,11 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from ftsmc.core import batch, load_preset  # noqa: E402
 from ftsmc.core.gainmap import parse_axis, run_map, run_map_refined  # noqa: E402
+from ftsmc.core.layout import CONTROLLER_IDS, N_SIGNALS  # noqa: E402
 from ftsmc.core.lockstep import simulate_lockstep  # noqa: E402
+from ftsmc.core.metrics import MetricSettings, limits, new_accumulator  # noqa: E402
 from ftsmc.core.overrides import apply_overrides  # noqa: E402
-from ftsmc.core.simulate import pack, simulate  # noqa: E402
+from ftsmc.core.simulate import initial_state, pack, pack_flags, simulate, step_kernel  # noqa: E402
 
 LOOPS = (("vdp-test2", "NFNTSMC"), ("vdp-test2", "NFNTSMC-ADO"), ("arm-test2", "NFNTSMC"),
          ("arm-test2", "NFNTSMC-ADO"))
@@ -63,22 +68,29 @@ def items_for(preset: str, label: str, R: int, steps: int):
     return [(sc, sc.runs[run], pack(sc)) for sc in scs]
 
 
-def timers(items) -> tuple[Callable[[], float], Callable[[], float]]:
-    """A and B on ``items``, each returning its µs per run-step."""
+def bare_kernel(sc, run, pk) -> None:
+    """One run through the single-run kernel as a map needs it: every step folded, one trace row."""
+    nc = sc.channels
+    acc, lim = new_accumulator(nc), limits(MetricSettings(), sc.gains, nc, sc.t_final)
+    out, tout = np.zeros((N_SIGNALS, 2, nc)), np.zeros(2)
+    step_kernel(pk, CONTROLLER_IDS[run.controller], pack_flags(sc, run), initial_state(run, pk), 0, sc.dt,
+                sc.n_steps + 1, False, 2 * sc.n_steps + 2, pk.noise, out, tout, 0, acc, lim)
+
+
+def timers(items) -> dict[str, Callable[[], float]]:
+    """A, B and C on ``items``, each returning its CPU µs per run-step."""
     n = sum(sc.n_steps for sc, _, _ in items)
 
-    def a() -> float:
-        t0 = time.perf_counter()
-        simulate_lockstep(items)
-        return (time.perf_counter() - t0) / n * 1e6
+    def timed(work: Callable[[], object]) -> Callable[[], float]:
+        def run() -> float:
+            t0 = time.process_time()
+            work()
+            return (time.process_time() - t0) / n * 1e6
+        return run
 
-    def b() -> float:
-        t0 = time.perf_counter()
-        for sc, run, pk in items:
-            simulate(sc, run, pk)
-        return (time.perf_counter() - t0) / n * 1e6
-
-    return a, b
+    return {"A": timed(lambda: simulate_lockstep(items)),
+            "B": timed(lambda: [bare_kernel(*it) for it in items]),
+            "C": timed(lambda: [simulate(*it) for it in items])}
 
 
 def two_passes(sc, x, y) -> tuple[float, float]:
@@ -91,7 +103,7 @@ def two_passes(sc, x, y) -> tuple[float, float]:
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="3 pairs of 200k run-steps")
+    ap.add_argument("--quick", action="store_true", help="3 rounds of >= 200k run-steps")
     ap.add_argument("--pairs", type=int, default=5)
     ap.add_argument("--map", action="store_true", help="also a 20x20 vdp-test1 map, lockstep and per run")
     args = ap.parse_args(argv)
@@ -99,26 +111,23 @@ def main(argv: list[str] | None = None) -> int:
     work = 200_000 if args.quick else 600_000  # run-steps per measurement
     print(f"# {svml_state()}")
     print(f"# load averages before: {load()}")
-    print(f"{'loop':26} {'R':>4} {'lockstep us':>12} {'single us':>10} {'ratio':>6} {'range':>12}")
+    print(f"{'loop':26} {'R':>4} {'A lockstep':>10} {'B kernel':>9} {'C simulate':>10} {'A/B':>5} {'range':>10} "
+          f"{'A/C':>5}   (CPU µs per run-step)")
     for preset, label in LOOPS:
         for R in SIZES:
-            items = items_for(preset, label, R, max(500, work // R))
-            a, b = timers(items)
-            simulate_lockstep(items[:2])  # compile or load both kernels before timing
+            items = items_for(preset, label, R, max(2000 if args.quick else 5000, work // R))
+            modes = timers(items)
+            simulate_lockstep(items[:2])  # compile or load every kernel before timing
             simulate(*items[0])
-            ta, tb, ratios = [], [], []
+            got: dict[str, list[float]] = {k: [] for k in modes}
             for k in range(pairs):
-                if k % 2 == 0:
-                    x = a()
-                    y = b()
-                else:
-                    y = b()
-                    x = a()
-                ta.append(x)
-                tb.append(y)
-                ratios.append(x / y)
-            print(f"{preset + ' ' + label:26} {R:4d} {statistics.median(ta):12.3f} {statistics.median(tb):10.3f} "
-                  f"{statistics.median(ratios):6.2f} {min(ratios):5.2f}-{max(ratios):4.2f}", flush=True)
+                for m in ("ABC" if k % 2 == 0 else "CBA"):
+                    got[m].append(modes[m]())
+            ab = [a / b for a, b in zip(got["A"], got["B"], strict=True)]
+            ac = [a / c for a, c in zip(got["A"], got["C"], strict=True)]
+            med = {m: statistics.median(v) for m, v in got.items()}
+            print(f"{preset + ' ' + label:26} {R:4d} {med['A']:10.3f} {med['B']:9.3f} {med['C']:10.3f} "
+                  f"{statistics.median(ab):5.2f} {min(ab):4.2f}-{max(ab):4.2f} {statistics.median(ac):5.2f}", flush=True)
     if args.map:
         sc = load_preset("vdp-test1")
         x, y = parse_axis("alpha2=0.5:5:20"), parse_axis("beta2=0.2:6:20:log", "--y")
