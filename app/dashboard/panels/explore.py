@@ -198,14 +198,15 @@ class ExplorePanel(JobPanel):
         now = self._app.model.gains
         return any(now[g][c] != v for g, vs in gains.items() for c, v in enumerate(vs) if (g, c) not in on_axis)
 
-    def _show(self, job: int, cancel: threading.Event, res: MapResult, look: bool) -> None:
+    def _show(self, job: int, cancel: threading.Event, res: MapResult, look: bool) -> bool:
         """Draw ``res`` (a coarse or the refined map) unless its job was cancelled or superseded."""
         if cancel.is_set() or not self._is_current(job):
-            return
+            return False
         self.result = res
         self._redraw()
         if look:
             self.look_at_field()
+        return True
 
     def _work(self, job, sc, x, y, run, cancel: threading.Event, follow: bool = False) -> None:
         last = [0.0]
@@ -228,10 +229,8 @@ class ExplorePanel(JobPanel):
             sc, x, y, run=run, on_coarse=coarse, progress=progress, cancel=cancel.is_set, max_steps=MAP_STEPS,
             scheduler=shared_scheduler(), share=FAIR_SHARE, owner=self,
         ), cancelled="Map cancelled.", refused="Not drawn", counter="maps_cancelled")
-        if res is None:
+        if res is None or not self._show(job, cancel, res, look=not follow):
             return
-        self.result = res
-        self._redraw()
         b = res.batch
         diverged = res.report()["diverged"]  # counted as ftsmc map --json counts
         self._finish(f"{x.n * y.n} cells, {b.steps:,} steps in {b.elapsed:.1f} s ({escape_text(b.scheduler)})"
