@@ -13,7 +13,10 @@ validator's message and is never simulated.
 bit) and scores each trace with :func:`ftsmc.core.metrics.all_metrics` plus the Theorem 2 bounds
 (42), (45), (47) of that variant's gains. The work goes in chunks of variants:
 
-* locally, on a thread pool (the numba kernel releases the GIL, so every core is used);
+* locally, on a thread pool (the numba kernel releases the GIL, so every core is used); the
+  (variant, run) pairs the lockstep kernel covers (:mod:`ftsmc.core.lockstep`: the ideal loop),
+  at least :data:`LOCKSTEP_MIN` of them sharing everything but gains and x0, are advanced together
+  by it (the same numbers to the bit), every other pair run by run;
 * with ``scheduler=ADDRESS`` (or a ``distributed.Client``), as Dask tasks of many variants each
   on an existing Dask distributed cluster (:mod:`ftsmc.core.dask`); the kernel is compiled once
   per worker (numba's on-disk cache, warmed by a worker plugin). Results come back in the
