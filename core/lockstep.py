@@ -107,6 +107,7 @@ from .layout import (
 )
 from .metrics import MetricSettings, StepMetrics, filter_alpha, limits, limits_of, new_accumulator
 from .model import Run, Scenario
+from .plant_types import plant_type
 from .plants import arm_bias, arm_mass, param_tuple, solve2, vdp_drift
 from .simulate import CANCEL_CHUNK, Cancelled, Packed, initial_state, pack_flags
 
@@ -359,8 +360,11 @@ key_cache_on_sources(run_lockstep, sys.modules[__name__], controllers, functions
 
 
 def covers(sc: Scenario, run: Run) -> bool:
-    """Whether the lockstep kernel simulates ``run`` of ``sc``: the ideal loop (ns = 1 and none of the
+    """Whether the lockstep kernel simulates ``run`` of ``sc``: a built-in plant (it has no plug-in
+    plant's branch: core/kernel.py's ``kernel_for``) and the ideal loop (ns = 1 and none of the
     real loop's options: actuator, sensor, delay, noise, the observer fed the command)."""
+    if not plant_type(sc.plant.kind).builtin:
+        return False
     flags = pack_flags(sc, run)
     return bool(flags[FLAG_NS] == 1 and not any(flags[f] for f in _REAL_LOOP_FLAGS))
 

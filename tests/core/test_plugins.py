@@ -80,6 +80,20 @@ def test_a_plug_in_map_is_the_built_in_map(plugins):
         np.testing.assert_allclose(b.grid(metric), a.grid(metric), rtol=0, atol=1e-12, equal_nan=True)
 
 
+def test_a_plug_in_map_is_its_cells_simulated_one_by_one(plugins):
+    """A map of 9 cells (enough for the batch's lockstep groups, which cover built-in plants only)."""
+    from ftsmc.core.metrics import all_metrics
+
+    sc = ftsmc.load(str(PENDULUM.with_suffix(".json")), t_final=0.5)
+    x, y = ftsmc.parse_axis("alpha2=1:4:3"), ftsmc.parse_axis("beta2=0.5:5:3", "--y")
+    m = ftsmc.run_map(sc, x, y, workers=1)
+    for iy, b2 in enumerate(y.values):
+        for ix, a2 in enumerate(x.values):
+            cell = ftsmc.override(sc, alpha2=float(a2), beta2=float(b2))
+            tr = ftsmc.simulate(cell, cell.runs[0])
+            assert m.grid("iae")[iy, ix] == all_metrics(tr)["iae"][0]
+
+
 def test_the_pendulum_obeys_its_equation_of_motion(plugins):
     """Finite differences of the recorded q' against f + B (u + d) at the held u (trapezoid over each step)."""
     sc = ftsmc.load(str(PENDULUM.with_suffix(".json")), "options.max_samples=10000", t_final=0.3)
