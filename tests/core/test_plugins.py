@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -200,3 +201,28 @@ def test_plug_in_parameters_validate_against_their_declared_range(plugins):
     t = plant_types.plant_type("pendulum")
     assert dataclasses.asdict(t.defaults()) == {"m": 1.0, "l": 0.5, "b": 0.1, "g": 9.81}
     assert "pendulum" in str(ftsmc.schema())
+
+
+def test_an_installed_package_registers_through_the_entry_point_group(tmp_path, monkeypatch):
+    from ftsmc.core import plugins
+
+    (tmp_path / "spring_plugin.py").write_text(
+        "from numba import njit\nimport ftsmc\n\n"
+        "@njit\ndef drift(q, dq, p):\n    return (-p[0] * q[0],)\n\n"
+        "@njit\ndef input_gain(q, p):\n    return (1.0,)\n\n"
+        "ftsmc.register_plant('ep_spring', channels=1, drift=drift, input_gain=input_gain, "
+        "params=[ftsmc.Param('k', 4.0)])\n")
+    dist = tmp_path / "spring_plugin-1.0.dist-info"
+    dist.mkdir()
+    (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: spring-plugin\nVersion: 1.0\n")
+    (dist / "entry_points.txt").write_text("[ftsmc.plugins]\nspring = spring_plugin\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setattr(plugins, "_ENTRY_POINTS_DONE", [])
+    try:
+        assert plugins.load_entry_points() == ("ep_spring",)
+        assert plant_types.plant_type("ep_spring").channels == 1
+        assert plugins.load_entry_points() == ()  # once per process
+    finally:
+        if "ep_spring" in plant_types.PLANTS:
+            plant_types.unregister_plant("ep_spring")
+        sys.modules.pop("spring_plugin", None)
