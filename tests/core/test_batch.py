@@ -89,6 +89,7 @@ def test_bad_batches_fail_before_anything_runs() -> None:
         run_batch(_short("vdp-test1", 0.1), [["dt=1e-6"]], max_steps=50_000)
 
 
+@pytest.mark.serial  # a cancel timed to 1 s
 def test_cancel_stops_a_batch_promptly() -> None:
     sc = load_preset("arm-test1")  # 3 x 50 001 steps per variant: about 40 s for the 200 variants
     variants = [[f"alpha2={1 + i / 100}"] for i in range(200)]
@@ -127,9 +128,13 @@ def test_dask_equals_threads_bit_for_bit(dask_cluster) -> None:
     np.testing.assert_array_equal(again.values[:, 0], local.values[:2, 0])
 
 
+@pytest.mark.serial  # timed to 1.5 s
 def test_dask_cancel_returns_promptly(dask_cluster) -> None:
     sc = load_preset("arm-test1")
     variants = [[f"alpha2={1 + i / 100}"] for i in range(40)]
+    # The timing is of the cancel, not of a cluster's first batch (its workers import the kernel
+    # then): the module's earlier tests used to warm it, which this test no longer runs after.
+    run_batch(_short("arm-test1", 0.1), variants[:2], scheduler=dask_cluster, chunk=1)
     t0 = time.perf_counter()
     with pytest.raises(Cancelled):
         run_batch(sc, variants, scheduler=dask_cluster, chunk=10, cancel=lambda: time.perf_counter() - t0 > 0.5)

@@ -209,11 +209,16 @@ def test_export_of_the_last_seconds_parses_back(tmp_path) -> None:
 # -- the pacing thread ----------------------------------------------------------------------------
 
 
+@pytest.mark.serial  # paced by the wall clock, with a 5x real-time headroom asserted
 def test_thread_keeps_pace_with_the_wall_clock_and_stops() -> None:
     frames = []
-    eng = LiveEngine(load_preset("arm-test2"), frames.append, tick_hz=30)
+    sc = load_preset("arm-test2")
+    LiveEngine(sc, lambda f: None, tick_hz=30).close()  # a process's first engine loads the kernel (~0.5 s)
+    # The clock starts before the engine: its thread anchors simulated time at its first tick,
+    # which may come before the constructor returns (a clock started after it saw t ahead by ms).
+    t0 = time.perf_counter()
+    eng = LiveEngine(sc, frames.append, tick_hz=30)
     try:
-        t0 = time.perf_counter()
         time.sleep(1.5)
         f = eng.last_frame
         wall = time.perf_counter() - t0
