@@ -15,7 +15,8 @@ from tests.browser.test_browser_explore import _pixel
 from tests.support.chromium import open_dashboard, shot
 from tests.support.dash_tabs import served, wait_until
 
-pytestmark = [pytest.mark.browser, pytest.mark.timeout(400)]
+# serial: the heatmap's delay after the map's end is timed (under 1 s)
+pytestmark = [pytest.mark.browser, pytest.mark.serial, pytest.mark.timeout(400)]
 
 #: The 3D view: the canvas's part between the controls and the plots panel (both overlay it).
 VIEW_JS = """() => {

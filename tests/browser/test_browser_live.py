@@ -21,7 +21,9 @@ from ftsmc.app.dashboard.tour.steps import STEPS
 from tests.support.chromium import shot
 from tests.support.dash_tabs import served
 
-pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
+# serial: the live run is paced by the wall clock; beside another test it fell behind (the kick's
+# transient was missed)
+pytestmark = [pytest.mark.browser, pytest.mark.serial, pytest.mark.timeout(180)]
 
 # Data of one uPlot chart in the page, by element uuid (viser's e2e testpoint registry).
 UPLOT_JS = """(uuid) => {

@@ -15,7 +15,8 @@ from ftsmc.app.dashboard import server
 from ftsmc.app.dashboard.runtime.kernel_gate import KERNEL
 from tests.support.chromium import REVISION_JS, shot
 
-pytestmark = [pytest.mark.browser, pytest.mark.timeout(180)]
+# serial: a start-up, timed against the kernel's warm-up
+pytestmark = [pytest.mark.browser, pytest.mark.serial, pytest.mark.timeout(180)]
 
 
 def test_the_page_reads_before_the_kernel_and_plots_once_it_is_ready(browser) -> None:

@@ -113,6 +113,7 @@ def _folder_case(tmp_path: Path, preset: Path, command: str) -> tuple[list[str],
     return ["tune", "SRC", "--pareto", "settling_time,max_abs_u", "--budget", "20", "--out", "d"], "front0.json"
 
 
+@pytest.mark.serial  # "before the work" is timed (under 20 s)
 @pytest.mark.parametrize("command", ["sweep", "map", "dt-study", "pareto"])
 def test_folder_commands_refuse_an_input_among_their_outputs_before_the_work(tmp_path, preset, monkeypatch,
                                                                              command) -> None:

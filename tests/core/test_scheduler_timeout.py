@@ -29,6 +29,8 @@ distributed = pytest.importorskip("distributed")
 #: that gives up, the CLI's own work on a loaded 2-core machine).
 T = 1.0
 SLACK = 6.0
+# serial: every wait here is timed against T + SLACK
+pytestmark = pytest.mark.serial
 
 
 def _within(seconds: float, fn: Callable[[], Any]) -> Any:

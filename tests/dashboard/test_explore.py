@@ -97,6 +97,7 @@ def test_a_map_is_drawn_and_a_cell_loads_its_gains(dash) -> None:
         assert ex.field.marker.position[0] == pytest.approx(ex.field.field.centres[3][0])
 
 
+@pytest.mark.serial  # the stop is timed (under 2 s)
 def test_cancel_stops_a_running_map(dash) -> None:
     with tab(dash) as (client, app):
         ex = app.explore

@@ -54,6 +54,7 @@ def _scenario(runs: int, t_final: float, dt: float):
     return replace(sc, runs=many, t_final=t_final, dt=dt, options=replace(sc.options, max_samples=500))
 
 
+@pytest.mark.serial  # counts the heavy tab's runs while the light one waits: the cores' share is the subject
 def test_a_short_request_is_answered_while_another_tab_runs_a_heavy_one() -> None:
     heavy = _scenario(16, 10.0, 1e-5)  # 16 runs of 1e6 steps: about 20 s of kernel time
     light = _scenario(2, 0.1, 1e-5)  # 2 runs of 1e4 steps

@@ -36,7 +36,8 @@ from ftsmc.core import load_preset, simulate_all
 from tests.support.chromium import ARTIFACTS
 from tests.support.viser_client import ViserClient
 
-pytestmark = [pytest.mark.load, pytest.mark.timeout(300)]
+# serial: the storm measures latency, CPU and memory; another test beside it would be in the numbers
+pytestmark = [pytest.mark.load, pytest.mark.serial, pytest.mark.timeout(300)]
 
 ROOT = Path(__file__).resolve().parents[2]
 PRESET = "vdp-test1"

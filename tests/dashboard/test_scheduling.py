@@ -5,6 +5,8 @@ from __future__ import annotations
 import threading
 import time
 
+import pytest
+
 from ftsmc.app.dashboard.runtime.scheduling import Scheduling
 
 
@@ -21,6 +23,7 @@ def test_drawing_waits_for_a_build_in_progress() -> None:
     assert drawn_at and drawn_at[0] >= built
 
 
+@pytest.mark.serial  # the hold-back is timed (0.15-2 s)
 def test_a_slow_build_holds_drawing_back_for_max_wait_only() -> None:
     sched = Scheduling(max_wait=0.2)
     drawn_at: list[float] = []

@@ -117,6 +117,7 @@ def _free_port() -> int:
         return s.getsockname()[1]
 
 
+@pytest.mark.serial  # a start-up, timed
 def test_a_cached_start_prints_no_compile_claim_and_the_real_time(kernel_cache: dict[str, str]) -> None:
     port = _free_port()
     proc = subprocess.Popen([sys.executable, "-m", "ftsmc", "serve", "--port", str(port)], env=kernel_cache,

@@ -37,6 +37,7 @@ def compiled() -> None:
     ftsmc.run("arm-test1", t_final=0.01)
 
 
+@pytest.mark.serial  # each module's examples are timed against BUDGET_S
 @pytest.mark.timeout(300)
 @pytest.mark.parametrize("name", ["ftsmc.core", *CORE_MODULES])
 def test_core_docstring_examples_run(name: str, compiled: None) -> None:

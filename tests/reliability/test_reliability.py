@@ -783,6 +783,7 @@ def test_a_cancelled_run_holds_no_buffers_while_its_exception_lives() -> None:
 # Found here: slider callbacks queued without bound, and ran on after their tab had gone
 
 
+@pytest.mark.serial  # the burst is timed to 1 s
 def test_a_slider_burst_collapses_to_the_newest_value_without_queueing() -> None:
     """A slider message only stores its value; one task per panel applies the newest value per
     slider. (Each message used to run a whole edit on viser's shared pool: a tab sending faster

@@ -127,6 +127,7 @@ def connect_ready(port: int) -> ViserClient:
     return c
 
 
+@pytest.mark.serial  # a fresh client's GUI is timed (under 2 s)
 def test_two_clients_own_state_shared_sync_disconnect_and_fresh_client(lab: LabServer, no_tracebacks) -> None:
     a = connect_ready(lab.port)
     b = connect_ready(lab.port)
