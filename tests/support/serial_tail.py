@@ -106,9 +106,14 @@ class SerialTailScheduling(LoadScopeScheduling):
     def _reschedule(self, node) -> None:
         if node.shutting_down or node not in self.registered_collections:
             return
+        # A worker runs a test once it knows the next one (pytest's nextitem for teardown): with
+        # fewer than two pending it would sit on the last. Two and no more: the units left stay
+        # free for whichever worker frees up first.
+        while self.workqueue and self._pending_of(self.assigned_work[node]) < 2:
+            self._assign_work_unit(node)
         if self.workqueue:
-            super()._reschedule(node)
-        elif self.tail:
+            return
+        if self.tail:
             self._start_tail(node)
         else:
             node.shutdown()
@@ -120,7 +125,7 @@ class SerialTailScheduling(LoadScopeScheduling):
         if self.tail_node is None:
             self.tail_node = node
         for other in self.nodes:
-            if other is not self.tail_node:
+            if other is not self.tail_node and not other.shutting_down:
                 other.shutdown()
         if len(self.assigned_work) == 1 and self._pending_of(self.assigned_work[self.tail_node]) <= 1:
             self.workqueue[SERIAL] = self.tail
