@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -357,6 +358,20 @@ def run_lockstep(
 
 key_cache_on_sources(run_lockstep, sys.modules[__name__], controllers, functions, kernel, laws, layout, metrics,
                      observer, plants)
+
+
+def warm_lockstep() -> float:
+    """Compile (or load from numba's cache) the lockstep kernel on a short run of the first warm
+    preset (core/dask.py's :data:`~ftsmc.core.dask.WARM_PRESETS`): one signature serves every plant
+    and law. Returns the seconds spent."""
+    from .dask import warm_scenarios  # noqa: PLC0415 - the one list of warm-up scenarios
+    from .simulate import pack  # noqa: PLC0415
+
+    t0 = time.perf_counter()
+    sc = warm_scenarios()[0]
+    run = next(r for r in sc.runs if covers(sc, r))
+    simulate_lockstep([(sc, run, pack(sc))] * 2)
+    return time.perf_counter() - t0
 
 
 def covers(sc: Scenario, run: Run) -> bool:

@@ -31,6 +31,7 @@ from ftsmc.app.views.plotly_json import FigureJSON
 from ftsmc.core.dask import warm_kernel, warm_scenarios
 from ftsmc.core.jitcache import cache_holds, last_compile_seconds, record_compile_seconds
 from ftsmc.core.kernel import kernel_for, run_kernel
+from ftsmc.core.lockstep import run_lockstep, warm_lockstep
 from ftsmc.core.model import Scenario
 from ftsmc.core.plant_types import PLANTS
 from ftsmc.core.plugins import loaded_plugins
@@ -126,6 +127,21 @@ def compile_in_child() -> bool:
     except (OSError, subprocess.TimeoutExpired):
         return False
     return done.returncode == 0 and kernel_cached() is True
+
+
+def warm_lockstep_behind() -> None:
+    """After the gate opened: the lockstep kernel of the maps (core/lockstep.py), compiled in a child
+    when numba's cache lacks it (a compile in this process would hold the GIL the tabs need), then
+    loaded here, so that the first Explore map does not wait for it."""
+    if cache_holds(run_lockstep) is False:
+        code = "from ftsmc.core.lockstep import warm_lockstep; warm_lockstep()"
+        try:
+            subprocess.run([sys.executable, "-c", code], env=os.environ.copy(), stdin=subprocess.DEVNULL,
+                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=CHILD_COMPILE_TIMEOUT,
+                           check=False)
+        except (OSError, subprocess.TimeoutExpired):
+            pass  # then the line below compiles here, or the first map does
+    warm_lockstep()
 
 
 def prepare_kernel(cached: bool | None) -> float:
@@ -285,7 +301,8 @@ def start(host: str = "127.0.0.1", port: int = 8080, preset: str | Scenario | No
         say(warm_up_message(cached, seconds))
         try:
             warm_figures()
-        except Exception:  # noqa: BLE001 - only a head start for the first plots; a tab builds its own
+            warm_lockstep_behind()
+        except Exception:  # noqa: BLE001 - only a head start for the first plots and maps; a tab builds its own
             pass
 
     thread = threading.Thread(target=background, name="ftsmc-prepare", daemon=True)
