@@ -14,7 +14,14 @@ import plotly.graph_objects as go
 
 from ftsmc.app.text import escape_text
 from ftsmc.app.views.sampling import stride_indices, surface_x2
-from ftsmc.app.views.style import BOUND_COLOUR, PLOT_POINTS, REGION_COLOURS, REGION_LINE_COLOURS, run_colour
+from ftsmc.app.views.style import (
+    BOUND_COLOUR,
+    PLOT_POINTS,
+    REGION_COLOURS,
+    REGION_LINE_COLOURS,
+    RUN_COLOURS,
+    run_colour,
+)
 from ftsmc.core import laws
 from ftsmc.core.functions import omega0, omega0_coeffs, omega1, omega_coeffs
 from ftsmc.core.laws import Law, law
@@ -26,6 +33,8 @@ from ftsmc.core.trace import Trace
 _MARGIN = {"l": 55, "r": 12, "t": 40, "b": 45}
 #: Dash of each grey surface, by its place among the drawn ones (:func:`rival_laws`).
 _DASHES = ("dash", "dot", "dashdot", "longdash", "longdashdot")
+_RIVAL_COLOURS = RUN_COLOURS[-4:]
+_RIVAL_MARKERS = ("circle-open", "square-open", "diamond-open", "triangle-up-open")
 
 
 def regions_law() -> str:
@@ -149,9 +158,13 @@ def _rival_surfaces(sc: Scenario, channel: int, x: np.ndarray) -> list[dict]:
     # the laws of one family share one drawn surface (the linear one): a run shows its family's
     used = {r.name for r in rivals for run in sc.runs
             if run.controller == r.name or (r.surface_family == "linear" and law(run.controller).surface_family == "linear")}
+    # each its own colour (the palette's last, Tol's muted ones, which a run takes only from the ninth
+    # on), dash and open marker: two surfaces shown together never differ by dash alone
     return [
-        line_trace(x, surface_x2(sc, r.name, x, channel), _surface_name(r, sc), "#777", 1.5,
-                   line={"dash": _DASHES[i % len(_DASHES)]}, hoverinfo="skip")
+        line_trace(x, surface_x2(sc, r.name, x, channel), _surface_name(r, sc), _RIVAL_COLOURS[i % len(_RIVAL_COLOURS)],
+                   1.5, line={"dash": _DASHES[i % len(_DASHES)]}, hoverinfo="skip", mode="lines+markers",
+                   marker={"symbol": _RIVAL_MARKERS[i % len(_RIVAL_MARKERS)], "size": 7, "maxdisplayed": 14,
+                           "color": _RIVAL_COLOURS[i % len(_RIVAL_COLOURS)]})
         for i, r in enumerate(rivals) if r.name in used
     ]
 

@@ -243,9 +243,10 @@ def phase_caption(sc: Scenario, channel: int = 0) -> str:
     return (
         "Each run first travels to the surface s = 0 (the reaching phase, bounded by T_r), then slides "
         "along it to the origin. Shading and the thick surface line mark the three regions of (17): far "
-        f"(|x1| > 1, purple), middle (gold) and the patched |x1| ≤ δ = {d:g} (grey, see the zoom). Dashed "
-        "grey curves are the FNTSMC and NTSMC surfaces, the dash-dot line the classical SMC's linear "
-        "s = x2 + c x1, when those controllers run; a cross marks where each run arrives on s = 0."
+        f"(|x1| > 1, purple), middle (gold) and the patched |x1| ≤ δ = {d:g} (grey, see the zoom). Thin "
+        "dashed curves with open markers (each its own colour, dash and marker, named in the legend) are the "
+        "FNTSMC and NTSMC surfaces and the classical SMC's linear s = x2 + c x1, when those controllers "
+        "run; a cross marks where each run arrives on s = 0."
     )
 
 
