@@ -193,10 +193,11 @@ class TourPanel:
         self._show_explanation()
 
     def _show_explanation(self) -> None:
-        self.text.visible = True
+        # the text last: whoever sees it (a test, another thread) sees the figure, notes and tables too
         self.figure.visible = self._has_figure
         self.notes_folder.visible = self._has_notes
         self.tables_folder.visible = self._has_tables
+        self.text.visible = True
 
     def _check_clicked(self) -> None:
         """The Check button (a viser callback returns nothing; the verdict is shown)."""
