@@ -615,14 +615,15 @@ def run_kernel(
 
 
 # laws: the kernel freezes layout.STATEFUL_LAWS, which the registry's Law.state decides.
-key_cache_on_sources(run_kernel, sys.modules[__name__], controllers, functions, laws, layout, metrics, observer,
-                     plants)
+#: The modules whose text the kernel inlines or freezes (its cache key); a plug-in's copy adds its own.
+INLINED = (sys.modules[__name__], controllers, functions, laws, layout, metrics, observer, plants)
+key_cache_on_sources(run_kernel, *INLINED)
 
 
 # --- a plug-in plant's kernel ---------------------------------------------------------------------
 
 #: One kernel per declaration (a reloaded, edited plug-in is a new declaration, with a kernel of its own).
-_PLUGIN_KERNELS: dict[PlantType, Any] = {}
+_PLUGIN_KERNELS: dict[int, tuple[PlantType, Any]] = {}
 
 
 def _rebound(fn: Any, namespace: dict[str, Any], qualname: str | None = None) -> Any:
@@ -643,24 +644,19 @@ def _fixed_tuple(n: int) -> Any:
     return njit(inline="always")(param_tuple_n)
 
 
-_OWN_MODULES = {m.__name__ for m in (controllers, functions, laws, layout, metrics, observer, plants, plant_types,
-                                     plugin_dynamics)} | {__name__}
-
-
-def _source_modules(t: PlantType) -> list[ModuleType] | None:
-    """The modules whose text the plug-in kernel is built from, or None when one has no readable file
-    (a notebook's cell): then the kernel is compiled for this process only, never cached."""
-    own = [controllers, functions, laws, layout, metrics, observer, plants, plant_types, plugin_dynamics,
-           sys.modules[__name__]]
+def _plugin_modules(t: PlantType) -> list[ModuleType] | None:
+    """The modules of the plug-in's functions, or None when one has no readable file (a notebook's
+    cell): then its kernel is compiled for this process only, never cached."""
     assert t.dynamics is not None
+    out: list[ModuleType] = []
     for _, fn in t.dynamics.functions:
         mod = sys.modules.get(getattr(fn, "__module__", "") or "")
         path = getattr(mod, "__file__", None)
         if mod is None or not path or not os.path.isfile(path):
             return None
-        if mod not in own:
-            own.append(mod)
-    return own
+        if mod not in out:
+            out.append(mod)
+    return out
 
 
 def kernel_for(t: PlantType) -> Any:
@@ -669,10 +665,10 @@ def kernel_for(t: PlantType) -> Any:
     cached on disk, keyed on every source it inlines (the plug-in's file included)."""
     if t.builtin:
         return run_kernel
-    key = t
-    got = _PLUGIN_KERNELS.get(key)
-    if got is not None:
-        return got
+    # by identity: step_kernel asks at every chunk, and a frozen dataclass hashes all its fields
+    got = _PLUGIN_KERNELS.get(id(t))
+    if got is not None and got[0] is t:
+        return got[1]
     assert t.dynamics is not None
     namespace = dict(globals())
     namespace.update(PLUGIN_KERNEL=True, _plug_accel=t.dynamics.accel, _plug_control=t.dynamics.control,
@@ -682,17 +678,16 @@ def kernel_for(t: PlantType) -> Any:
     # numba names a cache entry by the function's file and qualname: the kind and a digest of the
     # plug-in's text keep two plug-ins (or two versions of one) apart, while the same text loaded
     # from another place (a Dask worker's copy) finds the entry compiled here.
-    modules = _source_modules(t)
+    own = _plugin_modules(t)
     digest = hashlib.sha256(t.kind.encode())
-    for mod in modules or ():
-        if mod.__name__ not in _OWN_MODULES:
-            # the module's name too: the cached code imports it by name when it loads
-            digest.update(mod.__name__.encode() + b"\0" + Path(str(mod.__file__)).read_bytes())
-    if modules is None:
+    for mod in own or ():
+        # the module's name too: the cached code imports it by name when it loads
+        digest.update(mod.__name__.encode() + b"\0" + Path(str(mod.__file__)).read_bytes())
+    if own is None:
         digest.update(str(id(t)).encode())
     py = _rebound(run_kernel.py_func, namespace, qualname=f"run_kernel__{t.kind}_{digest.hexdigest()[:12]}")
-    kernel = njit(cache=modules is not None, nogil=True, error_model="numpy")(py)
-    if modules is not None:
-        key_cache_on_sources(kernel, *modules)
-    _PLUGIN_KERNELS[key] = kernel
+    kernel = njit(cache=own is not None, nogil=True, error_model="numpy")(py)
+    if own is not None:
+        key_cache_on_sources(kernel, *INLINED, plant_types, plugin_dynamics, *own)
+    _PLUGIN_KERNELS[id(t)] = (t, kernel)  # the declaration kept alive: its id is not reused meanwhile
     return kernel

@@ -38,7 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from . import controllers, functions, kernel, laws, layout, metrics, observer, plants
+from . import kernel
 from .jitcache import key_cache_on_sources
 from .kernel import (
     _adaptive_rates,
@@ -356,8 +356,8 @@ def run_lockstep(
     return n_live
 
 
-key_cache_on_sources(run_lockstep, sys.modules[__name__], controllers, functions, kernel, laws, layout, metrics,
-                     observer, plants)
+# this module, then every source the kernel inlines (kernel.INLINED, kernel.py among them), by name
+key_cache_on_sources(run_lockstep, sys.modules[__name__], *sorted(kernel.INLINED, key=lambda m: m.__name__))
 
 
 def warm_lockstep() -> float:

@@ -314,7 +314,9 @@ def register_plant(
     t = PlantType(
         kind=kind, label=label or kind, channels=channels, equation=equation,
         params_class=_params_class(kind, params), params=params, coordinates=tuple(coords),
-        position_unit=position_unit, velocity_unit=velocity_unit, input_unit=input_unit,
+        position_unit=position_unit,
+        # the velocity's unit follows from the position's when the plug-in names none
+        velocity_unit=velocity_unit or (f"{position_unit}/s" if position_unit else ""), input_unit=input_unit,
         kernel_id=KERNEL_PLUGIN, x0=start, source=source or "plug-in", dynamics=dynamics, chain=chain, module=module,
     )
     _check_class(t)

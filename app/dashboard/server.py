@@ -119,14 +119,19 @@ def compile_in_child() -> bool:
     # the same warm-up, without viser or plotly, with the plug-ins this server loaded
     code = ("import sys; from ftsmc.core.plugins import load_plugin; from ftsmc.core.dask import warm_kernel; "
             "[load_plugin(p) for p in sys.argv[1:]]; warm_kernel()")
+    return _in_child(code, [p.path for p in loaded_plugins()]) and kernel_cached() is True
+
+
+def _in_child(code: str, args: list[str] | tuple[str, ...] = ()) -> bool:
+    """Run ``code`` in a child Python (a compile there fills numba's on-disk cache without holding
+    this process's GIL); True when it exits 0 within :data:`CHILD_COMPILE_TIMEOUT`."""
     try:
-        argv = [sys.executable, "-c", code, *[p.path for p in loaded_plugins()]]
-        done = subprocess.run(argv, env=os.environ.copy(), stdin=subprocess.DEVNULL,
-                              stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, timeout=CHILD_COMPILE_TIMEOUT,
+        done = subprocess.run([sys.executable, "-c", code, *args], env=os.environ.copy(), stdin=subprocess.DEVNULL,
+                              stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=CHILD_COMPILE_TIMEOUT,
                               check=False)
     except (OSError, subprocess.TimeoutExpired):
         return False
-    return done.returncode == 0 and kernel_cached() is True
+    return done.returncode == 0
 
 
 def warm_lockstep_behind() -> None:
@@ -134,13 +139,7 @@ def warm_lockstep_behind() -> None:
     when numba's cache lacks it (a compile in this process would hold the GIL the tabs need), then
     loaded here, so that the first Explore map does not wait for it."""
     if cache_holds(run_lockstep) is False:
-        code = "from ftsmc.core.lockstep import warm_lockstep; warm_lockstep()"
-        try:
-            subprocess.run([sys.executable, "-c", code], env=os.environ.copy(), stdin=subprocess.DEVNULL,
-                           stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=CHILD_COMPILE_TIMEOUT,
-                           check=False)
-        except (OSError, subprocess.TimeoutExpired):
-            pass  # then the line below compiles here, or the first map does
+        _in_child("from ftsmc.core.lockstep import warm_lockstep; warm_lockstep()")  # else the line below compiles
     warm_lockstep()
 
 

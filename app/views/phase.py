@@ -72,8 +72,7 @@ def _axis_names(sc: Scenario, channel: int) -> tuple[str, str]:
     t = plant_type(sc.plant.kind)
     if not t.builtin:
         c = t.coordinates[channel]
-        x = t.position_unit
-        v = t.velocity_unit or (f"{x}/s" if x else "")
+        x, v = t.position_unit, t.velocity_unit
         return (f"ξ1 = {c} − {c},d" + (f" ({x})" if x else ""), f"ξ2 = {c}̇ − {c}̇,d" + (f" ({v})" if v else ""))
     if sc.plant.kind == "arm":
         j = channel + 1
