@@ -27,10 +27,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .controllers import reaching
-from .layout import CONTROLLER_IDS, gains_of
+from .laws import law
+from .layout import CONTROLLER_IDS
 from .metrics import S_TOL, entered_and_kept
 from .model import Scenario
+from .plugin_laws import Evaluator
 from .simulate import pack_gains
 from .trace import Trace
 
@@ -52,10 +53,9 @@ def _ratio(sc: Scenario, controller: str, c: int):
     A law with internal state is read at w = 0 (STA: k1 |s|^1/2 sign(s) alone), the memoryless part
     that one held sample applies on top of its state's value.
     """
-    G, _ = pack_gains(sc)
-    ctrl, printed = CONTROLLER_IDS[controller], sc.options.reaching_as_printed
-    g = gains_of(G, c)
-    return lambda s: float(reaching(ctrl, s, g, printed, 0.0)) / s
+    G, K = pack_gains(sc)
+    ev, printed = Evaluator(law(controller), G, K, c), sc.options.reaching_as_printed
+    return lambda s: ev.reaching(s, printed, 0.0) / s
 
 
 def _last_safe(overshoots, *, safe: float, unsafe: float) -> float:
@@ -198,14 +198,14 @@ def _discrete_reaching(sc: Scenario, tr: Trace, s_tol: float) -> str:
     """
     from .bounds import scenario_bounds  # noqa: PLC0415 - only this check needs the bounds
 
-    ts, G = sc.ts, pack_gains(sc)[0]
-    ctrl, printed = CONTROLLER_IDS[tr.controller], sc.options.reaching_as_printed
+    ts, (G, K) = sc.ts, pack_gains(sc)
+    printed = sc.options.reaching_as_printed
     for c, b in enumerate(scenario_bounds(sc, tr.controller)):
         n = int(b.reaching / ts) + 1 if math.isfinite(b.reaching) else 0
         if not tr.t.size or n == 0 or n > MAX_ITERATIONS:
             continue
-        g, s0 = gains_of(G, c), abs(float(tr["s"][0, c]))
-        r = lambda v, g=g: float(reaching(ctrl, v, g, printed, 0.0))  # noqa: E731
+        ev, s0 = Evaluator(law(tr.controller), G, K, c), abs(float(tr["s"][0, c]))
+        r = lambda v, ev=ev: ev.reaching(v, printed, 0.0)  # noqa: E731
         s, k = s0, 0
         while s > s_tol and k < n:
             s = abs(s - ts * r(s))
@@ -268,12 +268,12 @@ def _premises(sc: Scenario, tr: Trace) -> list[Assumption]:
 
 def _inverse_reaching(sc: Scenario, controller: str, c: int, y: float) -> float:
     """The |s| at which the reaching law's magnitude r(s) equals y (r increases with |s|)."""
-    G, _ = pack_gains(sc)
-    ctrl, printed, g = CONTROLLER_IDS[controller], sc.options.reaching_as_printed, gains_of(G, c)
+    G, K = pack_gains(sc)
+    ev, printed = Evaluator(law(controller), G, K, c), sc.options.reaching_as_printed
     lo, hi = -300.0, 12.0
     for _ in range(80):
         mid = 0.5 * (lo + hi)
-        if float(reaching(ctrl, 10.0**mid, g, printed, 0.0)) < y:
+        if ev.reaching(10.0**mid, printed, 0.0) < y:
             lo = mid
         else:
             hi = mid

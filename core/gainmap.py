@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from .batch import BATCH_STEP_BUDGET, BatchError, BatchResult, assignments_of, format_value, run_batch
-from .model import GAIN_NAMES, Scenario
+from .model import Scenario
 from .names import split_axis, split_joint
 from .names import tokens as name_tokens
 from .overrides import apply_overrides
@@ -150,9 +150,9 @@ def map_steps(sc: Scenario, xs: list[Scenario], ys: list[Scenario]) -> int:
 def current_value(sc: Scenario, name: str) -> float | None:
     """The number ``name`` has in ``sc`` (a gain: its first joint unless indexed), or None."""
     gain, joint = split_joint(name)
-    if name in GAIN_NAMES:
+    if name in sc.gains:
         return float(sc.gains[name][0])
-    if joint is not None and gain in GAIN_NAMES and joint < sc.channels:
+    if joint is not None and gain in sc.gains and joint < sc.channels:
         return float(sc.gains[gain][joint])
     d: Any = scenario_to_dict(sc)
     head, _, field = name.partition(".")

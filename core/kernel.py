@@ -622,8 +622,9 @@ key_cache_on_sources(run_kernel, *INLINED)
 
 # --- a plug-in plant's kernel ---------------------------------------------------------------------
 
-#: One kernel per declaration (a reloaded, edited plug-in is a new declaration, with a kernel of its own).
-_PLUGIN_KERNELS: dict[int, tuple[PlantType, Any]] = {}
+#: One kernel per plant declaration and plug-in law (a reloaded, edited plug-in is a new
+#: declaration, with a kernel of its own).
+_PLUGIN_KERNELS: dict[tuple[int, int], tuple[PlantType, Any, Any]] = {}
 
 
 def _rebound(fn: Any, namespace: dict[str, Any], qualname: str | None = None) -> Any:
@@ -644,12 +645,11 @@ def _fixed_tuple(n: int) -> Any:
     return njit(inline="always")(param_tuple_n)
 
 
-def _plugin_modules(t: PlantType) -> list[ModuleType] | None:
-    """The modules of the plug-in's functions, or None when one has no readable file (a notebook's
+def _modules_of(functions: Any) -> list[ModuleType] | None:
+    """The modules of a plug-in's functions, or None when one has no readable file (a notebook's
     cell): then its kernel is compiled for this process only, never cached."""
-    assert t.dynamics is not None
     out: list[ModuleType] = []
-    for _, fn in t.dynamics.functions:
+    for _, fn in functions:
         mod = sys.modules.get(getattr(fn, "__module__", "") or "")
         path = getattr(mod, "__file__", None)
         if mod is None or not path or not os.path.isfile(path):
@@ -659,35 +659,58 @@ def _plugin_modules(t: PlantType) -> list[ModuleType] | None:
     return out
 
 
-def kernel_for(t: PlantType) -> Any:
-    """The kernel that simulates plant ``t``: :func:`run_kernel` for the two built-ins; for a plug-in,
-    a copy of it (same code) whose globals bind the plant's adapters, compiled on first use and
-    cached on disk, keyed on every source it inlines (the plug-in's file included)."""
-    if t.builtin:
+def kernel_for(t: PlantType, ctrl: int = 0) -> Any:
+    """The kernel that simulates plant ``t`` under the law whose id is ``ctrl``: :func:`run_kernel`
+    for the two built-in plants under the built-in laws; otherwise a copy of it (same code) whose
+    globals bind the plug-in plant's adapters (core/plugin_dynamics.py) and the plug-in law's
+    helpers (core/plugin_laws.py), compiled on first use and cached on disk, keyed on every
+    source it inlines (the plug-ins' files included)."""
+    x = laws.by_id(ctrl) if ctrl >= len(laws.LAWS) else None
+    own_law = x is not None and not x.builtin
+    if t.builtin and not own_law:
         return run_kernel
     # by identity: step_kernel asks at every chunk, and a frozen dataclass hashes all its fields
-    got = _PLUGIN_KERNELS.get(id(t))
-    if got is not None and got[0] is t:
-        return got[1]
-    assert t.dynamics is not None
+    key = (-1 if t.builtin else id(t), ctrl if own_law else -1)  # one copy serves both built-in plants
+    got = _PLUGIN_KERNELS.get(key)
+    if got is not None and (t.builtin or got[0] is t) and got[1] is (x if own_law else None):
+        return got[2]
     namespace = dict(globals())
-    namespace.update(PLUGIN_KERNEL=True, _plug_accel=t.dynamics.accel, _plug_control=t.dynamics.control,
-                     param_tuple=_fixed_tuple(t.dynamics.n_params))
-    for name, helper in (("_true_accel", true_accel), ("_nominal_accel", nominal_accel)):
-        namespace[name] = njit(error_model="numpy", forceinline=True)(_rebound(helper.py_func, namespace))
-    # numba names a cache entry by the function's file and qualname: the kind and a digest of the
-    # plug-in's text keep two plug-ins (or two versions of one) apart, while the same text loaded
-    # from another place (a Dask worker's copy) finds the entry compiled here.
-    own = _plugin_modules(t)
-    digest = hashlib.sha256(t.kind.encode())
+    # numba names a cache entry by the function's file and qualname: the plant's kind, the law's
+    # name and id, and a digest of the plug-ins' texts keep two plug-ins (or two versions of one)
+    # apart, while the same text loaded from another place (a Dask worker's copy) finds the entry
+    # compiled here.
+    digest = hashlib.sha256()
+    parts: list[str] = []
+    functions: list[Any] = []
+    if not t.builtin:
+        assert t.dynamics is not None
+        namespace.update(PLUGIN_KERNEL=True, _plug_accel=t.dynamics.accel, _plug_control=t.dynamics.control,
+                         param_tuple=_fixed_tuple(t.dynamics.n_params))
+        for name, helper in (("_true_accel", true_accel), ("_nominal_accel", nominal_accel)):
+            namespace[name] = njit(error_model="numpy", forceinline=True)(_rebound(helper.py_func, namespace))
+        parts.append(t.kind)
+        functions += t.dynamics.functions
+    if own_law:
+        assert x is not None
+        from .plugin_laws import kernel_helpers  # noqa: PLC0415 - it imports this module's neighbours
+
+        namespace.update(kernel_helpers(x))
+        parts.append(x.name)
+        digest.update(f"law {x.name} {x.id} {x.functions.rows}".encode())
+        functions += x.functions.functions
+    digest.update(" ".join(parts).encode())
+    own = _modules_of(functions)
     for mod in own or ():
         # the module's name too: the cached code imports it by name when it loads
         digest.update(mod.__name__.encode() + b"\0" + Path(str(mod.__file__)).read_bytes())
     if own is None:
-        digest.update(str(id(t)).encode())
-    py = _rebound(run_kernel.py_func, namespace, qualname=f"run_kernel__{t.kind}_{digest.hexdigest()[:12]}")
+        digest.update(f"{id(t)} {id(x)}".encode())
+    py = _rebound(run_kernel.py_func, namespace, qualname=f"run_kernel__{'_'.join(parts)}_{digest.hexdigest()[:12]}")
     kernel = njit(cache=own is not None, nogil=True, error_model="numpy")(py)
     if own is not None:
-        key_cache_on_sources(kernel, *INLINED, plant_types, plugin_dynamics, *own)
-    _PLUGIN_KERNELS[id(t)] = (t, kernel)  # the declaration kept alive: its id is not reused meanwhile
+        from . import plugin_laws  # noqa: PLC0415
+
+        key_cache_on_sources(kernel, *INLINED, plant_types, plugin_dynamics, plugin_laws, *own)
+    # the declarations kept alive: their ids are not reused meanwhile
+    _PLUGIN_KERNELS[key] = (t, x if own_law else None, kernel)
     return kernel

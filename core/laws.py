@@ -9,20 +9,24 @@ lemma bounds each phase (core/bounds.py, Lemmas 1-3 and Theorem 2), the dashboar
 phase view's surface drawings, the override help and every "expected one of ..." message.
 
 This module imports nothing of ftsmc, so that the model, the layout and the kernel may import it
-without an import circle. Adding a law is a row here plus its branch in core/controllers.py (and,
-for a law with internal state, its rate in controllers.law_state_rate).
+without an import circle. Adding a built-in law is a row here plus its branch in core/controllers.py
+(and, for a law with internal state, its rate in controllers.law_state_rate). A plug-in law
+(core/plugins.py's ``register_law``) is a :class:`Law` with its own functions (``functions``),
+registered at run time with :func:`register`: :func:`all_laws`, :func:`law_names`, :func:`law` and
+:func:`find` see it, :data:`LAWS` (the built-ins, whose ids the kernel's branches are) does not.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, field
+from typing import Any, Literal
 
 #: The form of a law's sliding surface, which picks how the phase view draws it: "regions" is the
 #: switched surface (17) drawn region by region, "power" a one-piece terminal surface, "linear"
-#: the classical s = e2 + c e1 (drawn once for the laws that share it).
-SurfaceFamily = Literal["regions", "power", "linear"]
+#: the classical s = e2 + c e1 (drawn once for the laws that share it), "own" a plug-in law's
+#: s = e2 + sigma(e1), drawn from its own function.
+SurfaceFamily = Literal["regions", "power", "linear", "own"]
 
 
 @dataclass(frozen=True)
@@ -59,6 +63,15 @@ class Law:
     #: step of Ts at each controller sample with the rate controllers.law_state_rate gives; () for
     #: a memoryless law, whose row stays 0 and is never read.
     state: tuple[str, ...] = ()
+    #: A plug-in law's compiled functions (core/plugin_laws.py's ``LawFunctions``); None for a built-in.
+    functions: Any = field(default=None, compare=False, repr=False)
+    #: Where a plug-in law was registered (its file), for messages.
+    source: str = ""
+
+    @property
+    def builtin(self) -> bool:
+        """Whether the kernel's own branches (core/controllers.py) implement the law."""
+        return self.functions is None
 
     @property
     def has_theorem2_bounds(self) -> bool:
@@ -97,6 +110,57 @@ LAWS: tuple[Law, ...] = (
 #: The names of :data:`LAWS`, in order.
 LAW_NAMES: tuple[str, ...] = tuple(x.name for x in LAWS)
 
+# Every law registered now, built-ins first; and every name's kernel id (core/layout.py's
+# CONTROLLER_IDS is this dict). A plug-in's id is never reused in the process: its compiled
+# kernel branches on it.
+_REGISTRY: dict[str, Law] = {x.name: x for x in LAWS}
+IDS: dict[str, int] = {x.name: x.id for x in LAWS}
+_NEXT_ID = [len(LAWS)]
+#: The most laws (built-in and plug-in) one process registers: the kernel's law-state mask is 64 bits.
+MAX_LAWS = 63
+
+
+def all_laws() -> tuple[Law, ...]:
+    """Every law registered now: :data:`LAWS`, then the plug-ins in the order they registered."""
+    return tuple(_REGISTRY.values())
+
+
+def law_names() -> tuple[str, ...]:
+    """The names of :func:`all_laws`, in order."""
+    return tuple(_REGISTRY)
+
+
+def next_id() -> int:
+    """The kernel id the next plug-in law gets (ValueError when the process has used them all)."""
+    if _NEXT_ID[0] > MAX_LAWS:
+        raise ValueError(f"more than {MAX_LAWS} laws registered in one process")
+    return _NEXT_ID[0]
+
+
+def register(x: Law) -> Law:
+    """Add a plug-in law (core/plugins.py's ``register_law`` builds and checks it)."""
+    if x.name in _REGISTRY:
+        raise ValueError(f"controller {x.name!r} is registered already")
+    if x.id != next_id():
+        raise ValueError(f"controller {x.name!r}: id {x.id}, expected {next_id()}")
+    _NEXT_ID[0] += 1
+    _REGISTRY[x.name] = x
+    IDS[x.name] = x.id
+    return x
+
+
+def unregister(name: str) -> None:
+    """Remove a plug-in law (its id stays used); a built-in cannot be removed."""
+    if name in LAW_NAMES:
+        raise ValueError(f"controller {name!r} is built in")
+    _REGISTRY.pop(name, None)
+    IDS.pop(name, None)
+
+
+def by_id(ctrl: int) -> Law | None:
+    """The registered law whose kernel id is ``ctrl``, or None."""
+    return next((x for x in _REGISTRY.values() if x.id == ctrl), None)
+
 
 def one_of(names: Sequence[str]) -> str:
     """``a, b or c``: the list every "expected one of" message quotes."""
@@ -113,15 +177,15 @@ def bounded_names() -> tuple[str, ...]:
 
 def law(name: str) -> Law:
     """The law called ``name``; a one-line ValueError naming every law otherwise."""
-    for x in LAWS:
-        if x.name == name:
-            return x
-    raise ValueError(f"unknown controller {name!r}; expected {one_of([x.name for x in LAWS])}")
+    x = _REGISTRY.get(name)
+    if x is None:
+        raise ValueError(f"unknown controller {name!r}; expected {one_of(law_names())}")
+    return x
 
 
 def find(name: str) -> Law | None:
     """The law called ``name``, or None."""
-    return next((x for x in LAWS if x.name == name), None)
+    return _REGISTRY.get(name)
 
 
 def label(controller: str, observer: bool) -> str:

@@ -18,6 +18,7 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from numba import njit
 
+from . import laws
 from .laws import LAWS
 from .model import GAIN_NAMES
 from .plant_types import KERNEL_ARM, KERNEL_VDP
@@ -81,7 +82,8 @@ def coeffs_of(K: np.ndarray, c: int) -> tuple:
 # The kernel branches on these constants; their values are the registry's ids (core/laws.py), checked
 # here constant by constant (each named as its law's label) so that a renumbered law fails at import.
 NFNTSMC, FNTSMC, NTSMC, SMC, SMC_BL, STA = 0, 1, 2, 3, 4, 5
-CONTROLLER_IDS = {x.name: x.id for x in LAWS}
+#: Every registered law's id by name (core/laws.py's IDS itself: a plug-in law registered later is in it).
+CONTROLLER_IDS = laws.IDS
 assert all(globals()[x.label.replace("-", "_")] == x.id for x in LAWS), "core/laws.py ids and layout constants differ"
 #: The laws with internal state (Law.state), as a bit mask of their ids: the kernel evaluates and
 #: integrates the law-state rate only for these (the memoryless laws' steps stay as they were).

@@ -53,6 +53,7 @@ from .kernel import (
     _true_accel,
     params_at,
 )
+from .laws import law
 from .layout import (
     ACC_ALPHA,
     ACC_H,
@@ -375,10 +376,10 @@ def warm_lockstep() -> float:
 
 
 def covers(sc: Scenario, run: Run) -> bool:
-    """Whether the lockstep kernel simulates ``run`` of ``sc``: a built-in plant (it has no plug-in
-    plant's branch: core/kernel.py's ``kernel_for``) and the ideal loop (ns = 1 and none of the
-    real loop's options: actuator, sensor, delay, noise, the observer fed the command)."""
-    if not plant_type(sc.plant.kind).builtin:
+    """Whether the lockstep kernel simulates ``run`` of ``sc``: a built-in plant and law (it has no
+    plug-in plant's or law's branch: core/kernel.py's ``kernel_for``) and the ideal loop (ns = 1
+    and none of the real loop's options: actuator, sensor, delay, noise, the observer fed the command)."""
+    if not plant_type(sc.plant.kind).builtin or not law(run.controller).builtin:
         return False
     flags = pack_flags(sc, run)
     return bool(flags[FLAG_NS] == 1 and not any(flags[f] for f in _REAL_LOOP_FLAGS))
@@ -439,7 +440,7 @@ def simulate_lockstep(
     settings = MetricSettings()
     for r, (sc, run, pk) in enumerate(items):
         cols = [c * R + r for c in range(nc)]
-        G[:, cols] = pk.G
+        G[:, cols] = pk.G[:N_GAINS]  # the built-in laws read the built-in rows only
         K[:, cols] = pk.K
         X[:, [r, R + r]] = initial_state(run, pk)[:N_STATE]
         acc[:, cols] = new_accumulator(nc)

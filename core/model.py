@@ -36,8 +36,9 @@ MAX_TOTAL_SAMPLES = 400_000
 #: Largest input delay, in controller samples (the delay line lives in the kernel's state).
 MAX_DELAY = 1000
 
-#: The laws' names, from the registry (core/laws.py: the last three, the classical baseline and the
-#: super-twisting algorithm, are not in the paper, and Theorem 2 does not cover them).
+#: The built-in laws' names, from the registry (core/laws.py: the last three, the classical baseline and
+#: the super-twisting algorithm, are not in the paper, and Theorem 2 does not cover them); with the
+#: plug-in laws registered now: ``laws.law_names()``.
 CONTROLLERS = LAW_NAMES
 LAMBDA_FORMS = ("ideal", "difference")
 DISTURBANCE_INPUTS = ("torque", "acceleration")
@@ -126,6 +127,52 @@ GAIN_NAMES: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS)
 GAIN_SPEC_BY_NAME: dict[str, GainSpec] = {g.name: g for g in GAIN_SPECS}
 #: Gains every preset file must give (the others have a default).
 REQUIRED_GAINS: tuple[str, ...] = tuple(g.name for g in GAIN_SPECS if g.default is None)
+
+# The gains plug-in laws add (core/plugins.py's register_law), after the built-ins' rows. A name
+# keeps its row for the life of the process, even unregistered: a plug-in law's compiled kernel
+# reads its gains at fixed rows of G (core/plugin_laws.py).
+_EXTRA_GAINS: dict[str, GainSpec] = {}
+_EXTRA_ROWS: dict[str, int] = {}
+
+
+def gain_specs() -> tuple[GainSpec, ...]:
+    """Every gain registered now: the built-ins (:data:`GAIN_SPECS`), then the plug-in laws' own."""
+    return GAIN_SPECS + tuple(_EXTRA_GAINS.values())
+
+
+def gain_names() -> tuple[str, ...]:
+    """The names of :func:`gain_specs`, in order."""
+    return GAIN_NAMES + tuple(_EXTRA_GAINS)
+
+
+def gain_spec(name: str) -> GainSpec | None:
+    """The spec of the gain called ``name`` (a built-in or a registered plug-in gain), or None."""
+    return GAIN_SPEC_BY_NAME.get(name) or _EXTRA_GAINS.get(name)
+
+
+def gain_row(name: str) -> int:
+    """The row of G (core/simulate.py's pack_gains) that holds gain ``name``."""
+    if name in GAIN_SPEC_BY_NAME:
+        return GAIN_NAMES.index(name)
+    return len(GAIN_NAMES) + _EXTRA_ROWS[name]
+
+
+def gain_rows() -> int:
+    """How many rows G has: the built-ins and every plug-in gain this process registered."""
+    return len(GAIN_NAMES) + len(_EXTRA_ROWS)
+
+
+def register_gains(specs: Sequence[GainSpec]) -> None:
+    """Add plug-in gains (each with a default: presets written before the plug-in do not name them)."""
+    for g in specs:
+        _EXTRA_GAINS[g.name] = g
+        _EXTRA_ROWS.setdefault(g.name, len(_EXTRA_ROWS))
+
+
+def unregister_gains(names: Sequence[str]) -> None:
+    """Remove plug-in gains from the registry (their rows stay reserved)."""
+    for n in names:
+        _EXTRA_GAINS.pop(n, None)
 
 
 @dataclass(frozen=True)

@@ -34,7 +34,7 @@ from collections.abc import Sequence
 from typing import Any
 
 from . import laws
-from .model import GAIN_NAMES, Scenario, label_is_derived
+from .model import GAIN_NAMES, Scenario, gain_names, label_is_derived
 from .names import split_joint
 from .names import tokens as name_tokens
 from .scenario import TOP_KEYS, ScenarioError, scenario_from_dict, scenario_to_dict
@@ -78,7 +78,7 @@ VALUE is a number, true/false, none, a comma list of numbers, text, or JSON ([..
 
 def override_help() -> str:
     """The ``NAME=VALUE`` help text; its list of controllers is the registry's (core/laws.py)."""
-    return _HELP.replace("<LAWS>", "|".join(x.name for x in laws.LAWS))
+    return _HELP.replace("<LAWS>", "|".join(laws.law_names()))
 
 
 #: The help text the CLI prints (:func:`override_help` at import).
@@ -243,9 +243,10 @@ def _set_joint_gain(d: dict, name: str, gain: str, joint: int, raw: str, nc: int
 
 def _apply_one(d: dict, name: str, raw: str, nc: int) -> None:
     gain, joint = split_joint(name)
-    if name in GAIN_NAMES:
+    names = gain_names()  # the built-ins' and the plug-in laws'
+    if name in names:
         _container(d, "gains", dict, name)[name] = parse_value(raw, name)
-    elif joint is not None and gain in GAIN_NAMES:
+    elif joint is not None and gain in names:
         _set_joint_gain(d, name, gain, joint, raw, nc)
     elif name in RUN_FIELDS:
         for run in _container(d, "runs", list, name):

@@ -1,14 +1,15 @@
 """Plug-ins: a Python file (``--plugin PATH``, :func:`load_plugin`) or an installed package (entry-point
-group ``ftsmc.plugins``) that registers plants with the declarations the built-ins use.
+group ``ftsmc.plugins``) that registers plants and laws with the declarations the built-ins use.
 
-A plug-in file imports ``ftsmc`` and calls :func:`register_plant` (``ftsmc.register_plant``) at
-import; docs/plugins.md is the tutorial and examples/plugins/pendulum.py the example. A preset
-never carries code: it names a plant by its kind, and only kinds registered in the process (the
-server: when it started) load.
+A plug-in file imports ``ftsmc`` and calls :func:`register_plant` (``ftsmc.register_plant``) or
+:func:`register_law` (``ftsmc.register_law``) at import; docs/plugins.md is the tutorial,
+examples/plugins/pendulum.py and examples/plugins/gsta.py the examples. A preset never carries
+code: it names a plant by its kind and a law by its name, and only those registered in the process
+(the server: when it started) load.
 
 Every failure is one :class:`PluginError` line naming the file and, where there is one, the
 function: a file that does not import, a function numba cannot compile, dynamics of the wrong
-shape or not finite at x(0), a kind that clashes with a registered one. A file that fails
+shape or not finite at x(0), a kind or law that clashes with a registered one. A file that fails
 registers nothing.
 """
 
@@ -16,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import importlib.util
+import math
 import os
 import sys
 import traceback
@@ -26,12 +28,13 @@ from typing import Any
 
 import numpy as np
 
-from . import plant_types, plugin_dynamics
+from . import laws, model, plant_types, plugin_dynamics
+from .laws import Law
+from .model import GainSpec
 from .plant_types import Param, PlantError, PlantType
 
-__all__ = ["PluginError", "Param", "register_plant", "load_plugin", "unload_plugin", "load_entry_points",
-           "loaded_plugins",
-           "ENTRY_POINT_GROUP"]
+__all__ = ["PluginError", "Param", "Gain", "register_plant", "register_law", "load_plugin", "unload_plugin",
+           "load_entry_points", "loaded_plugins", "ENTRY_POINT_GROUP"]
 
 #: The entry-point group an installed package names its plug-in module in.
 ENTRY_POINT_GROUP = "ftsmc.plugins"
@@ -55,12 +58,14 @@ class PluginError(PlantError):
 
 @dataclass(frozen=True)
 class LoadedPlugin:
-    """A plug-in file this process loaded: its path, its text (what a Dask worker is sent) and its kinds."""
+    """A plug-in file this process loaded: its path, its text (what a Dask worker is sent), its plants'
+    kinds and its laws' names."""
 
     path: str
     source: str = field(repr=False)
     module: str
     kinds: tuple[str, ...]
+    laws: tuple[str, ...] = ()
 
 
 _LOADED: dict[str, LoadedPlugin] = {}
@@ -209,6 +214,160 @@ def register_plant(
         raise PluginError(text if text.startswith(source) else f"{source}: {text}") from None
 
 
+def Gain(name: str, default: float, *, lo: float = 0.0, hi: float = math.inf, symbol: str = "",  # noqa: N802 - a declaration, as Param
+         equation: str = "", meaning: str = "") -> GainSpec:
+    """A plug-in law's own gain: its name in presets and ``--set gains.NAME=``, its default, its open
+    range (lo, hi), the symbol its slider shows, where it acts and what it does."""
+    return GainSpec(name, symbol or name, float(lo), float(hi), equation, meaning, default=float(default))
+
+
+def _law_gains(name: str, gains: Any) -> tuple[tuple[str, ...], list[GainSpec]]:
+    """The law's gain names and the new gains among them; a PlantError line on a bad one."""
+    if isinstance(gains, (str, GainSpec)) or not hasattr(gains, "__iter__"):
+        raise PlantError(f"law {name!r}: gains is {type(gains).__name__}; expected a list of gain names and Gain(...)")
+    names: list[str] = []
+    new: list[GainSpec] = []
+    for g in gains:
+        if isinstance(g, str):
+            if model.gain_spec(g) is None:
+                raise PlantError(f"law {name!r}: gain {g!r} is not a registered gain; expected one of "
+                                 f"{', '.join(model.gain_names())} or a new Gain(...)")
+            names.append(g)
+            continue
+        if not isinstance(g, GainSpec):
+            raise PlantError(f"law {name!r}: gain {g!r} is {type(g).__name__}; expected a gain name or Gain(...)")
+        if not (g.name.isidentifier() and g.name.isascii() and len(g.name) <= 40):
+            raise PlantError(f"law {name!r}: gain {g.name!r} is not a name; "
+                             "expected an ASCII identifier of at most 40 characters")
+        if model.gain_spec(g.name) is not None or g.name in names:
+            raise PlantError(f"law {name!r}: gain {g.name!r} clashes with a registered gain of that name; "
+                             "expected a new name, or the name alone (a str) to read that gain")
+        if g.default is None or not (math.isfinite(g.default) and g.contains(g.default)):
+            raise PlantError(f"law {name!r}: gain {g.name!r} has default {g.default}; expected {g.allowed()}")
+        names.append(g.name)
+        new.append(g)
+    if not names:
+        raise PlantError(f"law {name!r}: no gains; expected at least one")
+    return tuple(names), new
+
+
+def register_law(
+    name: str,
+    *,
+    gains: list[str | GainSpec] | tuple[str | GainSpec, ...],
+    surface: Any,
+    reaching: Any,
+    state_rate: Any = None,
+    label: str = "",
+    equation: str = "",
+    hint: str = "",
+) -> Law:
+    """Register a control law on the sliding variable s = e2 + sigma(e1) (docs/plugins.md).
+
+    Parameters
+    ----------
+    name : str
+        The name presets give as ``runs[].controller`` (an ASCII identifier no registered law has).
+    gains : list of str or Gain
+        The gains the functions read from ``g``, in order: a name reads a registered gain
+        (``"smc_c"``), a :func:`Gain` declares a new one (with a default, so older presets stay valid).
+    surface : numba function
+        ``surface(e1, g) -> (sigma(e1), sigma'(e1))``: the surface s = e2 + sigma(e1).
+    reaching : numba function
+        ``reaching(s, w, g) -> r``: the reaching law, s' = -r (``w``: the law's state, 0 without one).
+    state_rate : numba function, optional
+        ``state_rate(s, w, g) -> w'``: the law's one state row (an integrator), advanced by one
+        Euler step of Ts per controller sample from w(0) = 0, as super-twisting's w.
+    label, equation, hint : str, optional
+        The display name (default: the name in capitals), the law in one line, a help line.
+
+    Returns
+    -------
+    Law
+        The declaration, as :func:`ftsmc.core.laws.law` returns it. Theorem 2 covers no plug-in
+        law (its lemmas are proved for the paper's surfaces and reaching laws): the verdict of a
+        run says so, and ``bounds`` names the laws it covers.
+
+    Raises
+    ------
+    PluginError
+        One line naming the file and the function.
+
+    Notes
+    -----
+    The kernel's equivalent control is every law's: u makes the nominal model's e2' equal
+    x_d'' - D_hat - sigma'(e1) e2 - r, so s' = -r for an exact model, and s' = -r + D - D_hat
+    otherwise. The functions are compiled and evaluated at e1 = s = +-0.5 with the default gains
+    here, so a mistake is one line now, not a failure inside a run.
+
+    Examples
+    --------
+    >>> import ftsmc
+    >>> from numba import njit
+    >>> @njit
+    ... def surface(e1, g):  # s = e2 + c e1
+    ...     return g[0] * e1, g[0]
+    >>> @njit
+    ... def reaching(s, w, g):  # s' = -k s - q sign(s): the exponential reaching law
+    ...     return g[1] * s + g[2] * (1.0 if s > 0 else -1.0 if s < 0 else 0.0)
+    >>> x = ftsmc.register_law("doc_exp", gains=["smc_c", ftsmc.Gain("exp_k", 3.0), "smc_k"],
+    ...                        surface=surface, reaching=reaching, label="SMC-EXP")
+    >>> x.name, x.label, x.gains, x.has_theorem2_bounds
+    ('doc_exp', 'SMC-EXP', ('smc_c', 'exp_k', 'smc_k'), False)
+    >>> ftsmc.register_law("sta", gains=["smc_c"], surface=surface, reaching=reaching)
+    Traceback (most recent call last):
+    ...
+    ftsmc.core.plugins.PluginError: <doctest ...>: law 'sta' clashes with the built-in law of that name; ...
+    >>> from ftsmc.core.plugins import unregister_law
+    >>> unregister_law("doc_exp")
+    """
+    source = _source_of([surface, reaching, state_rate])
+    try:
+        if not (isinstance(name, str) and name.isidentifier() and name.isascii() and len(name) <= 40):
+            raise PlantError(f"law {name!r}: not a name; expected an ASCII identifier of at most 40 characters")
+        other = laws.find(name)
+        if other is not None:
+            whose = "built-in" if other.builtin else other.source
+            raise PlantError(f"law {name!r} clashes with the {whose} law of that name; expected a new name "
+                             f"(registered: {laws.one_of(laws.law_names())})")
+        for role, fn in (("surface", surface), ("reaching", reaching), ("state_rate", state_rate)):
+            if fn is not None and not callable(fn):
+                raise PlantError(f"law {name!r}: {role} is {type(fn).__name__}; expected a function (numba's @njit)")
+            if fn is None and role != "state_rate":
+                raise PlantError(f"law {name!r}: {role} is missing")
+        names, new = _law_gains(name, gains)
+        specs = {g.name: g for g in new}
+        defaults = tuple(float((specs.get(n) or model.gain_spec(n)).default or 0.0) for n in names)  # type: ignore[union-attr]
+        from .plugin_laws import LawFunctions, check  # noqa: PLC0415 - compiles with numba
+
+        model.register_gains(new)
+        try:
+            fns = LawFunctions(surface, reaching, state_rate, names, tuple(model.gain_row(n) for n in names))
+            check(name, fns, defaults, source)
+            x = Law(name, label or name.upper().replace("_", "-"), laws.next_id(), "", "", equation or label or name,
+                    names, None, None, "own", hint or f"plug-in law ({source})",
+                    state=("w",) if state_rate is not None else (), functions=fns, source=source)
+            return laws.register(x)
+        except BaseException:
+            model.unregister_gains([g.name for g in new])
+            raise
+    except PluginError:
+        raise
+    except (PlantError, ValueError) as exc:
+        text = str(exc)
+        raise PluginError(text if text.startswith(source) else f"{source}: {text}") from None
+
+
+def unregister_law(name: str) -> None:
+    """Remove a plug-in law and the gains it declared (a notebook re-registering an edited law)."""
+    x = laws.find(name)
+    if x is None or x.builtin:
+        return
+    laws.unregister(name)
+    still = {g for y in laws.all_laws() for g in y.gains}
+    model.unregister_gains([g for g in x.gains if g not in still and g not in model.GAIN_SPEC_BY_NAME])
+
+
 def _import_error(path: Path, exc: BaseException) -> PluginError:
     frames = [f for f in traceback.extract_tb(exc.__traceback__) if f.filename == str(path)]
     line = f" (line {frames[-1].lineno})" if frames else ""
@@ -283,6 +442,7 @@ def _load_text(path: Path, text: str, name: str | None = None) -> LoadedPlugin:
             if loaded.module == name:
                 return loaded
     before = set(plant_types.PLANTS)
+    laws_before = set(laws.law_names())
     spec = importlib.util.spec_from_file_location(name, path)
     if spec is None or spec.loader is None:
         raise PluginError(f"{path}: not a Python file; expected a .py plug-in")
@@ -294,6 +454,8 @@ def _load_text(path: Path, text: str, name: str | None = None) -> LoadedPlugin:
     except BaseException as exc:
         for kind in set(plant_types.PLANTS) - before:
             plant_types.unregister_plant(kind)
+        for law_name in set(laws.law_names()) - laws_before:
+            unregister_law(law_name)
         sys.modules.pop(name, None)
         if isinstance(exc, PluginError):
             raise
@@ -305,10 +467,12 @@ def _load_text(path: Path, text: str, name: str | None = None) -> LoadedPlugin:
     finally:
         _CURRENT.pop()
     kinds = tuple(k for k in plant_types.PLANTS if k not in before)
-    if not kinds:
+    own_laws = tuple(n for n in laws.law_names() if n not in laws_before)
+    if not kinds and not own_laws:
         sys.modules.pop(name, None)
-        raise PluginError(f"{path}: registers no plant; expected a call of ftsmc.register_plant(...)")
-    loaded = LoadedPlugin(path=str(path), source=text, module=name, kinds=kinds)
+        raise PluginError(f"{path}: registers no plant and no law; expected a call of ftsmc.register_plant(...) "
+                          "or ftsmc.register_law(...)")
+    loaded = LoadedPlugin(path=str(path), source=text, module=name, kinds=kinds, laws=own_laws)
     _LOADED[str(path)] = loaded
     return loaded
 
@@ -342,6 +506,8 @@ def unload_plugin(path: str | Path) -> None:
     for kind in loaded.kinds:
         if kind in plant_types.PLANTS:
             plant_types.unregister_plant(kind)
+    for law_name in loaded.laws:
+        unregister_law(law_name)
     sys.modules.pop(loaded.module, None)
 
 
@@ -350,13 +516,14 @@ _ENTRY_POINTS_DONE: list[bool] = []
 
 def load_entry_points() -> tuple[str, ...]:
     """Import every installed package's plug-in (entry-point group :data:`ENTRY_POINT_GROUP`) once;
-    return the kinds they registered. A broken one is one :class:`PluginError` line naming it."""
+    return the plant kinds and law names they registered. A broken one is one :class:`PluginError`
+    line naming it."""
     if _ENTRY_POINTS_DONE:
         return ()
     _ENTRY_POINTS_DONE.append(True)
     from importlib.metadata import entry_points  # noqa: PLC0415 - reads every installed package's metadata
 
-    before = set(plant_types.PLANTS)
+    before = set(plant_types.PLANTS) | set(laws.law_names())
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         try:
             target = ep.load()
@@ -367,4 +534,4 @@ def load_entry_points() -> tuple[str, ...]:
         except Exception as exc:  # noqa: BLE001 - a broken installed package
             text = " ".join(str(exc).split())[:300]
             raise PluginError(f"entry point {ep.name} ({ep.value}): does not import: {type(exc).__name__}: {text}") from None
-    return tuple(k for k in plant_types.PLANTS if k not in before)
+    return tuple(k for k in (*plant_types.PLANTS, *laws.law_names()) if k not in before)

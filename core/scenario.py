@@ -45,6 +45,8 @@ import msgspec
 from msgspec import Meta
 
 from .files import read_limited
+from .laws import find as find_law
+from .laws import law_names
 from .model import (
     CONTROLLERS,
     GAIN_NAMES,
@@ -66,6 +68,8 @@ from .model import (
     Signal,
     Term,
     derived_label,
+    gain_names,
+    gain_specs,
     unique_labels,
 )
 from .plant_types import PLANTS, PlantType
@@ -169,11 +173,15 @@ def _gain_type(g: GainSpec) -> Any:
     return Annotated[one | list[one], Meta(description=f"{g.symbol} {g.equation}: one value, or one per joint")]
 
 
-_GainsFile = msgspec.defstruct(
-    "Gains",
-    [(g.name, _gain_type(g)) if g.default is None else (g.name, _gain_type(g), g.default) for g in GAIN_SPECS],
-    forbid_unknown_fields=True, frozen=True, kw_only=True, module=__name__,
-)
+def _gains_struct(specs: tuple[GainSpec, ...]) -> type:
+    return msgspec.defstruct(
+        "Gains",
+        [(g.name, _gain_type(g)) if g.default is None else (g.name, _gain_type(g), g.default) for g in specs],
+        forbid_unknown_fields=True, frozen=True, kw_only=True, module=__name__,
+    )
+
+
+_GainsFile = _gains_struct(GAIN_SPECS)
 
 
 class RunFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_only=True):
@@ -243,20 +251,27 @@ class ScenarioFile(msgspec.Struct, forbid_unknown_fields=True, frozen=True, kw_o
 TOP_KEYS: tuple[str, ...] = ScenarioFile.__struct_encode_fields__[1:]  # not "$schema": nothing to override
 
 
-_SCENARIO_FILES: dict[tuple[int, ...], type] = {}
+_SCENARIO_FILES: dict[tuple[tuple[int, ...], tuple[str, ...], tuple[int, ...]], type] = {}
 
 
 def scenario_file() -> type:
     """:class:`ScenarioFile` with ``plant`` one of every plant registered now (the built-ins and the
-    plug-ins: core/plugins.py), so an unregistered kind is refused with the registered ones named."""
-    key = tuple(id(t) for t in PLANTS.values())
+    plug-ins: core/plugins.py), ``runs[].controller`` one of every law and ``gains`` every gain
+    registered now, so an unregistered kind or law is refused with the registered ones named."""
+    names = law_names()
+    key = (tuple(id(t) for t in PLANTS.values()), names, tuple(id(g) for g in gain_specs()))
     got = _SCENARIO_FILES.get(key)
     if got is None:
-        if tuple(PLANTS) == ("vdp", "arm"):
+        if tuple(PLANTS) == ("vdp", "arm") and names == CONTROLLERS and gain_specs() == GAIN_SPECS:
             got = ScenarioFile
         else:
             union = Union[tuple(plant_file(t) for t in PLANTS.values())]  # type: ignore[valid-type]  # noqa: UP007 - built at run time
-            got = msgspec.defstruct("ScenarioFile", [("plant", union)], bases=(ScenarioFile,),
+            run = msgspec.defstruct("RunFile", [("controller", Literal[names])], bases=(RunFile,),
+                                    forbid_unknown_fields=True, frozen=True, kw_only=True, module=__name__)
+            run.__doc__ = RunFile.__doc__
+            runs = Annotated[list[run], Meta(min_length=1, max_length=MAX_RUNS)]  # type: ignore[valid-type]
+            got = msgspec.defstruct("ScenarioFile", [("plant", union), ("gains", _gains_struct(gain_specs())),
+                                                     ("runs", runs)], bases=(ScenarioFile,),
                                     forbid_unknown_fields=True, frozen=True, kw_only=True, module=__name__)
             got.__doc__ = ScenarioFile.__doc__
         _SCENARIO_FILES[key] = got
@@ -283,7 +298,7 @@ def _plant(f: Any) -> Plant:
 
 def _gains(f: Any, nc: int, given: Mapping[str, Any]) -> dict[str, tuple[float, ...]]:
     out: dict[str, tuple[float, ...]] = {}
-    for name in GAIN_NAMES:
+    for name in gain_names():
         raw = getattr(f, name)
         if isinstance(raw, list):
             if len(raw) != nc:
@@ -414,6 +429,10 @@ def scenario_from_dict(d: Any, *, max_steps: int = MAX_STEPS) -> Scenario:
         text = str(exc)
         if text.startswith("plant.kind:"):  # a plug-in's kind is known once its file is loaded
             text += " (a plug-in plant registers first: --plugin FILE, docs/plugins.md)"
+        elif text.startswith("runs[") and ".controller:" in text.split(" ")[0]:
+            text += " (a plug-in law registers first: --plugin FILE, docs/plugins.md)"
+        elif text.startswith("gains.") and "unknown" in text:
+            text += " (a plug-in law's gain is known once its file is loaded: --plugin FILE)"
         raise ScenarioError(text) from None
     plant = _plant(f.plant)
     nc = plant.channels
@@ -474,6 +493,18 @@ def _loop_to_dict(lp: RealLoop) -> dict[str, Any]:
     return d
 
 
+def _gains_to_dict(sc: Scenario) -> dict[str, Any]:
+    """The built-in gains, and a plug-in law's own where a run uses the law or the value is not its
+    default (so that a preset written with a plug-in loaded and not using it loads without it)."""
+    used = {g for r in sc.runs if (x := find_law(r.controller)) is not None and not x.builtin for g in x.gains}
+    out = {k: _gain_value(sc.gains[k]) for k in GAIN_NAMES}
+    for spec in gain_specs()[len(GAIN_NAMES):]:
+        v = sc.gains.get(spec.name)
+        if v is not None and (spec.name in used or any(x != spec.default for x in v)):
+            out[spec.name] = _gain_value(v)
+    return out
+
+
 def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
     """The JSON-ready mapping that :func:`scenario_from_dict` turns back into an equal scenario."""
     plant: dict[str, Any] = {"kind": sc.plant.kind, "params": asdict(sc.plant.params)}
@@ -490,7 +521,7 @@ def scenario_to_dict(sc: Scenario) -> dict[str, Any]:
         "figures": list(sc.figures),
         "description": sc.description,
         "plant": plant,
-        "gains": {k: _gain_value(sc.gains[k]) for k in GAIN_NAMES},
+        "gains": _gains_to_dict(sc),
         "disturbance": _signal_to_list(sc.disturbance),
         "desired": _signal_to_list(sc.desired),
         "runs": [

@@ -72,7 +72,7 @@ from .layout import (
     X_V1,
 )
 from .metrics import MetricSettings, StepMetrics, limits, new_accumulator
-from .model import GAIN_NAMES, Run, Scenario, Signal
+from .model import GAIN_NAMES, Run, Scenario, Signal, gain_row, gain_rows, gain_specs
 from .plant_types import pack_params, plant_type
 from .trace import Trace
 
@@ -80,7 +80,10 @@ from .trace import Trace
 def pack_gains(sc: Scenario) -> tuple[np.ndarray, np.ndarray]:
     """Gain matrix G[gain, channel] and the derived patch coefficients K[coeff, channel]."""
     nc = sc.channels
-    G = np.array([sc.gains[name] for name in GAIN_NAMES], dtype=np.float64).reshape(N_GAINS, nc)
+    G = np.zeros((gain_rows(), nc))
+    G[:N_GAINS] = np.array([sc.gains[name] for name in GAIN_NAMES], dtype=np.float64).reshape(N_GAINS, nc)
+    for spec in gain_specs()[N_GAINS:]:  # a plug-in law's gains (core/plugin_laws.py), at their rows
+        G[gain_row(spec.name)] = sc.gains.get(spec.name, (spec.default,) * nc)
     K = np.zeros((N_COEFFS, nc))
     for c in range(nc):
         K[VARPI, c], K[SIGMA, c] = omega_coeffs(G[PHI1, c], G[DELTA, c], G[THETA, c])
@@ -270,7 +273,7 @@ def step_kernel(
     """
     if acc is None or lim is None:
         acc = lim = _NO_METRICS
-    return kernel_for(plant_type(pk.kind))(
+    return kernel_for(plant_type(pk.kind), ctrl)(
         pk.plant, ctrl, flags, pk.G, pk.K, pk.p_true, pk.p_load, pk.t_load, pk.p_nom, pk.dist, pk.des, pk.A,
         X, k0, dt, n, advance_last, stride, noise, out, tout, row0, acc, lim,
     )

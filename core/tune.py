@@ -40,7 +40,7 @@ from .bounds import THEOREM2_CONTROLLERS, has_theorem2_bounds
 from .extras import install_hint
 from .gainmap import current_value
 from .laws import one_of
-from .model import GAIN_SPEC_BY_NAME, GAIN_SPECS, Scenario
+from .model import GAIN_SPECS, Scenario, gain_spec
 from .names import split_constraint, split_range
 from .overrides import apply_overrides, parse_value
 from .plant_types import plant_type
@@ -253,14 +253,15 @@ def parse_gain(text: str, sc: Scenario) -> GainRange:
     ('alpha2', (1.0, 4.0), 3.0, 'alpha2=1.0:4.0')
     """
     parts = split_range(text)
-    if parts is None or parts[0] not in GAIN_SPEC_BY_NAME:
+    if parts is None or gain_spec(parts[0]) is None:
         raise ScenarioError(f"--gains: {text.strip()!r}; expected a gain name ({GAIN_SPECS[0].name} ... "
                             f"{GAIN_SPECS[-1].name}, one joint as alpha4[1]), optionally NAME=LO:HI")
     gain, joint, lo_s, hi_s = parts
     if joint is not None and joint >= sc.channels:
         raise ScenarioError(f"--gains: {text.strip()!r}; no such joint, the plant has {sc.channels} channel(s) numbered from 0")
     name = gain if joint is None else f"{gain}[{joint}]"
-    spec = GAIN_SPEC_BY_NAME[gain]
+    spec = gain_spec(gain)
+    assert spec is not None
     v = current_value(sc, name)
     if lo_s is not None and hi_s is not None:  # both or neither (the grammar's NAME=LO:HI)
         try:

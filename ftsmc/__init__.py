@@ -40,7 +40,7 @@ from ftsmc.core.bounds import scenario_bounds
 from ftsmc.core.gainmap import Axis, MapResult, parse_axis, run_map
 from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.plant_types import plant_kinds
-from ftsmc.core.plugins import Param, PluginError, load_plugin, register_plant
+from ftsmc.core.plugins import Gain, Param, PluginError, load_plugin, register_law, register_plant
 from ftsmc.core.tune import ParetoResult, TuneResult, pareto, parse_constraint, parse_gain, tune
 from ftsmc.core.worst import WorstResult, run_worst
 
@@ -50,5 +50,5 @@ __all__ = [
     "run_batch", "run_map", "save_preset",
     "scenario_bounds", "scenario_from_dict", "schema", "simulate", "simulate_all", "theorem2_bounds", "TuneResult",
     "tune", "ParetoResult", "pareto", "parse_constraint", "parse_gain", "WorstResult", "run_worst", "write_png",
-    "Param", "PluginError", "load_plugin", "plant_kinds", "register_plant",
+    "Gain", "Param", "PluginError", "load_plugin", "plant_kinds", "register_law", "register_plant",
 ]

@@ -31,7 +31,8 @@ from ftsmc.core.files import (
     write_bytes_atomic,
 )
 from ftsmc.core.laws import label as law_label
-from ftsmc.core.model import CONTROLLERS, Scenario
+from ftsmc.core.laws import law_names
+from ftsmc.core.model import Scenario
 from ftsmc.core.overrides import apply_overrides
 from ftsmc.core.plugins import PluginError, load_entry_points, load_plugin
 from ftsmc.core.presets import preset_names, resolve_scenario
@@ -108,9 +109,10 @@ def add_runs(sc: Scenario, spec: str | None) -> Scenario:
     if not spec:
         return sc
     names = [n.strip() for n in spec.split(",") if n.strip()]
-    bad = [n for n in names if n not in CONTROLLERS]
+    known = law_names()  # the built-ins and the plug-in laws loaded
+    bad = [n for n in names if n not in known]
     if bad or not names:
-        raise UsageError(f"--add: {spec!r}; expected a comma list of controllers from {', '.join(CONTROLLERS)}")
+        raise UsageError(f"--add: {spec!r}; expected a comma list of controllers from {', '.join(known)}")
     d = sc.to_dict()
     x0s = list(dict.fromkeys(tuple(r["x0"]) for r in d["runs"]))
     for name in names:

@@ -43,10 +43,10 @@ def regions_law() -> str:
 
 
 def rival_laws() -> list[Law]:
-    """One law per grey surface, in the registry's order: every law not drawn by region, and the
-    laws of the linear family once (SMC and SMC-BL share s = e2 + c e1)."""
+    """One law per grey surface, in the registry's order (the plug-in laws last): every law not drawn
+    by region, and the laws of the linear family once (SMC and SMC-BL share s = e2 + c e1)."""
     out: list[Law] = []
-    for x in laws.LAWS:
+    for x in laws.all_laws():  # a plug-in law's own surface too
         if x.surface_family == "regions" or (x.surface_family == "linear" and any(r.surface_family == "linear" for r in out)):
             continue
         out.append(x)

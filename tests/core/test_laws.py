@@ -7,7 +7,7 @@ import dataclasses
 
 import pytest
 
-from ftsmc.app.dashboard.model.state import VARIANTS, variants
+from ftsmc.app.dashboard.model.state import variants
 from ftsmc.app.views.phase import regions_law, rival_laws
 from ftsmc.core import laws, layout
 from ftsmc.core.bounds import (
@@ -66,7 +66,7 @@ def test_lookup_names_every_law():
 
 def test_derived_lists_match_the_registry():
     assert "controller=nfntsmc|fntsmc|ntsmc|smc|smc_bl|sta " in OVERRIDE_HELP
-    assert [v.label for v in VARIANTS] == ["NFNTSMC-ADO", "NFNTSMC", "FNTSMC", "NTSMC", "SMC", "SMC-BL", "STA"]
+    assert [v.label for v in variants()] == ["NFNTSMC-ADO", "NFNTSMC", "FNTSMC", "NTSMC", "SMC", "SMC-BL", "STA"]
     assert regions_law() == "nfntsmc"
     # smc, smc_bl and sta share the linear surface: drawn once
     assert [x.name for x in rival_laws()] == ["fntsmc", "ntsmc", "smc"]
@@ -75,7 +75,8 @@ def test_derived_lists_match_the_registry():
 def test_a_new_law_shows_up_everywhere(monkeypatch):
     fake = dataclasses.replace(laws.law("ntsmc"), name="fake_law", label="FAKE-LAW", id=9, hint="a test law",
                                observer_equation="(58) + (18)")
-    monkeypatch.setattr(laws, "LAWS", laws.LAWS + (fake,))
+    monkeypatch.setitem(laws._REGISTRY, "fake_law", fake)
+    monkeypatch.setitem(laws.IDS, "fake_law", fake.id)
     assert "|sta|fake_law " in override_help()
     assert laws.label("fake_law", True) == "FAKE-LAW-ADO"
     assert has_theorem2_bounds("fake_law")

@@ -214,12 +214,12 @@ def test_the_gains_must_be_positive(assignment: str) -> None:
 
 
 def test_the_dashboard_offers_sta_without_an_observer_variant() -> None:
-    from ftsmc.app.dashboard.model.state import VARIANTS
+    from ftsmc.app.dashboard.model.state import variants
     from ftsmc.app.views.phase import rival_laws
 
-    labels = [v.label for v in VARIANTS]
+    labels = [v.label for v in variants()]
     assert "STA" in labels and "STA-ADO" not in labels  # the paper compares no STA with the observer
-    assert [(v.controller, v.observer) for v in VARIANTS if v.label == "STA"] == [("sta", False)]
+    assert [(v.controller, v.observer) for v in variants() if v.label == "STA"] == [("sta", False)]
     assert "sta" not in [x.name for x in rival_laws()]  # its surface is the linear one SMC draws
 
 

@@ -16,7 +16,7 @@ import numpy as np
 import pytest
 
 from ftsmc.app.dashboard.model.ranges import GAIN_GROUPS, RANGES, SPECS
-from ftsmc.app.dashboard.model.state import VARIANTS, EditableScenario, parse_x0_list
+from ftsmc.app.dashboard.model.state import EditableScenario, parse_x0_list, variants
 from ftsmc.app.dashboard.panels.timeseries import build_plots, minmax_decimate
 from ftsmc.app.dashboard.runtime.worker import SimWorker
 from ftsmc.app.views.phase import phase_figure, region_bounds
@@ -125,7 +125,7 @@ def test_preset_switch_applies_every_value_with_one_simulation(dash) -> None:
             assert h.value == pytest.approx(sc.gain(name, c)), name
         assert app.last.scenario.runs == sc.runs
         assert app.last.scenario.gains == sc.gains
-        assert {v.label for v in VARIANTS if app.scenario_panel.variants[v.label].value} == {"NFNTSMC-ADO"}
+        assert {v.label for v in variants() if app.scenario_panel.variants[v.label].value} == {"NFNTSMC-ADO"}
         assert tuple(app.scenario_panel.widgets["x0"].value) == (2.5, -0.5)
         assert parse_x0_list(app.scenario_panel.widgets["more"].value, 1) == [(5.0, -2.0), (8.0, -1.0)]
         client.wait_for(lambda c: c.try_find("x(0)") is not None and c.try_find("q(0) rad") is None, timeout=WAIT)
@@ -430,7 +430,7 @@ def test_scenario_panel_offers_every_option_and_applies_it(dash) -> None:
         assert bools and all(name in w for name in bools)
         assert tuple(w["lam"].options) == LAMBDA_FORMS
         assert {"noise", "seed", "dt", "tf", "din", "load", "more"} <= set(w)
-        assert [v.label for v in VARIANTS] == list(app.scenario_panel.variants)
+        assert [v.label for v in variants()] == list(app.scenario_panel.variants)
         w["reaching_as_printed"].value = True
         settled(app, app.published + 1)
         assert app.last.scenario.options.reaching_as_printed

@@ -10,7 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from ftsmc.core.model import GAIN_SPEC_BY_NAME, GAIN_SPECS, GainSpec
+from ftsmc.core import laws
+from ftsmc.core.model import GAIN_SPEC_BY_NAME, GAIN_SPECS, GainSpec, gain_spec
 
 # Display step and, for gains without an upper bound, display maximum, by gain family.
 _STEP = {
@@ -53,10 +54,44 @@ class SliderRange:
 
 
 def slider_range(spec: GainSpec) -> SliderRange:
-    step = _STEP[family(spec.name)]
+    """The slider of a built-in gain (its family's step and display maximum) or of a plug-in law's
+    own (a step of about a hundredth of its default's decade, up to ten times the default)."""
+    f = family(spec.name)
+    if f in _STEP:
+        step, top = _STEP[f], _DISPLAY_MAX.get(f, math.inf)
+    else:
+        scale = abs(spec.default or 1.0) or 1.0
+        step = 10.0 ** (math.floor(math.log10(scale)) - 2)
+        top = max(10.0 * scale, spec.lo + 100.0 * step)
     lo = spec.lo + step
-    hi = _DISPLAY_MAX[family(spec.name)] if math.isinf(spec.hi) else spec.hi - step
+    hi = top if math.isinf(spec.hi) else spec.hi - step
     return SliderRange(round(lo, 10), round(hi, 10), step)
+
+
+def gain_groups() -> tuple[tuple[str, str, tuple[str, ...]], ...]:
+    """:data:`GAIN_GROUPS`, then one group per plug-in law with the gains it declared itself."""
+    builtin = {n for _, _, names in GAIN_GROUPS for n in names}
+    out = list(GAIN_GROUPS)
+    for x in laws.all_laws():
+        own = tuple(n for n in x.gains if n not in builtin)
+        if not x.builtin and own:
+            out.append((f"{x.label} (plug-in law)", "", own))
+            builtin.update(own)
+    return tuple(out)
+
+
+def spec_of(name: str) -> GainSpec:
+    """The spec of a built-in or plug-in gain."""
+    spec = gain_spec(name)
+    if spec is None:
+        raise KeyError(name)
+    return spec
+
+
+def range_of(name: str) -> SliderRange:
+    """The slider range of a built-in or plug-in gain."""
+    got = RANGES.get(name)
+    return got if got is not None else slider_range(spec_of(name))
 
 
 #: What raising each gain does, and what it costs (the slider hints and the Learn tab's gain table).

@@ -17,7 +17,6 @@ from typing import Any
 from ftsmc.app.views.style import UI_MAX_SAMPLES
 from ftsmc.core import laws
 from ftsmc.core.model import (
-    GAIN_NAMES,
     MAX_RUNS,
     LoadChange,
     Options,
@@ -26,6 +25,7 @@ from ftsmc.core.model import (
     Scenario,
     Term,
     derived_label,
+    gain_names,
     label_is_derived,
 )
 from ftsmc.core.plant_types import plant_type
@@ -46,15 +46,13 @@ def variants() -> tuple[Variant, ...]:
     """Every law of the registry (core/laws.py) in its order, each preceded by its observer variant
     where the paper compares one (NFNTSMC-ADO)."""
     out: list[Variant] = []
-    for x in laws.LAWS:
+    for x in laws.all_laws():  # the plug-in laws registered now too
         if x.observer_equation:
             out.append(Variant(derived_label(x.name, True), x.name, True, x.observer_equation))
         out.append(Variant(derived_label(x.name, False), x.name, False, x.equation))
     return tuple(out)
 
 
-VARIANTS: tuple[Variant, ...] = variants()
-_VARIANT_BY_KEY = {(v.controller, v.observer): v for v in VARIANTS}
 
 #: The Options switches that select the printed paper over the corrected default.
 AS_PRINTED_FLAGS: tuple[str, ...] = tuple(
@@ -86,7 +84,7 @@ MIN_TERMS = 2
 
 def variant_of(run: Run) -> Variant:
     """The variant a run belongs to (an NTSMC or FNTSMC run with the observer counts as its own)."""
-    v = _VARIANT_BY_KEY.get((run.controller, run.observer))
+    v = next((v for v in variants() if (v.controller, v.observer) == (run.controller, run.observer)), None)
     if v is None:
         return Variant(derived_label(run.controller, run.observer), run.controller, run.observer, "")
     return v
@@ -173,7 +171,7 @@ class EditableScenario:
                 ch.append(Term("sin", 0.0, 0.0))
         return cls(
             base=sc,
-            gains={k: list(sc.gains[k]) for k in GAIN_NAMES},
+            gains={k: list(sc.gains[k]) for k in gain_names() if k in sc.gains},
             variants=variants,
             x0s=x0s,
             disturbance=dist,
@@ -197,7 +195,7 @@ class EditableScenario:
 
     def variant_list(self) -> list[Variant]:
         """The variants to run: the paper's four and the classical two in their order, then any others."""
-        known = [v for v in VARIANTS if v.label in self.variants]
+        known = [v for v in variants() if v.label in self.variants]
         extra = {variant_of(r).label: variant_of(r) for r in self.base.runs}
         return known + [extra[k] for k in self.variants if k in extra and k not in {v.label for v in known}]
 

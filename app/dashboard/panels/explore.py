@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 import plotly.graph_objects as go
 import viser
 
-from ftsmc.app.dashboard.model.ranges import RANGES
+from ftsmc.app.dashboard.model.ranges import range_of
 from ftsmc.app.dashboard.panels.jobs import JobPanel
 from ftsmc.app.dashboard.runtime.fairshare import FAIR_SHARE
 from ftsmc.app.dashboard.scene.heightfield import HeightField, axis_coordinate, build_field
@@ -37,7 +37,7 @@ from ftsmc.core.batch import METRIC_NAMES
 from ftsmc.core.bounds import has_theorem2_bounds
 from ftsmc.core.dask import dask_client
 from ftsmc.core.gainmap import MAX_AXIS_POINTS, Axis, MapResult, run_map_refined
-from ftsmc.core.model import GAIN_NAMES
+from ftsmc.core.model import gain_names
 from ftsmc.core.names import split_joint
 from ftsmc.core.scenario import ScenarioError
 from ftsmc.core.tune import metric_unit
@@ -72,15 +72,15 @@ def shared_scheduler() -> Any:
 
 def axis_names(channels: int) -> list[str]:
     """Gain names a map axis can take: each gain, and on the arm each gain of one joint."""
-    names = list(GAIN_NAMES)
+    names = list(gain_names())  # the plug-in laws' gains too
     if channels > 1:
-        names += [f"{g}[{c}]" for g in GAIN_NAMES for c in range(channels)]
+        names += [f"{g}[{c}]" for g in gain_names() for c in range(channels)]
     return names
 
 
 def default_range(name: str, value: float) -> tuple[float, float]:
     """Around ``value``: a third of it to three times it, inside the slider's valid range."""
-    r = RANGES[split_joint(name)[0]].widened(value)
+    r = range_of(split_joint(name)[0]).widened(value)
     lo, hi = max(r.lo, value / 3.0), min(r.hi, value * 3.0)
     if not lo < hi:
         lo, hi = r.lo, r.hi

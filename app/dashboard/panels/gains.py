@@ -9,7 +9,7 @@ from concurrent.futures import Future
 
 import viser
 
-from ftsmc.app.dashboard.model.ranges import GAIN_GROUPS, RANGES, SPECS, hint
+from ftsmc.app.dashboard.model.ranges import gain_groups, hint, range_of, spec_of
 from ftsmc.app.dashboard.runtime.pools import edit_pool
 
 #: on_gain(name, channel, value): a slider moved (the app ignores it while it applies a preset).
@@ -54,15 +54,16 @@ class GainsPanel:
                         self._groups(gains, c, c)
 
     def _groups(self, gains: dict[str, list[float]], channel: int, joint: int | None) -> None:
-        for title, eq, names in GAIN_GROUPS:
-            with self._gui.add_folder(f"{title} {eq}"):
+        for title, eq, names in gain_groups():
+            with self._gui.add_folder(f"{title} {eq}".strip()):
                 for name in names:
                     self.sliders[(name, channel)] = self._slider(name, channel, gains[name][channel], joint)
 
     def _slider(self, name: str, channel: int, value: float, joint: int | None) -> viser.GuiSliderHandle:
-        r = RANGES[name].widened(value)
-        handle = self._gui.add_slider(SPECS[name].symbol, min=r.lo, max=r.hi, step=r.step, initial_value=float(value),
-                                      hint=hint(SPECS[name], joint))
+        r = range_of(name).widened(value)
+        spec = spec_of(name)
+        handle = self._gui.add_slider(spec.symbol, min=r.lo, max=r.hi, step=r.step, initial_value=float(value),
+                                      hint=hint(spec, joint))
 
         @handle.on_update
         async def _(_: viser.GuiEvent) -> None:
@@ -108,7 +109,7 @@ class GainsPanel:
         """Show new values (a preset); widens a slider whose range does not hold the value."""
         for (name, c), h in self.sliders.items():
             v = float(gains[name][c])
-            r = RANGES[name].widened(v)
+            r = range_of(name).widened(v)
             if h.min != r.lo:
                 h.min = r.lo
             if h.max != r.hi:

@@ -22,11 +22,11 @@ import viser
 from ftsmc.app.dashboard.model.state import (
     AS_PRINTED_FLAGS,
     MAX_TERMS,
-    VARIANTS,
     EditableScenario,
     check_request,
     format_x0,
     parse_x0_list,
+    variants,
 )
 from ftsmc.app.dashboard.runtime.kernel_gate import KERNEL
 from ftsmc.app.dashboard.runtime.latest import LatestWins
@@ -85,7 +85,7 @@ class ScenarioPanel:
         self.warning = gui.add_markdown("", visible=False)
         with gui.add_folder("Runs to compare"):
             self.variants: dict[str, viser.GuiCheckboxHandle] = {}
-            for v in VARIANTS:
+            for v in variants():
                 self.variants[v.label] = self._variant_box(v.label, v.equation)
         self._plant_root: viser.GuiFolderHandle | None = None
         self._plant_kind: tuple | None = None

@@ -1,0 +1,167 @@
+"""A plug-in law's functions as the kernel and the views call them.
+
+The user writes, with numba's ``@njit``, the law on one channel (docs/plugins.md)::
+
+    surface(e1, g)       -> (sigma(e1), sigma'(e1)): the sliding variable is s = e2 + sigma(e1)
+    reaching(s, w, g)    -> r(s, w): the reaching law, s' = -r
+    state_rate(s, w, g)  -> w': the rate of the law's one state row (optional)
+
+with ``g`` the tuple of the law's gains in the order it declares them. The kernel's equivalent
+control is the same for every law: u makes e2' = x_d'' - D_hat - sigma'(e1) e2 - r for the nominal
+model, so that s' = -r when the model is exact and the observer has D (core/kernel.py). That is why
+the surface must have the form e2 + sigma(e1): the built-in surfaces (15), (56), (58) and the
+linear one all do.
+
+:func:`kernel_helpers` builds the three helpers a plug-in law's copy of the kernel binds in place
+of the built-ins' (``_surface``, ``_reaching``, ``_law_state_rate``) and the ``gains_of`` that
+reads the law's gain rows of G; :class:`Evaluator` evaluates a law (built-in or plug-in) from
+Python, for the phase view's surface curve and the verdict's sampled-law checks; :func:`check`
+compiles and evaluates the user's functions once, so a mistake is one line at registration.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+from numba import njit
+
+from .laws import Law
+from .layout import N_GAINS, coeffs_of, gains_of
+from .plant_types import PlantError
+from .plugin_dynamics import inlined
+
+__all__ = ["LawFunctions", "Evaluator", "kernel_helpers", "check"]
+
+
+@dataclass(frozen=True)
+class LawFunctions:
+    """A plug-in law's user functions and the rows of G its gains sit at."""
+
+    surface: Any
+    reaching: Any
+    state_rate: Any | None
+    #: The law's gains, in the order its functions read them from ``g``.
+    gains: tuple[str, ...]
+    #: Their rows of G (core/model.py's ``gain_row``), fixed for the process.
+    rows: tuple[int, ...]
+    #: The law's own (jitted for inlining) copies, built once.
+    _own: dict[str, Any] = field(default_factory=dict, compare=False, repr=False)
+
+    @property
+    def functions(self) -> tuple[tuple[str, Any], ...]:
+        """(role, function) of every function the user gave."""
+        out = [("surface", self.surface), ("reaching", self.reaching)]
+        if self.state_rate is not None:
+            out.append(("state_rate", self.state_rate))
+        return tuple(out)
+
+    def own(self, role: str) -> Any:
+        """The user's function ``role`` compiled for inlining into the kernel."""
+        got = self._own.get(role)
+        if got is None:
+            got = self._own[role] = inlined(getattr(self, role))
+        return got
+
+
+def _generated(name: str, source: str, namespace: dict[str, Any]) -> Any:
+    """The function ``name`` defined by ``source`` (generated: a tuple's length is part of its type,
+    so the readers of n rows are spelled out), jitted for inlining."""
+    exec(compile(source, f"<ftsmc plug-in law {name}>", "exec"), namespace)  # noqa: S102 - our own text
+    return njit(error_model="numpy", forceinline=True)(namespace[name])
+
+
+def kernel_helpers(x: Law) -> dict[str, Any]:
+    """The globals a copy of the kernel binds for plug-in law ``x`` (core/kernel.py's ``kernel_for``).
+
+    ``gains_of`` reads G's rows 0 ... R-1 (the built-ins' and the law's own: the observer reads
+    the built-in rows of the same tuple); the law's helpers pick its gains out of that tuple.
+    """
+    fns: LawFunctions = x.functions
+    n_rows = max([N_GAINS, *(r + 1 for r in fns.rows)])
+    rows = ", ".join(f"G[{i}, c]" for i in range(n_rows))
+    ns: dict[str, Any] = {"_own_surface": fns.own("surface"), "_own_reaching": fns.own("reaching")}
+    pick = "(" + "".join(f"g[{r}], " for r in fns.rows) + ")"
+    out = {
+        "gains_of": _generated("gains_of", f"def gains_of(G, c):\n    return ({rows},)\n", ns),
+        "_surface": _generated(
+            "_surface",
+            "def _surface(ctrl, e1, e2, g, k):\n"
+            f"    sg, dsg = _own_surface(e1, {pick})\n"
+            "    return e2 + float(sg), float(dsg), 0.0\n", ns),
+        "_reaching": _generated(
+            "_reaching",
+            "def _reaching(ctrl, s, g, reaching_printed, w):\n"
+            f"    return float(_own_reaching(s, w, {pick}))\n", ns),
+        "STATEFUL_LAWS": (1 << x.id) if fns.state_rate is not None else 0,
+    }
+    if fns.state_rate is not None:
+        ns["_own_rate"] = fns.own("state_rate")
+        out["_law_state_rate"] = _generated(
+            "_law_state_rate",
+            "def _law_state_rate(ctrl, s, w, g):\n"
+            f"    return float(_own_rate(s, w, {pick}))\n", ns)
+    return out
+
+
+class Evaluator:
+    """One law on one channel of packed gains, evaluated from Python with the kernel's own functions.
+
+    ``surface(e1, e2)`` gives (s, n_a, n_b) as core/controllers.py's ``surface``; ``reaching(s,
+    printed, w)`` the reaching law r (s' = -r).
+    """
+
+    def __init__(self, x: Law, G: np.ndarray, K: np.ndarray, c: int) -> None:
+        self.law = x
+        if x.builtin:
+            self._g, self._k = gains_of(G, c), coeffs_of(K, c)
+        else:
+            fns: LawFunctions = x.functions
+            self._g = tuple(float(G[r, c]) for r in fns.rows)
+
+    def surface(self, e1: float, e2: float) -> tuple[float, float, float]:
+        if self.law.builtin:
+            from .controllers import surface  # noqa: PLC0415 - the kernel's helpers compile on first use
+
+            s, n_a, n_b = surface(self.law.id, e1, e2, self._g, self._k)
+            return float(s), float(n_a), float(n_b)
+        sg, dsg = self.law.functions.surface(e1, self._g)
+        return e2 + float(sg), float(dsg), 0.0
+
+    def reaching(self, s: float, printed: bool = False, w: float = 0.0) -> float:
+        if self.law.builtin:
+            from .controllers import reaching  # noqa: PLC0415
+
+            return float(reaching(self.law.id, s, self._g, printed, w))
+        return float(self.law.functions.reaching(s, w, self._g))
+
+
+def _first_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text[:300] + ("..." if len(text) > 300 else "")
+
+
+def check(name: str, fns: LawFunctions, defaults: tuple[float, ...], source: str) -> None:
+    """Compile and evaluate the user's functions at e1, s = +-0.5 (w = 0) with the default gains;
+    raise one :class:`PlantError` line naming ``source`` and the function on the first problem."""
+    where = f"{source}: law {name!r}"
+    g = tuple(float(v) for v in defaults)
+    for role, _ in fns.functions:
+        for point in (0.5, -0.5):
+            args = (point, g) if role == "surface" else (point, 0.0, g)
+            try:
+                value = fns.own(role)(*args)
+            except Exception as exc:  # noqa: BLE001 - numba's typing errors, the user's own exceptions
+                what = "numba cannot compile it" if type(exc).__module__.startswith("numba") else type(exc).__name__
+                raise PlantError(f"{where}: {role}: {what}: {_first_line(exc)}") from None
+            values = value if role == "surface" else (value,)
+            if role == "surface" and (not isinstance(value, tuple) or len(value) != 2):
+                n = len(value) if isinstance(value, tuple) else type(value).__name__
+                raise PlantError(f"{where}: surface returned {n} value(s); expected a tuple (sigma(e1), sigma'(e1))")
+            if not all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+                raise PlantError(f"{where}: {role} returned {value!r}; expected {'numbers' if role == 'surface' else 'a number'}")
+            if not all(math.isfinite(v) for v in values):
+                at = "e1" if role == "surface" else "s"
+                raise PlantError(f"{where}: {role} is not finite at {at} = {point} with the default gains: {value}")
