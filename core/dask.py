@@ -235,7 +235,10 @@ WARM_PRESETS = ("arm-test2", "vdp-test2")
 def warm_scenarios() -> list[Scenario]:
     """Each of :data:`WARM_PRESETS` cut to 0.2 s and 400 samples: every step a run takes, in a moment;
     then, for each registered plug-in plant, the warm preset of its channel count on that plant (its
-    default parameters and x(0)), which compiles the plug-in's kernel."""
+    default parameters and x(0)), which compiles the plug-in's kernel; and for each registered
+    plug-in law, one of those per kernel it needs (one for both built-in plants, one per plug-in
+    plant) with its runs under that law."""
+    from .laws import all_laws  # noqa: PLC0415
     from .plant_types import PLANTS  # noqa: PLC0415
     from .presets import load_preset  # noqa: PLC0415
 
@@ -250,6 +253,12 @@ def warm_scenarios() -> list[Scenario]:
         plant = Plant(kind=t.kind, params=t.defaults(), nominal=t.defaults())
         runs = tuple(replace(r, x0=t.x0) for r in base.runs)
         out.append(replace(base, name=f"warm-{t.kind}", plant=plant, runs=runs))
+    per_kernel = [out[0]] + out[len(WARM_PRESETS):]
+    for x in all_laws():
+        if not x.builtin:
+            out += [replace(sc, name=f"{sc.name}-{x.name}", runs=tuple(replace(r, controller=x.name, label=x.label)
+                                                                       for r in sc.runs[:1]))
+                    for sc in per_kernel]
     return out
 
 

@@ -14,7 +14,7 @@ linear one all do.
 
 :func:`kernel_helpers` builds the three helpers a plug-in law's copy of the kernel binds in place
 of the built-ins' (``_surface``, ``_reaching``, ``_law_state_rate``) and the ``gains_of`` that
-reads the law's gain rows of G; :class:`Evaluator` evaluates a law (built-in or plug-in) from
+also reads the law's gain rows of G; :class:`Evaluator` evaluates a law (built-in or plug-in) from
 Python, for the phase view's surface curve and the verdict's sampled-law checks; :func:`check`
 compiles and evaluates the user's functions once, so a mistake is one line at registration.
 """
@@ -66,43 +66,74 @@ class LawFunctions:
         return got
 
 
-def _generated(name: str, source: str, namespace: dict[str, Any]) -> Any:
-    """The function ``name`` defined by ``source`` (generated: a tuple's length is part of its type,
-    so the readers of n rows are spelled out), jitted for inlining."""
-    exec(compile(source, f"<ftsmc plug-in law {name}>", "exec"), namespace)  # noqa: S102 - our own text
-    return njit(error_model="numpy", forceinline=True)(namespace[name])
+def _appending(head: Any, item: Any) -> Any:
+    """``x -> head(x) + (item(x),)``, jitted for inlining: a tuple's length is part of its type,
+    so a reader of n values is n such steps (LLVM folds them into n loads)."""
+    def step(G, c):  # noqa: ANN001, ANN202 - numba infers the types
+        return head(G, c) + (item(G, c),)
+
+    return njit(error_model="numpy", forceinline=True)(step)
+
+
+def _row_reader(row: int) -> Any:
+    """``(G, c) -> G[row, c]``."""
+    def read(G, c):  # noqa: ANN001, ANN202
+        return G[row, c]
+
+    return njit(error_model="numpy", forceinline=True)(read)
+
+
+def _tuple_item(i: int) -> Any:
+    """``(g, c) -> g[i]`` (c unused: the same shape as :func:`_row_reader`)."""
+    def item(g, c):  # noqa: ANN001, ANN202
+        return g[i]
+
+    return njit(error_model="numpy", forceinline=True)(item)
+
+
+@njit(error_model="numpy", forceinline=True)
+def _empty(x, c):  # noqa: ANN001, ANN202
+    return ()
+
+
+def _reader(items: list[Any], first: Any = _empty) -> Any:
+    """``(x, c) -> first(x, c) + (items[0](x, c), items[1](x, c), ...)``."""
+    out = first
+    for item in items:
+        out = _appending(out, item)
+    return out
 
 
 def kernel_helpers(x: Law) -> dict[str, Any]:
     """The globals a copy of the kernel binds for plug-in law ``x`` (core/kernel.py's ``kernel_for``).
 
-    ``gains_of`` reads G's rows 0 ... R-1 (the built-ins' and the law's own: the observer reads
-    the built-in rows of the same tuple); the law's helpers pick its gains out of that tuple.
+    ``gains_of`` gives the built-in gains' tuple followed by the law's own gains (from their rows
+    of G; the observer reads the built-in entries of the same tuple); the law's helpers take the
+    law's gains from its tail, in the law's order.
     """
     fns: LawFunctions = x.functions
-    n_rows = max([N_GAINS, *(r + 1 for r in fns.rows)])
-    rows = ", ".join(f"G[{i}, c]" for i in range(n_rows))
-    ns: dict[str, Any] = {"_own_surface": fns.own("surface"), "_own_reaching": fns.own("reaching")}
-    pick = "(" + "".join(f"g[{r}], " for r in fns.rows) + ")"
-    out = {
-        "gains_of": _generated("gains_of", f"def gains_of(G, c):\n    return ({rows},)\n", ns),
-        "_surface": _generated(
-            "_surface",
-            "def _surface(ctrl, e1, e2, g, k):\n"
-            f"    sg, dsg = _own_surface(e1, {pick})\n"
-            "    return e2 + float(sg), float(dsg), 0.0\n", ns),
-        "_reaching": _generated(
-            "_reaching",
-            "def _reaching(ctrl, s, g, reaching_printed, w):\n"
-            f"    return float(_own_reaching(s, w, {pick}))\n", ns),
-        "STATEFUL_LAWS": (1 << x.id) if fns.state_rate is not None else 0,
-    }
+    n = len(fns.rows)
+    gains_ext = _reader([_row_reader(r) for r in fns.rows], first=gains_of)
+    pick = _reader([_tuple_item(N_GAINS + i) for i in range(n)])
+    own_surface, own_reaching = fns.own("surface"), fns.own("reaching")
+
+    def _surface(ctrl, e1, e2, g, k):  # noqa: ANN001, ANN202
+        sg, dsg = own_surface(e1, pick(g, 0))
+        return e2 + float(sg), float(dsg), 0.0
+
+    def _reaching(ctrl, s, g, reaching_printed, w):  # noqa: ANN001, ANN202
+        return float(own_reaching(s, w, pick(g, 0)))
+
+    jit = njit(error_model="numpy", forceinline=True)
+    out = {"gains_of": gains_ext, "_surface": jit(_surface), "_reaching": jit(_reaching),
+           "STATEFUL_LAWS": (1 << x.id) if fns.state_rate is not None else 0}
     if fns.state_rate is not None:
-        ns["_own_rate"] = fns.own("state_rate")
-        out["_law_state_rate"] = _generated(
-            "_law_state_rate",
-            "def _law_state_rate(ctrl, s, w, g):\n"
-            f"    return float(_own_rate(s, w, {pick}))\n", ns)
+        own_rate = fns.own("state_rate")
+
+        def _law_state_rate(ctrl, s, w, g):  # noqa: ANN001, ANN202
+            return float(own_rate(s, w, pick(g, 0)))
+
+        out["_law_state_rate"] = jit(_law_state_rate)
     return out
 
 

@@ -31,6 +31,7 @@ from ftsmc.app.views.plotly_json import FigureJSON
 from ftsmc.core.dask import warm_kernel, warm_scenarios
 from ftsmc.core.jitcache import cache_holds, last_compile_seconds, record_compile_seconds
 from ftsmc.core.kernel import kernel_for, run_kernel
+from ftsmc.core.laws import all_laws
 from ftsmc.core.lockstep import run_lockstep, warm_lockstep
 from ftsmc.core.model import Scenario
 from ftsmc.core.plant_types import PLANTS
@@ -54,8 +55,11 @@ def kernel_cached() -> bool | None:
 
 
 def kernels() -> list[object]:
-    """The kernels a tab may run: the built-ins' and one per registered plug-in plant."""
-    return [run_kernel] + [kernel_for(t) for t in PLANTS.values() if not t.builtin]
+    """The kernels a tab may run: the built-ins' and one per registered plug-in plant, each also
+    under every registered plug-in law (one kernel serves both built-in plants)."""
+    own = [x.id for x in all_laws() if not x.builtin]
+    plants = [PLANTS["vdp"]] + [t for t in PLANTS.values() if not t.builtin]
+    return [run_kernel] + [kernel_for(t) for t in plants[1:]] + [kernel_for(t, i) for i in own for t in plants]
 
 
 def startup_message(cached: bool | None) -> str:

@@ -26,6 +26,7 @@ from ftsmc.core.model import (
     Term,
     derived_label,
     gain_names,
+    gain_spec,
     label_is_derived,
 )
 from ftsmc.core.plant_types import plant_type
@@ -80,6 +81,13 @@ def check_request(sc: Scenario) -> Scenario:
 MAX_TERMS = 4
 #: Disturbance terms per channel the panel always offers (empty ones are not simulated).
 MIN_TERMS = 2
+
+
+def _default(name: str) -> float:
+    """A plug-in gain's default (every plug-in gain has one: core/plugins.py's Gain)."""
+    spec = gain_spec(name)
+    assert spec is not None and spec.default is not None
+    return spec.default
 
 
 def variant_of(run: Run) -> Variant:
@@ -171,7 +179,8 @@ class EditableScenario:
                 ch.append(Term("sin", 0.0, 0.0))
         return cls(
             base=sc,
-            gains={k: list(sc.gains[k]) for k in gain_names() if k in sc.gains},
+            # a plug-in law's gains at their defaults where the scenario predates the plug-in
+            gains={k: list(sc.gains[k]) if k in sc.gains else [_default(k)] * sc.channels for k in gain_names()},
             variants=variants,
             x0s=x0s,
             disturbance=dist,
