@@ -216,8 +216,31 @@ def register_plant(
 
 def Gain(name: str, default: float, *, lo: float = 0.0, hi: float = math.inf, symbol: str = "",  # noqa: N802 - a declaration, as Param
          equation: str = "", meaning: str = "") -> GainSpec:
-    """A plug-in law's own gain: its name in presets and ``--set gains.NAME=``, its default, its open
-    range (lo, hi), the symbol its slider shows, where it acts and what it does."""
+    """Declare a plug-in law's own gain (for :func:`register_law`'s ``gains``).
+
+    Parameters
+    ----------
+    name : str
+        Its name in presets (``gains.NAME``), in ``--set gains.NAME=...`` and as a map axis.
+    default : float
+        The value a preset that does not name it gets; inside (lo, hi).
+    lo, hi : float, optional
+        The open range of valid values (default: positive).
+    symbol, equation, meaning : str, optional
+        What its slider shows, where it acts and what it does (the slider's hint).
+
+    Returns
+    -------
+    GainSpec
+        The spec, as the built-in gains' (core/model.py's ``GAIN_SPECS``).
+
+    Examples
+    --------
+    >>> import ftsmc
+    >>> g = ftsmc.Gain("k3", 2.0, symbol="k₃", meaning="linear term")
+    >>> g.name, g.default, g.allowed(), g.contains(-1.0)
+    ('k3', 2.0, 'k3 > 0', False)
+    """
     return GainSpec(name, symbol or name, float(lo), float(hi), equation, meaning, default=float(default))
 
 
