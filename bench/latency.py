@@ -6,7 +6,8 @@ the server prints its URL, and reports
 * first load: seconds from the URL line to the phase-plane plot holding the first results;
 * slider latency: for each of ``--n`` drags of a gain slider (mouse down on the thumb, a few
   moves, release), milliseconds from the ``mouseup`` to the moment the plot in view holds the
-  result for the released value, timed inside the page (``performance.now()``); p50 and p95.
+  result for the released value, timed inside the page (``performance.now()``); p50 and p95;
+  and the server's side of it as its status line reports it (simulation, then drawing the plots).
 
 The phase plane (plotly) is detected through its ``layout.datarevision``, which the dashboard
 sets to the simulation's revision; the uPlot charts (``--view series``) through viser's
@@ -177,6 +178,7 @@ def run(preset: str, n: int, view: str, label: str, play: bool, seed: int, scree
             page.wait_for_timeout(1500)
             rng = random.Random(seed)
             latencies = []
+            server_side: list[tuple[float, float]] = []
             frac = 0.5
             for _ in range(n):
                 frac = min(0.9, max(0.05, frac + rng.choice([-1, 1]) * rng.uniform(0.1, 0.3)))
@@ -188,12 +190,17 @@ def run(preset: str, n: int, view: str, label: str, play: bool, seed: int, scree
                 if not changes:
                     continue  # the release landed on the value already shown: nothing to update
                 latencies.append(max(0.0, changes[-1][0] - up))
+                # the status line's own figures for the shown result (the server's side of the wait)
+                said = page.evaluate("() => (document.body.innerText.match(/simulated in ([0-9.]+) s, drawn in "
+                                     "([0-9.]+) s/) || []).slice(1).map(Number)")
+                if len(said) == 2:
+                    server_side.append((1e3 * said[0], 1e3 * said[1]))
             if screenshot:
                 page.screenshot(path=screenshot)
         finally:
             browser.close()
             server.stop()
-    return {"first_load_s": first_load, "latencies_ms": latencies}
+    return {"first_load_s": first_load, "latencies_ms": latencies, "server_ms": server_side}
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -216,6 +223,12 @@ def main(argv: list[str] | None = None) -> int:
     if lat:
         print(f"slider release -> updated plot, {len(lat)} drags: p50 {statistics.median(lat):.0f} ms, "
               f"p95 {percentile(lat, 0.95):.0f} ms, max {max(lat):.0f} ms")
+        sim = [a for a, _ in res["server_ms"]]
+        drawn = [b for _, b in res["server_ms"]]
+        if sim:
+            print(f"the server's status line (simulated / drawn, 10 ms resolution): simulated p50 "
+                  f"{statistics.median(sim):.0f} ms, p95 {percentile(sim, 0.95):.0f} ms; drawn p50 "
+                  f"{statistics.median(drawn):.0f} ms, p95 {percentile(drawn, 0.95):.0f} ms")
     else:
         print("no slider drag changed the plot")
         return 1

@@ -15,6 +15,7 @@ from ftsmc.core.model import Run
 from ftsmc.core.plugins import PluginError, load_plugin, unload_plugin
 from ftsmc.core.scenario import ScenarioError, scenario_from_dict
 from ftsmc.core.verdict import judge
+from tests.support.plugin_files import refused, write_plugin
 
 HERE = Path(__file__).parents[1] / "support" / "plugins"
 ROOT = Path(__file__).parents[2]
@@ -121,12 +122,6 @@ def register(name: str, gains: str = "['smc_c']", more: str = "") -> str:
     return f"ftsmc.register_law({name!r}, gains={gains}, surface=surface, reaching=reaching{more})\n"
 
 
-def write(tmp_path: Path, name: str, body: str) -> Path:
-    path = tmp_path / name
-    path.write_text("import math\nfrom numba import njit\nimport ftsmc\n\n" + body)
-    return path
-
-
 @pytest.mark.parametrize(("case", "body", "expected"), [
     ("compile", "@njit\ndef surface(e1, g):\n    return e1.nope, 1.0\n\n"
      "@njit\ndef reaching(s, w, g):\n    return s\n\n" + register("bad_compile"),
@@ -143,26 +138,21 @@ def write(tmp_path: Path, name: str, body: str) -> Path:
     ("rate", GOOD + register("bad_rate", more=", state_rate=3"), ["state_rate is int; expected a function"]),
 ])
 def test_a_bad_law_plug_in_is_one_line_naming_the_file_and_the_function(tmp_path, case, body, expected):
-    path = write(tmp_path, f"law_{case.replace(' ', '_')}.py", body)
-    before = (laws.law_names(), model.gain_names())
-    with pytest.raises(PluginError) as exc:
-        load_plugin(path)
-    text = str(exc.value)
-    assert "\n" not in text and text.startswith(str(path)), text
+    path = write_plugin(tmp_path, f"law_{case.replace(' ', '_')}.py", body)
+    text = refused(path, lambda: (laws.law_names(), model.gain_names()))
     for part in expected:
         assert part in text, text
-    assert (laws.law_names(), model.gain_names()) == before  # a failed file registers nothing
 
 
 def test_a_law_plug_in_that_also_registers_a_bad_one_leaves_nothing(tmp_path):
-    path = write(tmp_path, "two.py", GOOD + register("first_ok", "[ftsmc.Gain('first_k', 2.0)]") + register("sta"))
+    path = write_plugin(tmp_path, "two.py", GOOD + register("first_ok", "[ftsmc.Gain('first_k', 2.0)]") + register("sta"))
     with pytest.raises(PluginError, match="clashes"):
         load_plugin(path)
     assert "first_ok" not in laws.law_names() and "first_k" not in model.gain_names()
 
 
 def test_an_edited_law_reloads_as_a_new_declaration(tmp_path):
-    path = write(tmp_path, "edit.py", GOOD + register("edited", "[ftsmc.Gain('edit_k', 2.0)]"))
+    path = write_plugin(tmp_path, "edit.py", GOOD + register("edited", "[ftsmc.Gain('edit_k', 2.0)]"))
     sc = ftsmc.load("vdp-test1", t_final=0.2)
     try:
         load_plugin(path)

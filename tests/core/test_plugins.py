@@ -13,8 +13,9 @@ import pytest
 
 import ftsmc
 from ftsmc.core import plant_types
-from ftsmc.core.plugins import PluginError, load_plugin, unload_plugin
+from ftsmc.core.plugins import load_plugin, unload_plugin
 from ftsmc.core.scenario import ScenarioError, scenario_from_dict
+from tests.support.plugin_files import refused, write_plugin
 
 HERE = Path(__file__).parents[1] / "support" / "plugins"
 ROOT = Path(__file__).parents[2]
@@ -135,12 +136,6 @@ def test_an_unregistered_kind_is_refused_with_one_line():
     assert "\n" not in text and "plant.kind" in text and "no_such_plant" in text and "vdp" in text
 
 
-def write(tmp_path: Path, name: str, body: str) -> Path:
-    path = tmp_path / name
-    path.write_text("import math\nfrom numba import njit\nimport ftsmc\nfrom ftsmc import Param\n" + body)
-    return path
-
-
 GOOD_MASS = "@njit\ndef mass(q, p):\n    return (p[0],)\n\n"
 GOOD_BIAS = "@njit\ndef bias(q, dq, p):\n    return (p[0] * math.sin(q[0]),)\n\n"
 
@@ -164,21 +159,15 @@ def register(kind: str, mass: str = "mass", bias: str = "bias") -> str:
     ("none", "x = 1\n", ["registers no plant"]),
 ])
 def test_a_bad_plug_in_is_one_line_naming_the_file_and_the_function(tmp_path, case, body, expected):
-    path = write(tmp_path, f"p_{case}.py", body)
-    before = dict(plant_types.PLANTS)
-    with pytest.raises(PluginError) as exc:
-        load_plugin(path)
-    text = str(exc.value)
-    assert "\n" not in text and text.startswith(str(path)), text
+    text = refused(write_plugin(tmp_path, f"p_{case}.py", body), lambda: dict(plant_types.PLANTS))
     for part in expected:
         assert part in text, text
-    assert plant_types.PLANTS == before  # a failed file registers nothing
 
 
 def test_the_cli_refuses_a_bad_plug_in_with_exit_2(tmp_path, capsys):
     from ftsmc.app.cli import main
 
-    path = write(tmp_path, "p_bad.py", "raise ValueError('nope')\n")
+    path = write_plugin(tmp_path, "p_bad.py", "raise ValueError('nope')\n")
     assert main(["run", "vdp-test1", "--t-final", "0.1", "--plugin", str(path)]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and err.startswith(f"ftsmc: error: {path}: does not import"), err

@@ -5,7 +5,6 @@ registered is refused with one line."""
 from __future__ import annotations
 
 import json
-import time
 from pathlib import Path
 
 import pytest
@@ -17,7 +16,7 @@ from ftsmc.app.dashboard.scene.chain import ChainScene
 from ftsmc.app.dashboard.scene.views import VdpScene
 from ftsmc.app.views.phase import phase_spec
 from ftsmc.core.plugins import load_plugin, unload_plugin
-from tests.support.dash_tabs import WAIT, settled, tab, upload, wait_until
+from tests.support.dash_tabs import WAIT, refused_upload, settled, tab, upload, wait_until
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -78,11 +77,5 @@ def test_an_upload_naming_an_unregistered_plant_is_refused_in_one_line(pendulum_
     d = ftsmc.load("vdp-test1").to_dict()
     d["plant"] = {"kind": "spring", "params": {"k": 1.0}}
     with tab(pendulum_dash) as (client, app):
-        label = app.preset_label
-        mark = client.mark()
-        upload(client, app.export_panel.upload._impl.uuid, "spring.json", json.dumps(d).encode())
-        msg = client.wait_for_message("NotificationShowMessage", after=mark, timeout=WAIT)
-        body = msg.data["props"]["body"]
-        assert "\n" not in body and "plant.kind" in body and "spring" in body and "pendulum" in body, body
-        time.sleep(0.05)
-        assert app.preset_label == label
+        body = refused_upload(client, app, "spring.json", d)
+        assert "plant.kind" in body and "spring" in body and "pendulum" in body, body

@@ -4,8 +4,6 @@ server never registered is refused with one line."""
 
 from __future__ import annotations
 
-import json
-import time
 from pathlib import Path
 
 import pytest
@@ -14,7 +12,7 @@ import ftsmc
 from ftsmc.app.dashboard import Dashboard, warm_up
 from ftsmc.app.views.phase import phase_spec
 from ftsmc.core.plugins import load_plugin, unload_plugin
-from tests.support.dash_tabs import WAIT, settled, tab, upload, wait_until
+from tests.support.dash_tabs import WAIT, refused_upload, settled, tab, wait_until
 
 pytestmark = pytest.mark.timeout(180)
 
@@ -56,11 +54,5 @@ def test_an_upload_naming_an_unregistered_law_is_refused_in_one_line(gsta_dash) 
     d = ftsmc.load("vdp-test1").to_dict()
     d["runs"][0]["controller"] = "pid_law"
     with tab(gsta_dash) as (client, app):
-        label = app.preset_label
-        mark = client.mark()
-        upload(client, app.export_panel.upload._impl.uuid, "pid.json", json.dumps(d).encode())
-        msg = client.wait_for_message("NotificationShowMessage", after=mark, timeout=WAIT)
-        body = msg.data["props"]["body"]
-        assert "\n" not in body and "controller" in body and "pid_law" in body and "gsta" in body, body
-        time.sleep(0.05)
-        assert app.preset_label == label
+        body = refused_upload(client, app, "pid.json", d)
+        assert "controller" in body and "pid_law" in body and "gsta" in body, body

@@ -88,3 +88,19 @@ def upload(client: ViserClient, button_uuid: str, filename: str, content: bytes,
                  "filename": filename, "mime_type": "application/json", "part_count": 1, "size_bytes": len(content)})
     client.send({"type": "FileTransferPart", "source_component_uuid": button_uuid, "transfer_uuid": transfer,
                  "part_index": 0, "content": content}, timeout=timeout)
+
+
+def refused_upload(client: ViserClient, app: ClientApp, filename: str, preset: dict) -> str:
+    """Upload ``preset`` as a JSON file that the tab must refuse: return its notification's body,
+    once it is checked to be one line and the tab to still show what it showed."""
+    import json  # noqa: PLC0415 - only this helper writes JSON
+
+    label = app.preset_label
+    mark = client.mark()
+    upload(client, app.export_panel.upload._impl.uuid, filename, json.dumps(preset).encode())
+    msg = client.wait_for_message("NotificationShowMessage", after=mark, timeout=WAIT)
+    body = msg.data["props"]["body"]
+    assert "\n" not in body, body
+    time.sleep(0.05)
+    assert app.preset_label == label
+    return body
