@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 from numba import njit
 
+from .controllers import reaching, surface
 from .laws import Law
 from .layout import N_GAINS, coeffs_of, gains_of
 from .plant_types import PlantError
@@ -154,8 +155,6 @@ class Evaluator:
 
     def surface(self, e1: float, e2: float) -> tuple[float, float, float]:
         if self.law.builtin:
-            from .controllers import surface  # noqa: PLC0415 - the kernel's helpers compile on first use
-
             s, n_a, n_b = surface(self.law.id, e1, e2, self._g, self._k)
             return float(s), float(n_a), float(n_b)
         sg, dsg = self.law.functions.surface(e1, self._g)
@@ -163,8 +162,6 @@ class Evaluator:
 
     def reaching(self, s: float, printed: bool = False, w: float = 0.0) -> float:
         if self.law.builtin:
-            from .controllers import reaching  # noqa: PLC0415
-
             return float(reaching(self.law.id, s, self._g, printed, w))
         return float(self.law.functions.reaching(s, w, self._g))
 
