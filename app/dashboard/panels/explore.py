@@ -11,7 +11,8 @@ current gains and follows the sliders.
 
 A map is drawn twice: first from its coarse cells (every other row and column, about a quarter:
 :func:`ftsmc.core.gainmap.run_map_refined`), each other cell showing its nearest coarse neighbour,
-then refined in place with every cell its own. With *Follow the gains* on, moving a gain that is not
+then refined in place with every cell its own; the coarse map is the heatmap alone, the 3D field
+follows the refined one. With *Follow the gains* on, moving a gain that is not
 one of the map's axes redraws the map of the new gains, and the stale map is cancelled (as a
 newer map always cancels the running one); moving an axis gain only moves the sphere.
 """
@@ -198,12 +199,13 @@ class ExplorePanel(JobPanel):
         now = self._app.model.gains
         return any(now[g][c] != v for g, vs in gains.items() for c, v in enumerate(vs) if (g, c) not in on_axis)
 
-    def _show(self, job: int, cancel: threading.Event, res: MapResult, look: bool) -> bool:
-        """Draw ``res`` (a coarse or the refined map) unless its job was cancelled or superseded."""
+    def _show(self, job: int, cancel: threading.Event, res: MapResult, look: bool, field: bool = True) -> bool:
+        """Draw ``res`` (a coarse or the refined map) unless its job was cancelled or superseded;
+        the 3D height field too unless ``field`` is False."""
         if cancel.is_set() or not self._is_current(job):
             return False
         self.result = res
-        self._redraw()
+        self._redraw(with_field=field)
         if look:
             self.look_at_field()
         return True
@@ -220,8 +222,12 @@ class ExplorePanel(JobPanel):
 
         # Locally each kernel chunk holds a slot of the tabs' fair share of the cores, so that a
         # map does not take them from the other tabs' slider edits.
+        # The coarse map is the heatmap alone: the browser's first drawing of a 3D field holds its
+        # main thread for about 3 s (SwiftShader here), and the refined heatmap, already sent,
+        # waited behind it (bench/explore.py: the first 20x20 map finished after 5.3 s, the next
+        # ones after 2.4 s; with the field hidden the first one too after 2.4 s).
         def coarse(res: MapResult) -> None:
-            self._show(job, cancel, res, look=not follow)
+            self._show(job, cancel, res, look=False, field=False)
             if not cancel.is_set() and self._is_current(job):
                 self._say(f"Coarse map drawn; refining {x.n} × {y.n} cells…")
 
@@ -244,7 +250,7 @@ class ExplorePanel(JobPanel):
 
     # -- drawing ----------------------------------------------------------------------------
 
-    def _redraw(self) -> None:
+    def _redraw(self, with_field: bool = True) -> None:
         res = self.result
         if res is None or self._closed:
             return
@@ -254,6 +260,8 @@ class ExplorePanel(JobPanel):
             self._say(f"Theorem 2 gives no bound for {controller}: choose another metric or run.", error=True)
             return
         self.plot.figure = map_figure(res, metric, height=560)
+        if not with_field:
+            return  # the field (and its marker) stay the last map's until the refined one comes
         # The heatmap first, on its own: the browser's first drawing of the 3D field takes seconds
         # of its main thread (measured in docs/dashboard.md), and must not hold the heatmap back.
         self._app.client.flush()
