@@ -2,7 +2,8 @@
 
 :func:`ftsmc.core.batch.run_batch` with ``scheduler=ADDRESS`` (or a ``distributed.Client``, or a
 :class:`~ftsmc.core.batch.BatchPool`) sends its variants here: chunks of many variants become Dask
-tasks (:func:`run_dask`), each evaluated on one worker thread exactly as locally; results come
+tasks (:func:`run_dask`), each evaluated on one worker thread exactly as locally (lockstep groups
+included); results come
 back in the variants' order. The scheduler must answer, and an empty cluster get a worker, within
 :func:`dask_timeout` s (30 by default): a silent port or a cluster without workers is one
 :class:`~ftsmc.core.batch.BatchError`, never a hang. Cancelling sets a ``distributed.Event`` that
@@ -27,7 +28,7 @@ from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
-from .batch import POLL_S, BatchError, _chunks, _evaluate, _Outcome
+from .batch import POLL_S, BatchError, _chunks, _Outcome, plan_units
 from .extras import install_hint
 from .model import Plant, Scenario
 from .simulate import Cancelled
@@ -218,14 +219,21 @@ def _throttled_event(name: str) -> Callable[[], bool]:
 
 
 def _dask_task(items: list[tuple[int, Scenario]], runs: list[int], event: str) -> list[tuple[int, list[_Outcome]]]:
-    """One Dask task: a chunk of variants, evaluated in order on one worker thread."""
+    """One Dask task: a chunk of variants on one worker thread, planned as the local engine plans
+    them (:func:`~ftsmc.core.batch.plan_units`: lockstep groups of the covered runs, every other run
+    by itself), so a cluster computes what threads do, in the same kernels, to the bit."""
     cancelled = _throttled_event(event)
-    out = []
-    for i, sc in items:
+
+    def gate() -> tuple[Callable[[], bool], Callable[[], None]]:
+        return cancelled, lambda: None
+
+    cells: dict[int, list[_Outcome | None]] = {i: [None] * len(runs) for i, _ in items}
+    for _, work in plan_units(items, runs, len(items), 1):
         if cancelled():
             raise Cancelled("batch")
-        out.append((i, _evaluate(sc, runs, cancelled)))
-    return out
+        for i, p, o in work(gate):
+            cells[i][p] = o
+    return [(i, [o for o in cells[i] if o is not None]) for i, _ in items]
 
 
 #: The presets the kernel's warm-up runs, one per plant: the dashboard's default preset's plant first.
@@ -279,12 +287,16 @@ def _kernel_warmup_class() -> type:
     from distributed.diagnostics.plugin import WorkerPlugin  # noqa: PLC0415 - imports distributed, ~0.4 s
 
     class KernelWarmup(WorkerPlugin):
-        """Each worker compiles the kernel once, when it joins (numba's on-disk cache)."""
+        """Each worker compiles the kernels once, when it joins (numba's on-disk cache): the
+        single-run kernel and the lockstep one."""
 
         name = "ftsmc-kernel-warmup"
 
         def setup(self, worker: Any) -> None:
             warm_kernel()
+            from .lockstep import warm_lockstep  # noqa: PLC0415 - the tasks' lockstep groups run it
+
+            warm_lockstep()
 
         def __reduce__(self) -> tuple[Callable[[], Any], tuple[()]]:
             # The class is made on first use (its base is distributed's); a worker rebuilds the
