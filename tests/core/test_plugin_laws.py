@@ -11,7 +11,6 @@ import pytest
 
 import ftsmc
 from ftsmc.core import laws, model
-from ftsmc.core.model import Run
 from ftsmc.core.plugins import PluginError, load_plugin, unload_plugin
 from ftsmc.core.scenario import ScenarioError, scenario_from_dict
 from ftsmc.core.verdict import judge
@@ -152,16 +151,26 @@ def test_a_law_plug_in_that_also_registers_a_bad_one_leaves_nothing(tmp_path):
 
 
 def test_an_edited_law_reloads_as_a_new_declaration(tmp_path):
+    """The edited file is a new law: a new id, its own kernel (not compiled here: a copy compiles on
+    its first run, which the tests above do), its own numbers."""
+    from ftsmc.core.kernel import kernel_for
+    from ftsmc.core.plant_types import plant_type
+    from ftsmc.core.plugin_laws import Evaluator
+    from ftsmc.core.simulate import pack_gains
+
     path = write_plugin(tmp_path, "edit.py", GOOD + register("edited", "[ftsmc.Gain('edit_k', 2.0)]"))
-    sc = ftsmc.load("vdp-test1", t_final=0.2)
+    sc = ftsmc.load("vdp-test1")
     try:
         load_plugin(path)
-        first = ftsmc.simulate(sc, Run("E", "edited", False, (1.0, 0.0)))
+        first = laws.law("edited")
+        r1 = Evaluator(first, *pack_gains(sc), 0).reaching(0.5)
+        k1 = kernel_for(plant_type("vdp"), first.id)
         unload_plugin(path)
         assert "edited" not in laws.law_names() and "edit_k" not in model.gain_names()
         path.write_text(path.read_text().replace("return g[0] * s", "return 2.0 * g[0] * s"))
         load_plugin(path)
-        second = ftsmc.simulate(ftsmc.load("vdp-test1", t_final=0.2), Run("E", "edited", False, (1.0, 0.0)))
-        assert not np.array_equal(first["s"], second["s"])
+        second = laws.law("edited")
+        assert second.id != first.id and kernel_for(plant_type("vdp"), second.id) is not k1
+        assert Evaluator(second, *pack_gains(sc), 0).reaching(0.5) == 2.0 * r1
     finally:
         unload_plugin(path)
