@@ -696,7 +696,7 @@ def kernel_for(t: PlantType, ctrl: int = 0) -> Any:
 
         namespace.update(kernel_helpers(x))
         parts.append(x.name)
-        digest.update(f"law {x.name} {x.id} {x.functions.rows}".encode())
+        digest.update(f"law {x.name} {x.functions.rows}".encode())  # not its id: the copy's code ignores it
         functions += x.functions.functions
     digest.update(" ".join(parts).encode())
     own = _modules_of(functions)

@@ -127,7 +127,10 @@ def kernel_helpers(x: Law) -> dict[str, Any]:
 
     jit = njit(error_model="numpy", forceinline=True)
     out = {"gains_of": gains_ext, "_surface": jit(_surface), "_reaching": jit(_reaching),
-           "STATEFUL_LAWS": (1 << x.id) if fns.state_rate is not None else 0}
+           # every bit: the copy runs this law only, and its code must not depend on the law's id (a
+           # reloaded law, or a Dask worker that registered others first, gets another id and
+           # would otherwise miss the cached kernel)
+           "STATEFUL_LAWS": -1 if fns.state_rate is not None else 0}
     if fns.state_rate is not None:
         own_rate = fns.own("state_rate")
 

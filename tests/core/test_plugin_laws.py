@@ -174,3 +174,24 @@ def test_an_edited_law_reloads_as_a_new_declaration(tmp_path):
         assert Evaluator(second, *pack_gains(sc), 0).reaching(0.5) == 2.0 * r1
     finally:
         unload_plugin(path)
+
+
+def test_a_reloaded_law_names_the_same_cached_kernel(tmp_path):
+    """Unloaded and loaded again, the same file is a law with a new id, and its kernel's code does
+    not depend on the id: the copy has the same cache name, so numba's disk cache serves it (a
+    Dask worker that registered other laws first, too)."""
+    from ftsmc.core.kernel import kernel_for
+    from ftsmc.core.plant_types import plant_type
+
+    path = write_plugin(tmp_path, "again.py", GOOD + register("again", "[ftsmc.Gain('again_k', 2.0)]"))
+    try:
+        load_plugin(path)
+        first = laws.law("again")
+        name = kernel_for(plant_type("vdp"), first.id).py_func.__qualname__
+        unload_plugin(path)
+        load_plugin(path)
+        second = laws.law("again")
+        assert second.id != first.id
+        assert kernel_for(plant_type("arm"), second.id).py_func.__qualname__ == name
+    finally:
+        unload_plugin(path)
