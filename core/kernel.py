@@ -676,7 +676,7 @@ def kernel_for(t: PlantType, ctrl: int = 0) -> Any:
         return got[2]
     namespace = dict(globals())
     # numba names a cache entry by the function's file and qualname: the plant's kind, the law's
-    # name and id, and a digest of the plug-ins' texts keep two plug-ins (or two versions of one)
+    # name and gain rows, and a digest of the plug-ins' texts keep two plug-ins (or two versions of one)
     # apart, while the same text loaded from another place (a Dask worker's copy) finds the entry
     # compiled here.
     digest = hashlib.sha256()

@@ -111,8 +111,8 @@ LAWS: tuple[Law, ...] = (
 LAW_NAMES: tuple[str, ...] = tuple(x.name for x in LAWS)
 
 # Every law registered now, built-ins first; and every name's kernel id (core/layout.py's
-# CONTROLLER_IDS is this dict). A plug-in's id is never reused in the process: its compiled
-# kernel branches on it.
+# CONTROLLER_IDS is this dict). A plug-in's id is never reused in the process: core/kernel.py's
+# kernel_for keeps each law's kernel by it.
 _REGISTRY: dict[str, Law] = {x.name: x for x in LAWS}
 IDS: dict[str, int] = {x.name: x.id for x in LAWS}
 _NEXT_ID = [len(LAWS)]

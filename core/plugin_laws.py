@@ -175,7 +175,8 @@ def _first_line(exc: BaseException) -> str:
 
 
 def check(name: str, fns: LawFunctions, defaults: tuple[float, ...], source: str) -> None:
-    """Compile and evaluate the user's functions at e1, s = +-0.5 (w = 0) with the default gains;
+    """Compile and evaluate the user's functions at e1, s = +-0.5 (w = 0) with the trial gains
+    ``defaults`` (core/plugins.py: the defaults, a valid value for a required built-in gain);
     raise one :class:`PlantError` line naming ``source`` and the function on the first problem."""
     where = f"{source}: law {name!r}"
     g = tuple(float(v) for v in defaults)

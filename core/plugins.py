@@ -244,6 +244,15 @@ def Gain(name: str, default: float, *, lo: float = 0.0, hi: float = math.inf, sy
     return GainSpec(name, symbol or name, float(lo), float(hi), equation, meaning, default=float(default))
 
 
+def _trial_value(spec: GainSpec | None) -> float:
+    """The value a law's check evaluates a gain at: its default, or for a built-in gain every preset
+    must give (alpha1, psi2, ...), a value inside its open range (0 would be outside psi's)."""
+    assert spec is not None  # _law_gains checked every name
+    if spec.default is not None:
+        return float(spec.default)
+    return spec.lo + 1.0 if math.isinf(spec.hi) else 0.5 * (spec.lo + spec.hi)
+
+
 def _law_gains(name: str, gains: Any) -> tuple[tuple[str, ...], list[GainSpec]]:
     """The law's gain names and the new gains among them; a PlantError line on a bad one."""
     if isinstance(gains, (str, GainSpec)) or not hasattr(gains, "__iter__"):
@@ -360,7 +369,7 @@ def register_law(
                 raise PlantError(f"law {name!r}: {role} is missing")
         names, new = _law_gains(name, gains)
         specs = {g.name: g for g in new}
-        defaults = tuple(float((specs.get(n) or model.gain_spec(n)).default or 0.0) for n in names)  # type: ignore[union-attr]
+        defaults = tuple(_trial_value(specs.get(n) or model.gain_spec(n)) for n in names)
         from .plugin_laws import LawFunctions, check  # noqa: PLC0415 - compiles with numba
 
         model.register_gains(new)

@@ -195,3 +195,17 @@ def test_a_reloaded_law_names_the_same_cached_kernel(tmp_path):
         assert kernel_for(plant_type("arm"), second.id).py_func.__qualname__ == name
     finally:
         unload_plugin(path)
+
+
+def test_a_law_reading_required_built_in_gains_is_checked_inside_their_ranges(tmp_path):
+    """alpha2 and psi2 have no default (every preset gives them): the registration check evaluates
+    the law at values inside their ranges, not at 0, where psi2 - 1 < 0 would be a false alarm."""
+    body = ("@njit\ndef surface(e1, g):\n    return e1, 1.0\n\n"
+            "@njit\ndef reaching(s, w, g):\n    return g[0] * math.log(g[1] - 1.0 + abs(s))\n\n"
+            + register("log_law", "['alpha2', 'psi2']"))
+    path = write_plugin(tmp_path, "log_law.py", body)
+    try:
+        load_plugin(path)
+        assert laws.law("log_law").gains == ("alpha2", "psi2")
+    finally:
+        unload_plugin(path)
