@@ -35,7 +35,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .functions import apow, gamma, kappa, omega, omega0, omega0_prime, omega_prime, sat, sig, sign
+from .functions import apow_slope, gamma, kappa, omega0_pair, omega_pair, sat, sig, sign
 from .layout import (
     ALPHA1,
     ALPHA2,
@@ -76,14 +76,13 @@ def surface(ctrl: int, e1: float, e2: float, g: tuple, k: tuple) -> tuple[float,
     a1, b1, psi1, phi1, delta = g[ALPHA1], g[BETA1], g[PSI1], g[PHI1], g[DELTA]
     if ctrl == NFNTSMC:
         k1 = kappa(e1, psi1)
-        w = omega(e1, psi1, phi1, delta, g[THETA], k[VARPI], k[SIGMA])
-        dw = omega_prime(e1, psi1, phi1, delta, g[THETA], k[VARPI], k[SIGMA])
+        w, dw = omega_pair(e1, psi1, phi1, delta, g[THETA], k[VARPI], k[SIGMA])
     else:
         k1 = kappa(e1, psi1) if ctrl == FNTSMC else psi1
-        w = omega0(e1, phi1, delta, k[VARPI0], k[SIGMA0])
-        dw = omega0_prime(e1, phi1, delta, k[VARPI0], k[SIGMA0])
-    s = e2 + a1 * sig(e1, k1) + b1 * w
-    return s, a1 * k1 * apow(abs(e1), k1 - 1.0), b1 * dw
+        w, dw = omega0_pair(e1, phi1, delta, k[VARPI0], k[SIGMA0])
+    p, slope = apow_slope(abs(e1), k1)
+    s = e2 + a1 * p * sign(e1) + b1 * w
+    return s, a1 * k1 * slope, b1 * dw
 
 
 @njit(cache=True, inline="always")

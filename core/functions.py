@@ -42,6 +42,48 @@ def sig(x: float, a: float) -> float:
     return apow(abs(x), a) * sign(x)
 
 
+# Where one pow can serve two powers of the same base, the quotient or the exponentials stay
+# within a few units in the last place of pow's result; outside this range of the result (or
+# of r) they could underflow or overflow where pow does not, so pow is used there.
+_POW_SAFE_LO, _POW_SAFE_HI = 1e-280, 1e280
+
+
+@njit(cache=True, inline="always")
+def apow_slope(r: float, a: float) -> tuple[float, float]:
+    """``(r**a, r**(a - 1))`` for r >= 0 with one pow: the second is the first divided by r.
+
+    A power law and its slope (the surfaces' d/dx1 terms) share their base; a pow call costs
+    about 24 ns here, a division about 1, and the quotient is within 2 eps of the exact power, as
+    close as pow(r, a - 1) itself (whose a - 1 is rounded).
+    """
+    p = apow(r, a)
+    if _POW_SAFE_LO < p < _POW_SAFE_HI and r > 0.0:
+        return p, p / r
+    return p, apow(r, a - 1.0)
+
+
+@njit(cache=True, inline="always")
+def apow_pair(r: float, a: float, b: float) -> tuple[float, float]:
+    """``(r**a, r**b)`` for r >= 0 with one log and two exp (32 ns here) instead of two pow (48 ns).
+
+    exp(a log r) carries log r's rounding times a: within 2 eps (1 + |a ln r|) of the exact power
+    (tests/core/test_functions.py), e.g. 3e-14 relative at r = 1e-15 and a = 2.5, where pow is
+    within an ulp; exponents 0 and 1 stay exact, as in :func:`apow`.
+    """
+    if a == 0.0 or a == 1.0 or b == 0.0 or b == 1.0 or not _POW_SAFE_LO < r < _POW_SAFE_HI:
+        return apow(r, a), apow(r, b)
+    lr = math.log(r)
+    return math.exp(a * lr), math.exp(b * lr)
+
+
+@njit(cache=True, inline="always")
+def sig_pair(x: float, a: float, b: float) -> tuple[float, float]:
+    """``(sig(x)^a, sig(x)^b)``, the two terms of a fast terminal law, by :func:`apow_pair`."""
+    pa, pb = apow_pair(abs(x), a, b)
+    sx = sign(x)
+    return pa * sx, pb * sx
+
+
 @njit(cache=True, inline="always")
 def sat(x: float) -> float:
     """sat(x): x inside [-1, 1], sign(x) outside (the boundary layer's replacement for sign)."""
@@ -82,19 +124,24 @@ def omega_coeffs(phi1: float, delta: float, theta: float) -> tuple[float, float]
 
 
 @njit(cache=True, inline="always")
+def omega0_pair(x: float, phi1: float, delta: float, varpi0: float, sigma0: float) -> tuple[float, float]:
+    """(omega0(x1) of (13), d omega0 / d x1), which share their power of |x1|."""
+    if abs(x) > delta:
+        p, slope = apow_slope(abs(x), phi1)
+        return p * sign(x), phi1 * slope
+    return varpi0 * x + sigma0 * sig(x, 2.0), varpi0 + 2.0 * sigma0 * abs(x)
+
+
+@njit(cache=True, inline="always")
 def omega0(x: float, phi1: float, delta: float, varpi0: float, sigma0: float) -> float:
     """omega0(x1) of (13)."""
-    if abs(x) > delta:
-        return sig(x, phi1)
-    return varpi0 * x + sigma0 * sig(x, 2.0)
+    return omega0_pair(x, phi1, delta, varpi0, sigma0)[0]
 
 
 @njit(cache=True, inline="always")
 def omega0_prime(x: float, phi1: float, delta: float, varpi0: float, sigma0: float) -> float:
     """d omega0 / d x1: finite everywhere, which is the point of the patch."""
-    if abs(x) > delta:
-        return phi1 * abs(x) ** (phi1 - 1.0)
-    return varpi0 + 2.0 * sigma0 * abs(x)
+    return omega0_pair(x, phi1, delta, varpi0, sigma0)[1]
 
 
 @njit(cache=True, inline="always")
@@ -114,20 +161,29 @@ def omega1_prime(x: float, phi1: float, delta: float, theta: float, varpi: float
 
 
 @njit(cache=True, inline="always")
+def omega_pair(
+    x: float, psi1: float, phi1: float, delta: float, theta: float, varpi: float, sigma: float
+) -> tuple[float, float]:
+    """(omega(x1) of (16), d omega / d x1): sig(x1)^gamma1 outside delta, the sine patch inside;
+    the slope is the factor of (36) *without* the trailing x2 (see docs/paper-notes.md)."""
+    if abs(x) > delta:
+        g1 = gamma(x, psi1, phi1)
+        p, slope = apow_slope(abs(x), g1)
+        return p * sign(x), g1 * slope
+    p, slope = apow_slope(abs(x), theta)
+    return varpi * math.sin(x) + sigma * p * sign(x), varpi * math.cos(x) + sigma * theta * slope
+
+
+@njit(cache=True, inline="always")
 def omega(x: float, psi1: float, phi1: float, delta: float, theta: float, varpi: float, sigma: float) -> float:
     """omega(x1) of (16): sig(x1)^gamma1 outside delta, the sine patch inside."""
-    if abs(x) > delta:
-        return sig(x, gamma(x, psi1, phi1))
-    return varpi * math.sin(x) + sigma * sig(x, theta)
+    return omega_pair(x, psi1, phi1, delta, theta, varpi, sigma)[0]
 
 
 @njit(cache=True, inline="always")
 def omega_prime(x: float, psi1: float, phi1: float, delta: float, theta: float, varpi: float, sigma: float) -> float:
     """d omega / d x1, the factor of (36) *without* the trailing x2 (see docs/paper-notes.md)."""
-    if abs(x) > delta:
-        g1 = gamma(x, psi1, phi1)
-        return g1 * abs(x) ** (g1 - 1.0)
-    return varpi * math.cos(x) + sigma * theta * abs(x) ** (theta - 1.0)
+    return omega_pair(x, psi1, phi1, delta, theta, varpi, sigma)[1]
 
 
 @njit(cache=True)

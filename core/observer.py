@@ -7,7 +7,7 @@ from __future__ import annotations
 
 from numba import njit
 
-from .functions import fal, sig, sign
+from .functions import fal, sig_pair, sign
 from .layout import (
     ALPHA3,
     ALPHA4,
@@ -32,13 +32,15 @@ from .layout import (
 @njit(cache=True, inline="always")
 def e_loop(e: float, g: tuple) -> float:
     """alpha3 sig(e)^psi3 + beta3 sig(e)^phi3, shared by phi' and Lambda in (18)."""
-    return g[ALPHA3] * sig(e, g[PSI3]) + g[BETA3] * sig(e, g[PHI3])
+    high, low = sig_pair(e, g[PSI3], g[PHI3])
+    return g[ALPHA3] * high + g[BETA3] * low
 
 
 @njit(cache=True, inline="always")
 def estimate_rate(lam: float, v: float, g: tuple) -> float:
     """D_hat' of (18)."""
-    return -g[ALPHA4] * sig(lam, g[PSI4]) - g[BETA4] * sig(lam, g[PHI4]) - v * sign(lam)
+    high, low = sig_pair(lam, g[PSI4], g[PHI4])
+    return -g[ALPHA4] * high - g[BETA4] * low - v * sign(lam)
 
 
 @njit(cache=True, inline="always")

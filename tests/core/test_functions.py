@@ -3,12 +3,15 @@
 from __future__ import annotations
 
 import math
+from decimal import Decimal, localcontext
 
 import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from ftsmc.core.functions import (
+    apow_pair,
+    apow_slope,
     fal,
     fal_den,
     gamma,
@@ -22,6 +25,7 @@ from ftsmc.core.functions import (
     omega_coeffs,
     omega_prime,
     sig,
+    sig_pair,
 )
 
 phi_s = st.floats(0.05, 0.95)
@@ -37,6 +41,46 @@ def test_sig_is_odd_and_never_fractional_powers_a_negative() -> None:
             assert math.isfinite(sig(x, a))
     assert sig(-8.0, 1.0 / 3.0) == -(8.0 ** (1.0 / 3.0))
     assert sig(0.0, 0.5) == 0.0
+
+
+EPS = 2.0**-52
+
+
+def exact_power(r: float, a: float) -> float:
+    """r**a to 40 digits (decimal arithmetic on the floats' exact values), rounded to a float."""
+    return float(Decimal(r) ** Decimal(a))
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.floats(-16.0, 6.0), st.floats(0.05, 4.0), st.floats(0.05, 4.0))
+def test_shared_powers_stay_within_rounding_of_the_exact_powers(log_r: float, a: float, b: float) -> None:
+    """Two powers of one base from one log and two exp (apow_pair): within 2 eps (1 + |a ln r|) of
+    the exact value (log r's rounding, times a); a power and its slope from one pow and a division
+    (apow_slope): within 2 eps, as close as pow(r, a - 1) itself (whose a - 1 is rounded)."""
+    with localcontext() as ctx:
+        ctx.prec = 40
+        r = 10.0**log_r
+        for got, e in zip(apow_pair(r, a, b), (a, b)):
+            assert abs(got / exact_power(r, e) - 1.0) <= 2.0 * EPS * (1.0 + abs(e * math.log(r)))
+        p, slope = apow_slope(r, a)
+        assert p == r**a
+        assert abs(slope / float(Decimal(r) ** (Decimal(a) - 1)) - 1.0) <= 2.0 * EPS
+        for x in (r, -r):
+            sx = math.copysign(1.0, x)
+            assert sig_pair(x, a, b) == (apow_pair(r, a, b)[0] * sx, apow_pair(r, a, b)[1] * sx)
+
+
+def test_shared_powers_are_exact_where_pow_is_cheap_or_the_range_ends() -> None:
+    """Exponents 0 and 1, r = 0 and results near under- or overflow use pow itself (the switched
+    exponents kappa are exactly 1 near the origin, where a run spends most of its steps)."""
+    for r in (0.0, 1e-300, 0.3, 7.0, 1e100):
+        for a, b in ((1.0, 0.6), (0.6, 1.0), (0.0, 2.5), (2.5, 0.0)):
+            assert apow_pair(r, a, b) == (r**a, r**b)
+    for r, a in ((0.0, 1.5), (0.0, 1.0), (1e-200, 1.5), (1e200, 1.5), (1e-150, 2.0)):
+        assert apow_slope(r, a) == (r**a, r ** (a - 1.0))
+    assert apow_pair(1e-300, 0.7, 1.3) == (1e-300**0.7, 1e-300**1.3)
+    assert sig_pair(0.0, 0.7, 1.3) == (0.0, 0.0)
+    assert apow_slope(0.25, 1.0) == (0.25, 1.0)
 
 
 def test_switched_exponents_of_lemma3() -> None:
