@@ -211,6 +211,18 @@ def nominal_accel(
     return vdp_drift(q1, dq1, p_nom) + u1, 0.0
 
 
+def _rebound(fn: Any, namespace: dict[str, Any], qualname: str | None = None) -> Any:
+    """A copy of the plain function ``fn`` whose globals are ``namespace`` (same code, same source lines)."""
+    copy = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__, fn.__closure__)
+    copy.__qualname__ = qualname or fn.__qualname__
+    copy.__doc__ = fn.__doc__
+    return copy
+
+
+#: helper dispatcher's id -> its LLVM-inlined copy: a leaf called by several helpers is compiled once.
+_LLVM_COPIES: dict[int, Any] = {}
+
+
 def _llvm_inlined(helper: Any) -> Any:
     """The helper of an ``inline="always"`` dispatcher compiled on its own and inlined by LLVM.
 
@@ -220,11 +232,25 @@ def _llvm_inlined(helper: Any) -> Any:
     helper here is compiled once (0.2-0.9 s) and marked alwaysinline for LLVM (forceinline), so
     the step loop is the same code as before (same speed, same traces to the bit); left to LLVM's
     own cost model, RK4's four calls of the plant stayed calls and a step took 11-18 % longer.
+    The ``inline="always"`` dispatchers the helper calls (the functions of (13)-(16), the plant's
+    M(q), ...) are copied the same way, through the helper's globals, so that each is typed once
+    for the kernel rather than inside every helper that calls it (a cold compile 1.5 s shorter).
     error_model="numpy" is the kernel's: a division by zero gives inf or NaN inside the helper
     too, as it did inlined. Not cached: the copies compile only with the kernel, whose cache entry
-    holds their code. Other callers (``metrics.fold``, the tests) keep the numba-inlined originals.
+    holds their code. Other callers (``metrics.fold``, the views, the tests) keep the cached,
+    numba-inlined originals.
     """
-    return njit(error_model="numpy", forceinline=True)(helper.py_func)
+    copy = _LLVM_COPIES.get(id(helper))
+    if copy is None:
+        fn = helper.py_func
+        namespace = dict(fn.__globals__)
+        for name in fn.__code__.co_names:
+            callee = namespace.get(name)
+            if getattr(callee, "targetoptions", {}).get("inline") == "always":
+                namespace[name] = _llvm_inlined(callee)
+        copy = njit(error_model="numpy", forceinline=True)(_rebound(fn, namespace))
+        _LLVM_COPIES[id(helper)] = copy
+    return copy
 
 
 _surface = _llvm_inlined(surface)
@@ -238,6 +264,11 @@ _estimate_rate = _llvm_inlined(estimate_rate)
 _signal = _llvm_inlined(signal)
 _signal_value = _llvm_inlined(signal_value)
 _fold_sample = _llvm_inlined(fold_sample)
+_params_at = _llvm_inlined(params_at)
+_arm_bias = _llvm_inlined(arm_bias)
+_arm_mass = _llvm_inlined(arm_mass)
+_solve2 = _llvm_inlined(solve2)
+_vdp_drift = _llvm_inlined(vdp_drift)
 
 
 # error_model="numpy": a division by zero gives inf or NaN (which the loop reports as NONFINITE)
@@ -414,14 +445,14 @@ def run_kernel(
                 u_cmd[0], u_cmd[1] = _plug_control(y1[0], y1[1], y2[0], y2[1], a_cmd[0], a_cmd[1], pn)  # noqa: F821 - kernel_for binds it
                 m1, m2 = _plug_accel(y1[0], y1[1], y2[0], y2[1], u_cmd[0], u_cmd[1], pn)  # noqa: F821 - kernel_for binds it
             elif plant == ARM:
-                h1, h2 = arm_bias(y1[0], y1[1], y2[0], y2[1], pn, cor, grav)
-                m11, m12, m22 = arm_mass(y1[1], pn)
+                h1, h2 = _arm_bias(y1[0], y1[1], y2[0], y2[1], pn, cor, grav)
+                m11, m12, m22 = _arm_mass(y1[1], pn)
                 u_cmd[0] = h1 + m11 * a_cmd[0] + m12 * a_cmd[1]
                 u_cmd[1] = h2 + m12 * a_cmd[0] + m22 * a_cmd[1]
                 # The nominal model at the measurement, from the terms just computed (as nominal_accel would).
-                m1, m2 = solve2(m11, m12, m22, u_cmd[0] - h1, u_cmd[1] - h2)
+                m1, m2 = _solve2(m11, m12, m22, u_cmd[0] - h1, u_cmd[1] - h2)
             else:
-                f0 = vdp_drift(y1[0], y2[0], pn)
+                f0 = _vdp_drift(y1[0], y2[0], pn)
                 u_cmd[0] = a_cmd[0] - f0
                 m1, m2 = f0 + u_cmd[0], 0.0
             # The input delay line: the actuator receives the command of `delay` samples ago
@@ -471,9 +502,9 @@ def run_kernel(
             if PLUGIN_KERNEL:
                 m1, m2 = _plug_accel(y1[0], y1[1], y2[0], y2[1], w0, w1, pn)  # noqa: F821 - kernel_for binds it
             elif plant == ARM:
-                m1, m2 = solve2(m11, m12, m22, w0 - h1, w1 - h2)
+                m1, m2 = _solve2(m11, m12, m22, w0 - h1, w1 - h2)
             else:
-                m1 = vdp_drift(y1[0], y2[0], pn) + w0
+                m1 = _vdp_drift(y1[0], y2[0], pn) + w0
 
         # True acceleration (also RK4's first stage) and the lumped disturbance D it implies.
         if t != t_next:
@@ -483,7 +514,7 @@ def run_kernel(
         ideal = sample and not has_noise and not has_sens and not shaped_input
         if PLUGIN_KERNEL:
             a1, a2 = _true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], d_t[0], d_t[1],
-                                params_at(t, t_load, pt, pl), cor, grav, dist_accel)
+                                _params_at(t, t_load, pt, pl), cor, grav, dist_accel)
         elif ideal and exact_model and t < t_load:
             # The plant is the nominal model at the measured state: reuse its terms (same numbers).
             if plant != ARM:
@@ -491,10 +522,10 @@ def run_kernel(
             elif dist_accel:
                 a1, a2 = m1 + d_t[0], m2 + d_t[1]
             else:
-                a1, a2 = solve2(m11, m12, m22, (u[0] + d_t[0]) - h1, (u[1] + d_t[1]) - h2)
+                a1, a2 = _solve2(m11, m12, m22, (u[0] + d_t[0]) - h1, (u[1] + d_t[1]) - h2)
         else:
             a1, a2 = _true_accel(plant, q[0], q[1], dq[0], dq[1], u[0], u[1], d_t[0], d_t[1],
-                                params_at(t, t_load, pt, pl), cor, grav, dist_accel)
+                                _params_at(t, t_load, pt, pl), cor, grav, dist_accel)
         if ideal:
             n1, n2 = m1, m2  # the measurement is the state
         else:
@@ -571,7 +602,7 @@ def run_kernel(
         # Plant: one RK4 step with u held; stage one is the acceleration computed above.
         # Stages two and three share d(t + h).
         h = 0.5 * dt
-        p_h = params_at(t + h, t_load, pt, pl)  # each stage sees the load of its own time
+        p_h = _params_at(t + h, t_load, pt, pl)  # each stage sees the load of its own time
         d_h = (_signal_value(dist, 0, t + h), _signal_value(dist, 1, t + h) if nc > 1 else 0.0)
         # RK4's last stage is at t + dt, most often exactly the next step's k dt: then the next
         # step reuses it (the same argument, so the same number).
@@ -587,7 +618,7 @@ def run_kernel(
                                 d_h[0], d_h[1], p_h, cor, grav, dist_accel)
         k4q0, k4q1 = dq[0] + dt * k3v0, dq[1] + dt * k3v1
         k4v0, k4v1 = _true_accel(plant, q[0] + dt * k3q0, q[1] + dt * k3q1, k4q0, k4q1, u[0], u[1],
-                                d_dt[0], d_dt[1], params_at(t_next, t_load, pt, pl), cor, grav,
+                                d_dt[0], d_dt[1], _params_at(t_next, t_load, pt, pl), cor, grav,
                                 dist_accel)
         w = dt / 6.0
         q[0] += w * (k1q0 + 2.0 * k2q0 + 2.0 * k3q0 + k4q0)
@@ -625,14 +656,6 @@ key_cache_on_sources(run_kernel, *INLINED)
 #: One kernel per plant declaration and plug-in law (a reloaded, edited plug-in is a new
 #: declaration, with a kernel of its own).
 _PLUGIN_KERNELS: dict[tuple[int, int], tuple[PlantType, Any, Any]] = {}
-
-
-def _rebound(fn: Any, namespace: dict[str, Any], qualname: str | None = None) -> Any:
-    """A copy of the plain function ``fn`` whose globals are ``namespace`` (same code, same source lines)."""
-    copy = types.FunctionType(fn.__code__, namespace, fn.__name__, fn.__defaults__, fn.__closure__)
-    copy.__qualname__ = qualname or fn.__qualname__
-    copy.__doc__ = fn.__doc__
-    return copy
 
 
 def _fixed_tuple(n: int) -> Any:
