@@ -243,6 +243,8 @@ def _llvm_inlined(helper: Any) -> Any:
     copy = _LLVM_COPIES.get(id(helper))
     if copy is None:
         fn = helper.py_func
+        # A snapshot, so that the copies' rebinding leaves the module's own names alone; every
+        # name a helper calls is defined before this module makes its copies.
         namespace = dict(fn.__globals__)
         for name in fn.__code__.co_names:
             callee = namespace.get(name)
