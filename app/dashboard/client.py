@@ -273,7 +273,7 @@ class ClientApp:
                 if label not in preset_names():
                     return  # an upload dropped from the list meanwhile
                 sc = load_preset(label)
-            self._apply(EditableScenario.from_scenario(sc), label)
+            self._apply(EditableScenario.from_scenario(sc), label, picked=True)
 
     def apply_uploaded(self, sc: Scenario, filename: str) -> None:
         label = UPLOAD_PREFIX + sc.name
@@ -300,13 +300,15 @@ class ClientApp:
         lecture = str(self.layout.value) != LAYOUTS[0]
         self.results.series.point_at(self._tour_charts if lecture else ())
 
-    def _apply(self, m: EditableScenario, label: str, simulate: bool = True) -> None:
-        """Show a whole new scenario: every widget is set with callbacks suppressed, then one simulation."""
+    def _apply(self, m: EditableScenario, label: str, simulate: bool = True, picked: bool = False) -> None:
+        """Show a whole new scenario: every widget is set with callbacks suppressed, then one simulation.
+
+        ``picked``: ``label`` comes from this tab's own dropdown (see ``ScenarioPanel.show``)."""
         with self._lock, self.suppressed():
             self.model = m
             self.preset_label = label
             with self.scenario_tab:
-                self.scenario_panel.show(m, label)
+                self.scenario_panel.show(m, label, picked=picked)
             if self.gains_panel.channels != m.channels:
                 with self.gains_tab:
                     self.gains_panel.build(m.gains, m.channels)

@@ -35,11 +35,11 @@ def test_a_pick_that_arrives_while_another_preset_loads_wins(dash, monkeypatch) 
         entered, release = threading.Event(), threading.Event()
         show = panel.show
 
-        def slow_show(m, label):  # hold the first preset in the middle of being shown
+        def slow_show(m, label, **kw):  # hold the first preset in the middle of being shown
             if label == "vdp-test1" and not entered.is_set():
                 entered.set()
                 release.wait(WAIT)
-            show(m, label)
+            show(m, label, **kw)
 
         monkeypatch.setattr(panel, "show", slow_show)
         uuid = panel.preset._impl.uuid
@@ -65,6 +65,24 @@ def test_picks_at_a_browsers_pace_end_on_the_last_one(dash) -> None:
         wait_until(lambda: _shows(client, app, picks[-1]), timeout=WAIT, what="the last pick everywhere")
         settled(app)
         assert _shows(client, app, picks[-1])
+
+
+def test_a_pick_is_never_written_back_to_the_tabs_dropdown(dash) -> None:
+    # A write-back of a pick that a newer one has superseded can reach the tab after the tab sent
+    # the newer pick; viser then sends nothing when the newer one is shown (the server already
+    # holds that value), and the dropdown stays on the older preset (seen once in twelve runs).
+    with tab(dash) as (client, app):
+        uuid = app.scenario_panel.preset._impl.uuid
+        mark = client.mark()
+        picks = ["vdp-test1", "arm-test1", "vdp-test3", "arm-load", "vdp-test2", "arm-test3", "arm-test1"] * 2
+        for label in picks:
+            client.set_value(uuid, label)
+            time.sleep(0.06)
+        wait_until(lambda: _shows(client, app, picks[-1]), timeout=WAIT, what="the last pick everywhere")
+        settled(app)
+        written = [m.data["updates"]["value"] for m in client.messages("GuiUpdateMessage", after=mark)
+                   if m.data.get("uuid") == uuid and "value" in m.data.get("updates", {})]
+        assert written == []
 
 
 class _FirstWaits:

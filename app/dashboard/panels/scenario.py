@@ -457,10 +457,16 @@ class ScenarioPanel:
                 amp.value = float(term.amp)
                 freq.value = float(term.rate if term.kind == "exp" else term.freq_hz)
 
-    def show(self, m: EditableScenario, preset_label: str) -> None:
-        """Put every value of ``m`` into the widgets (callbacks are suppressed by the caller)."""
+    def show(self, m: EditableScenario, preset_label: str, *, picked: bool = False) -> None:
+        """Put every value of ``m`` into the widgets (callbacks are suppressed by the caller).
+
+        ``picked``: the user chose ``preset_label`` in the dropdown, which already says it (or a
+        newer pick). Writing it back could only race a newer pick: the tab can receive the older
+        label after sending the newer one, and viser sends nothing when the newer one is shown
+        (the server already holds it), so the dropdown would stay on the older preset.
+        """
         self.build(m)
-        if self.preset.value != preset_label:
+        if not picked and self.preset.value != preset_label:
             self.preset.value = preset_label  # type: ignore[misc]  # viser's value setter, which mypy misses
         sc = m.base
         figs = ", ".join(str(f) for f in sc.figures)
