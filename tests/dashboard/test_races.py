@@ -55,16 +55,23 @@ def test_a_pick_that_arrives_while_another_preset_loads_wins(dash, monkeypatch) 
         assert _shows(client, app, "arm-test1")
 
 
+def _pick_at_a_browsers_pace(client, app) -> str:
+    """Fourteen preset picks 60 ms apart, each sent before the last is shown; waits until the last
+    one is shown everywhere and the tab has settled, and returns it."""
+    uuid = app.scenario_panel.preset._impl.uuid
+    picks = ["vdp-test1", "arm-test1", "vdp-test3", "arm-load", "vdp-test2", "arm-test3", "arm-test1"] * 2
+    for label in picks:
+        client.set_value(uuid, label)
+        time.sleep(0.06)
+    wait_until(lambda: _shows(client, app, picks[-1]), timeout=WAIT, what="the last pick everywhere")
+    settled(app)
+    return picks[-1]
+
+
 def test_picks_at_a_browsers_pace_end_on_the_last_one(dash) -> None:
     with tab(dash) as (client, app):
-        uuid = app.scenario_panel.preset._impl.uuid
-        picks = ["vdp-test1", "arm-test1", "vdp-test3", "arm-load", "vdp-test2", "arm-test3", "arm-test1"] * 2
-        for label in picks:
-            client.set_value(uuid, label)
-            time.sleep(0.06)
-        wait_until(lambda: _shows(client, app, picks[-1]), timeout=WAIT, what="the last pick everywhere")
-        settled(app)
-        assert _shows(client, app, picks[-1])
+        last = _pick_at_a_browsers_pace(client, app)
+        assert _shows(client, app, last)
 
 
 def test_a_pick_is_never_written_back_to_the_tabs_dropdown(dash) -> None:
@@ -74,12 +81,7 @@ def test_a_pick_is_never_written_back_to_the_tabs_dropdown(dash) -> None:
     with tab(dash) as (client, app):
         uuid = app.scenario_panel.preset._impl.uuid
         mark = client.mark()
-        picks = ["vdp-test1", "arm-test1", "vdp-test3", "arm-load", "vdp-test2", "arm-test3", "arm-test1"] * 2
-        for label in picks:
-            client.set_value(uuid, label)
-            time.sleep(0.06)
-        wait_until(lambda: _shows(client, app, picks[-1]), timeout=WAIT, what="the last pick everywhere")
-        settled(app)
+        _pick_at_a_browsers_pace(client, app)
         written = [m.data["updates"]["value"] for m in client.messages("GuiUpdateMessage", after=mark)
                    if m.data.get("uuid") == uuid and "value" in m.data.get("updates", {})]
         assert written == []
